@@ -1,0 +1,107 @@
+//! Connectivity to the sink (Eq. 9): a radio graph with an edge wherever two UAVs are within
+//! r_c (weight: their distance), searched with petgraph's Dijkstra from the sink.
+
+use crate::field::Vec2;
+use petgraph::algo::dijkstra;
+use petgraph::graph::{NodeIndex, UnGraph};
+use serde::{Deserialize, Serialize};
+use std::cmp::Ordering;
+use std::ops::Add;
+
+/// How one UAV reaches the sink.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Reach {
+    /// Whether a multi-hop path to the sink exists (c_i of Eq. 9).
+    pub connected: bool,
+    /// Radio hops on the shortest path (0 for the sink), `None` when disconnected.
+    pub hops: Option<u32>,
+    /// Length of the shortest path (m), `None` when disconnected.
+    pub path_m: Option<f64>,
+}
+
+/// Dijkstra's cost: path length, then hop count as the tie-break, so one search gives both.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct PathCost {
+    length: f64,
+    hops: u32,
+}
+
+impl PartialOrd for PathCost {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(
+            self.length
+                .total_cmp(&other.length)
+                .then(self.hops.cmp(&other.hops)),
+        )
+    }
+}
+
+impl Add for PathCost {
+    type Output = PathCost;
+    fn add(self, o: PathCost) -> PathCost {
+        PathCost {
+            length: self.length + o.length,
+            hops: self.hops + o.hops,
+        }
+    }
+}
+
+/// The radio graph: nodes are UAV indices, an edge joins i and j when d_ij <= r_c.
+pub fn radio_graph(positions: &[Vec2], r_c: f64) -> UnGraph<(), f64> {
+    let n = positions.len();
+    let mut g = UnGraph::with_capacity(n, 4 * n);
+    for _ in 0..n {
+        g.add_node(());
+    }
+    let r2 = r_c * r_c;
+    for i in 0..n {
+        for j in i + 1..n {
+            let d2 = (positions[i] - positions[j]).norm_squared();
+            if d2 <= r2 {
+                g.add_edge(NodeIndex::new(i), NodeIndex::new(j), d2.sqrt());
+            }
+        }
+    }
+    g
+}
+
+/// Every UAV's path to the sink in a radio graph.
+pub fn reach_in_graph(graph: &UnGraph<(), f64>, sink: usize) -> Vec<Reach> {
+    let costs = dijkstra(graph, NodeIndex::new(sink), None, |e| PathCost {
+        length: *e.weight(),
+        hops: 1,
+    });
+    (0..graph.node_count())
+        .map(|i| match costs.get(&NodeIndex::new(i)) {
+            Some(c) => Reach {
+                connected: true,
+                hops: Some(c.hops),
+                path_m: Some(c.length),
+            },
+            None => Reach {
+                connected: false,
+                hops: None,
+                path_m: None,
+            },
+        })
+        .collect()
+}
+
+/// Every UAV's path to the sink, from positions.
+pub fn reach(positions: &[Vec2], r_c: f64, sink: usize) -> Vec<Reach> {
+    reach_in_graph(&radio_graph(positions, r_c), sink)
+}
+
+/// C of Eq. 9: how many UAVs reach the sink.
+pub fn connected_count(reach: &[Reach]) -> usize {
+    reach.iter().filter(|r| r.connected).count()
+}
+
+/// The radio links (i < j) of a set of positions, for maps and dashboards.
+pub fn links(positions: &[Vec2], r_c: f64) -> Vec<(usize, usize)> {
+    let g = radio_graph(positions, r_c);
+    g.edge_indices()
+        .filter_map(|e| g.edge_endpoints(e))
+        .map(|(a, b)| (a.index().min(b.index()), a.index().max(b.index())))
+        .collect()
+}

@@ -1,0 +1,67 @@
+//! Planners: given a scenario and the swarm's state, one command per UAV.
+//!
+//! Every planner implements [`Planner`]. Whatever a planner computes, [`Planner::plan`] must
+//! return finite commands with speed in [0, v_max] and heading in [0, 2 pi); [`sanitize`] is the
+//! last line of defence that enforces it.
+
+use crate::api::SwarmState;
+use crate::model::World;
+use crate::swarm::{normalize_heading, Command};
+
+/// A plan for one control period.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// One command per UAV, in the state's order.
+    pub commands: Vec<Command>,
+    /// Set when the planner could not do its job and fell back to a safe command (hover, or the
+    /// last feasible plan): why.
+    pub fallback: Option<String>,
+}
+
+/// Why a planner refused a request (a client error: the request does not fit the planner).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{message}")]
+pub struct PlanError {
+    /// Machine-readable kind, e.g. `swarm_size` when a policy was trained for another N.
+    pub code: &'static str,
+    /// What was wrong.
+    pub message: String,
+}
+
+/// A planner behind one interface.
+pub trait Planner: Send + Sync {
+    /// The planner's name as clients select it (`hover`, `lloyd`, `convex`, `ddpg`, ...).
+    fn name(&self) -> &str;
+
+    /// Commands for the next control period.
+    fn plan(&self, world: &World, state: &SwarmState) -> Result<Plan, PlanError>;
+}
+
+/// Every UAV hovers: the baseline that spends nothing.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Hover;
+
+impl Planner for Hover {
+    fn name(&self) -> &str {
+        "hover"
+    }
+
+    fn plan(&self, _world: &World, state: &SwarmState) -> Result<Plan, PlanError> {
+        Ok(Plan {
+            commands: vec![Command::HOVER; state.ids.len()],
+            fallback: None,
+        })
+    }
+}
+
+/// Force a command into range: non-finite speeds become hover, speeds are clamped to
+/// [0, v_max], headings normalised to [0, 2 pi).
+pub fn sanitize(c: Command, v_max: f64) -> Command {
+    if !c.speed.is_finite() || !c.heading.is_finite() {
+        return Command::HOVER;
+    }
+    Command {
+        speed: c.speed.clamp(0.0, v_max),
+        heading: normalize_heading(c.heading),
+    }
+}
