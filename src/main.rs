@@ -6,7 +6,7 @@ use skycover::api::{evaluate, EvaluateRequest};
 use skycover::files::load_scenario;
 use skycover::generate::{generate, GenerateOptions};
 use skycover::model::World;
-use skycover::scenario::{Scenario, StartFile, BUNDLED};
+use skycover::scenario::{json_path, Scenario, StartFile, BUNDLED};
 use std::io::Read;
 use std::process::ExitCode;
 
@@ -84,8 +84,11 @@ fn run(cli: Cli) -> Result<()> {
             let world = World::new(load_scenario(scenario.as_deref())?);
             let text = read_input(&input)?;
             let de = &mut serde_json::Deserializer::from_str(&text);
-            let req: EvaluateRequest = serde_path_to_error::deserialize(de)
-                .map_err(|e| anyhow::anyhow!("{input}: field `{}`: {}", e.path(), e.inner()))?;
+            let req: EvaluateRequest =
+                serde_path_to_error::deserialize(de).map_err(|e| match json_path(e.path()) {
+                    p if p.is_empty() => anyhow::anyhow!("{input}: {}", e.inner()),
+                    p => anyhow::anyhow!("{input}: field `{p}`: {}", e.inner()),
+                })?;
             let resp = evaluate(&world, &req).map_err(|e| match &e.field {
                 Some(f) => anyhow::anyhow!("{input}: field `{f}`: {}", e.message),
                 None => anyhow::anyhow!("{input}: {}", e.message),

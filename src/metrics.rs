@@ -2,8 +2,7 @@
 //!
 //! Everything that depends only on the scenario (cell centres, the field at each centre, the total
 //! interest mass) is computed once in [`CoverageGrid::new`], so a period costs
-//! O(N (r_s / cell)^2) for the coverage shares and about O(cells) for the Lloyd cost (nearest UAV
-//! found through a bucket grid).
+//! O(N (r_s / cell)^2) for the coverage shares and O(rows (N + columns)) for the Lloyd cost.
 
 use crate::field::{InterestField, Vec2};
 use crate::scenario::Area;
@@ -145,43 +144,84 @@ impl CoverageGrid {
         }
     }
 
-    /// The Voronoi owner (nearest UAV, lowest index on ties) of every cell, row-major.
+    /// The Voronoi owner (nearest UAV) of every cell, row-major. Ties between equidistant UAVs
+    /// go to one of them, deterministically.
     pub fn voronoi_owners(&self, positions: &[Vec2]) -> Vec<usize> {
         let mut owners = Vec::with_capacity(self.nx * self.ny);
-        if positions.is_empty() {
-            return owners;
-        }
-        let buckets = Buckets::new(
-            positions,
-            self.nx as f64 * self.cell_w,
-            self.ny as f64 * self.cell_h,
-        );
-        for iy in 0..self.ny {
-            for ix in 0..self.nx {
-                owners.push(buckets.nearest(positions, self.centre(ix, iy)).0);
-            }
-        }
+        self.for_each_nearest(positions, |_, owner, _| owners.push(owner));
         owners
     }
 
     /// H(P) of Cortes et al. on the grid.
     pub fn lloyd_cost(&self, positions: &[Vec2]) -> f64 {
-        if positions.is_empty() {
-            return 0.0;
-        }
-        let buckets = Buckets::new(
-            positions,
-            self.nx as f64 * self.cell_w,
-            self.ny as f64 * self.cell_h,
-        );
         let mut h = 0.0;
+        self.for_each_nearest(positions, |cell, _, d2| h += d2 * self.density[cell]);
+        h * self.cell_w * self.cell_h
+    }
+
+    /// Calls `visit(cell, nearest UAV, squared distance)` for every cell in row-major order.
+    ///
+    /// Exact nearest-site search exploiting the grid: along one row of cells the squared distance
+    /// to UAV i is the parabola (x - x_i)^2 + (y - y_i)^2, so the row's nearest UAVs are the lower
+    /// envelope of N parabolas (Felzenszwalb and Huttenlocher's distance transform), built in
+    /// O(N) per row from the UAVs sorted by x. A period costs O(ny (N + nx)), not O(cells N).
+    fn for_each_nearest(&self, positions: &[Vec2], mut visit: impl FnMut(usize, usize, f64)) {
+        if positions.is_empty() {
+            return;
+        }
+        let mut order: Vec<usize> = (0..positions.len()).collect();
+        order.sort_by(|&a, &b| positions[a].x.total_cmp(&positions[b].x).then(a.cmp(&b)));
+        let mut hull: Vec<usize> = Vec::with_capacity(positions.len());
+        let mut starts: Vec<f64> = Vec::with_capacity(positions.len());
+        let mut h = vec![0.0; positions.len()];
         for iy in 0..self.ny {
+            let y = (iy as f64 + 0.5) * self.cell_h;
+            for (i, p) in positions.iter().enumerate() {
+                h[i] = (y - p.y) * (y - p.y);
+            }
+            hull.clear();
+            starts.clear();
+            for &q in &order {
+                let (xq, hq) = (positions[q].x, h[q]);
+                loop {
+                    let Some(&t) = hull.last() else {
+                        hull.push(q);
+                        starts.push(f64::NEG_INFINITY);
+                        break;
+                    };
+                    let (xt, ht) = (positions[t].x, h[t]);
+                    if xq == xt {
+                        // Same column: the one nearer this row dominates the other everywhere.
+                        if hq < ht {
+                            hull.pop();
+                            starts.pop();
+                            continue;
+                        }
+                        break;
+                    }
+                    // Where q's parabola drops below t's.
+                    let s = ((hq + xq * xq) - (ht + xt * xt)) / (2.0 * (xq - xt));
+                    if s <= *starts.last().expect("starts has one entry per hull site") {
+                        hull.pop();
+                        starts.pop();
+                        continue;
+                    }
+                    hull.push(q);
+                    starts.push(s);
+                    break;
+                }
+            }
+            let mut k = 0;
             for ix in 0..self.nx {
-                let (_, d2) = buckets.nearest(positions, self.centre(ix, iy));
-                h += d2 * self.density[iy * self.nx + ix];
+                let x = (ix as f64 + 0.5) * self.cell_w;
+                while k + 1 < hull.len() && starts[k + 1] < x {
+                    k += 1;
+                }
+                let i = hull[k];
+                let dx = x - positions[i].x;
+                visit(iy * self.nx + ix, i, dx * dx + h[i]);
             }
         }
-        h * self.cell_w * self.cell_h
     }
 
     fn index_range(&self, lo: f64, hi: f64, size: f64, n: usize) -> (usize, usize) {
@@ -193,84 +233,4 @@ impl CoverageGrid {
 
 fn centre(ix: usize, iy: usize, w: f64, h: f64) -> Vec2 {
     Vec2::new((ix as f64 + 0.5) * w, (iy as f64 + 0.5) * h)
-}
-
-/// UAV indices bucketed on a coarse grid, for nearest-UAV queries.
-struct Buckets {
-    size: f64,
-    bx: usize,
-    by: usize,
-    cells: Vec<Vec<usize>>,
-}
-
-impl Buckets {
-    fn new(positions: &[Vec2], width: f64, height: f64) -> Self {
-        // About one UAV a bucket when they are spread out.
-        let size = ((width * height) / positions.len() as f64).sqrt().max(1e-9);
-        let bx = ((width / size).ceil() as usize).clamp(1, 4096);
-        let by = ((height / size).ceil() as usize).clamp(1, 4096);
-        let mut cells = vec![Vec::new(); bx * by];
-        for (i, p) in positions.iter().enumerate() {
-            let (cx, cy) = Self::index(p, size, bx, by);
-            cells[cy * bx + cx].push(i);
-        }
-        Buckets {
-            size,
-            bx,
-            by,
-            cells,
-        }
-    }
-
-    fn index(p: &Vec2, size: f64, bx: usize, by: usize) -> (usize, usize) {
-        let cx = ((p.x / size).floor().max(0.0) as usize).min(bx - 1);
-        let cy = ((p.y / size).floor().max(0.0) as usize).min(by - 1);
-        (cx, cy)
-    }
-
-    /// (index, squared distance) of the UAV nearest q; lowest index among equals.
-    fn nearest(&self, positions: &[Vec2], q: Vec2) -> (usize, f64) {
-        let mut best = (usize::MAX, f64::INFINITY);
-        let consider = |best: &mut (usize, f64), i: usize| {
-            let d2 = (positions[i] - q).norm_squared();
-            if d2 < best.1 || (d2 == best.1 && i < best.0) {
-                *best = (i, d2);
-            }
-        };
-        let (cx, cy) = Self::index(&q, self.size, self.bx, self.by);
-        let max_ring = self.bx.max(self.by);
-        for r in 0..=max_ring {
-            // Scanning ring r costs about 8r buckets; past the swarm size a plain scan is cheaper.
-            if (2 * r + 1) * (2 * r + 1) > positions.len() + 8 {
-                for i in 0..positions.len() {
-                    consider(&mut best, i);
-                }
-                return best;
-            }
-            let (x0, x1) = (cx as i64 - r as i64, cx as i64 + r as i64);
-            let (y0, y1) = (cy as i64 - r as i64, cy as i64 + r as i64);
-            for y in y0..=y1 {
-                if y < 0 || y >= self.by as i64 {
-                    continue;
-                }
-                let on_edge_row = y == y0 || y == y1;
-                let mut x = x0;
-                while x <= x1 {
-                    if x >= 0 && x < self.bx as i64 {
-                        for &i in &self.cells[y as usize * self.bx + x as usize] {
-                            consider(&mut best, i);
-                        }
-                    }
-                    // Inside rows only the two edge buckets belong to ring r.
-                    x = if on_edge_row || x == x1 { x + 1 } else { x1 };
-                }
-            }
-            // Every bucket beyond ring r is at least r * size away from q.
-            let reach = r as f64 * self.size;
-            if best.1 <= reach * reach {
-                return best;
-            }
-        }
-        best
-    }
 }

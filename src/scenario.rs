@@ -313,14 +313,12 @@ impl Scenario {
     /// default name (its stem, without directories and `.json`).
     pub fn from_json(text: &str, source_name: &str) -> Result<Scenario, ScenarioError> {
         let de = &mut serde_json::Deserializer::from_str(text);
-        let file: ScenarioFile = serde_path_to_error::deserialize(de).map_err(|e| {
-            let path = e.path().to_string();
-            ScenarioError {
+        let file: ScenarioFile =
+            serde_path_to_error::deserialize(de).map_err(|e| ScenarioError {
                 source_name: source_name.to_string(),
-                path: if path == "." { String::new() } else { path },
+                path: json_path(e.path()),
                 message: e.into_inner().to_string(),
-            }
-        })?;
+            })?;
         Scenario::resolve(file, source_name)
     }
 
@@ -329,14 +327,12 @@ impl Scenario {
         value: serde_json::Value,
         source_name: &str,
     ) -> Result<Scenario, ScenarioError> {
-        let file: ScenarioFile = serde_path_to_error::deserialize(value).map_err(|e| {
-            let path = e.path().to_string();
-            ScenarioError {
+        let file: ScenarioFile =
+            serde_path_to_error::deserialize(value).map_err(|e| ScenarioError {
                 source_name: source_name.to_string(),
-                path: if path == "." { String::new() } else { path },
+                path: json_path(e.path()),
                 message: e.into_inner().to_string(),
-            }
-        })?;
+            })?;
         Scenario::resolve(file, source_name)
     }
 
@@ -647,6 +643,17 @@ impl Scenario {
             }),
             seed: Some(self.seed),
         }
+    }
+}
+
+/// A serde path as written in messages: empty for the document itself (serde_path_to_error
+/// writes `.` there, and `?` where a syntax error leaves no path).
+pub fn json_path(p: &serde_path_to_error::Path) -> String {
+    let s = p.to_string();
+    if s == "." || s == "?" {
+        String::new()
+    } else {
+        s
     }
 }
 

@@ -26,7 +26,7 @@ impl Command {
     /// `min(|d| / tau, v_max)`, heading of `d` normalised to [0, 2 pi). A zero `d` hovers.
     pub fn toward(d: Vec2, tau: f64, v_max: f64) -> Command {
         let len = d.norm();
-        if !(len > 1e-12) || !len.is_finite() {
+        if !len.is_finite() || len <= 1e-12 {
             return Command::HOVER;
         }
         Command {
