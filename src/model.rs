@@ -4,7 +4,7 @@
 use crate::connectivity::{self, Reach};
 use crate::field::Vec2;
 use crate::metrics::{CoverageGrid, CoverageMetrics};
-use crate::reward::{spread_term, RewardTerms};
+use crate::reward::{spread_and_overlap, RewardTerms};
 use crate::scenario::Scenario;
 use crate::swarm::{self, Command, Kinematics, Moved};
 
@@ -82,9 +82,14 @@ impl World {
             .map(|p| s.no_fly_zones.iter().any(|z| z.contains(*p)))
             .collect();
         let collisions = in_no_fly_zone.iter().filter(|c| **c).count() as f64;
+        let (spread, overlap) = spread_and_overlap(&moved.positions, s.d_th());
+        let interest_connected =
+            moved.sensed.iter().zip(&reach).filter(|(_, r)| r.connected).map(|(phi, _)| phi).sum();
         let terms = RewardTerms {
             interest: moved.sensed.iter().sum(),
-            spread: spread_term(&moved.positions, s.d_th()),
+            spread,
+            interest_connected,
+            overlap,
             connected,
             energy_j: moved.energy_j.iter().sum(),
             collisions,

@@ -11,6 +11,12 @@ pub enum RewardMode {
     /// `r = w_interest I + w_spread S + w_connect C - w_energy E - w_collision K`.
     #[default]
     Paper,
+    /// A mode that does not reward breaking the swarm apart:
+    /// `r = w_interest I_c - w_spread O + w_connect C - w_energy E - w_collision K`, where
+    /// I_c counts only the interest sensed by UAVs connected to the sink (a disconnected UAV's
+    /// data never reaches it) and O = sum over ordered pairs of max(d_th - d_ij, 0) penalises
+    /// overlapping sensing discs and saturates (at zero) once neighbours are d_th apart.
+    Coverage,
 }
 
 impl RewardMode {
@@ -18,6 +24,7 @@ impl RewardMode {
     pub fn name(self) -> &'static str {
         match self {
             RewardMode::Paper => "paper",
+            RewardMode::Coverage => "coverage",
         }
     }
 }
@@ -62,6 +69,11 @@ pub struct RewardTerms {
     pub energy_j: f64,
     /// K = number of UAVs inside a no-fly zone after the move.
     pub collisions: f64,
+    /// I_c = the part of I sensed by UAVs connected to the sink (`coverage` mode).
+    pub interest_connected: f64,
+    /// O = sum over ordered pairs of max(d_th - d_ij, 0), m: overlap of sensing discs
+    /// (`coverage` mode).
+    pub overlap: f64,
 }
 
 impl RewardTerms {
@@ -73,17 +85,27 @@ impl RewardTerms {
                     - w.energy * self.energy_j
                     - w.collision * self.collisions
             }
+            RewardMode::Coverage => {
+                w.interest * self.interest_connected - w.spread * self.overlap
+                    + w.connect * self.connected
+                    - w.energy * self.energy_j
+                    - w.collision * self.collisions
+            }
         }
     }
 }
 
-/// Eq. 8's spread term over ordered pairs: `sum_i sum_{j != i} max(d_ij - d_th, 0)`.
-pub fn spread_term(positions: &[Vec2], d_th: f64) -> f64 {
-    let mut s = 0.0;
+/// Over ordered pairs: Eq. 8's spread `sum_i sum_{j != i} max(d_ij - d_th, 0)` and the overlap
+/// `sum_i sum_{j != i} max(d_th - d_ij, 0)`, in one pass.
+pub fn spread_and_overlap(positions: &[Vec2], d_th: f64) -> (f64, f64) {
+    let (mut spread, mut overlap) = (0.0, 0.0);
     for (i, p) in positions.iter().enumerate() {
         for q in &positions[i + 1..] {
-            s += ((p - q).norm() - d_th).max(0.0);
+            let d = (p - q).norm();
+            spread += (d - d_th).max(0.0);
+            overlap += (d_th - d).max(0.0);
         }
     }
-    2.0 * s // each unordered pair counted for (i, j) and (j, i)
+    // Each unordered pair counts for (i, j) and (j, i).
+    (2.0 * spread, 2.0 * overlap)
 }

@@ -190,6 +190,17 @@ fn three_uav_reward_worked_by_hand() {
     assert!(close(r.uavs[1].sensed, 1.3038084, 1e-7));
     assert!(r.uavs[2].in_no_fly_zone && !r.uavs[2].connected && r.uavs[1].hops == Some(1));
     assert!(close(r.metrics.connected_fraction, 2.0 / 3.0, 1e-12));
+
+    // The `coverage` mode on the same period: only connected UAVs' interest counts,
+    //   I_c = phi0 + phi1 = 3.3038084;
+    // overlap O = 2 * max(d_th - d01, 0) = 2 * (138.5640646 - 90) = 97.1281292 (other pairs are
+    // farther than d_th);
+    // r = 3.3038084 - 0.001 * 97.1281292 + 2 - 0.24 - 10 = -5.0333197
+    assert!(close(t.interest_connected, 3.3038084, 1e-7), "I_c = {}", t.interest_connected);
+    assert!(close(t.overlap, 97.1281292, 1e-9), "O = {}", t.overlap);
+    let w = skycover::reward::RewardWeights::default();
+    let rc = t.reward(skycover::reward::RewardMode::Coverage, &w);
+    assert!(close(rc, -5.0333197, 1e-7), "coverage r = {rc}");
 }
 
 #[test]
