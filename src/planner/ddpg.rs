@@ -1,0 +1,98 @@
+//! The DDPG policy as a planner: a trained actor (policy file) maps the encoded swarm state to
+//! one command per UAV. See [`crate::learn::swarm_env`] for the state encoding and the action
+//! decoding, and [`crate::learn::checkpoint`] for the file format.
+
+use super::{sanitize, Plan, PlanError, Planner};
+use crate::api::SwarmState;
+use crate::learn::checkpoint::decode_policy;
+use crate::learn::nn::{Mlp, Workspace};
+use crate::learn::swarm_env::{decode_action, Normalisation};
+use crate::model::World;
+use std::collections::BTreeMap;
+
+/// Policy-file metadata key of the state encoding, and its value for this version.
+pub const ENCODING_KEY: &str = "encoding";
+/// See [`ENCODING_KEY`].
+pub const ENCODING: &str = "swarm-v1: per UAV (x/W*2-1, y/H*2-1, phi/phi_scale*2-1); action per UAV (ax, ay) velocity in the unit square";
+
+/// A loaded DDPG policy.
+#[derive(Debug, Clone)]
+pub struct DdpgPolicy {
+    name: String,
+    actor: Mlp,
+    n: usize,
+    norm: Normalisation,
+    metadata: BTreeMap<String, String>,
+}
+
+impl DdpgPolicy {
+    /// Load a policy from the bytes of a policy file; `name` is how clients select it.
+    pub fn from_bytes(name: &str, bytes: &[u8]) -> Result<Self, String> {
+        let (actor, metadata) = decode_policy(bytes).map_err(|e| format!("not a skycover policy file: {e}"))?;
+        match metadata.get(ENCODING_KEY) {
+            Some(e) if e == ENCODING => {}
+            Some(e) => return Err(format!("policy uses state encoding {e:?}; this build reads {ENCODING:?}")),
+            None => return Err(format!("policy metadata lacks {ENCODING_KEY}")),
+        }
+        let n: usize = metadata
+            .get("n")
+            .and_then(|v| v.parse().ok())
+            .ok_or("policy metadata lacks the swarm size n")?;
+        if n == 0 || actor.in_dim() != 3 * n || actor.out_dim() != 2 * n {
+            return Err(format!(
+                "policy for N = {n} has an actor of {} inputs and {} outputs (expected {} and {})",
+                actor.in_dim(),
+                actor.out_dim(),
+                3 * n,
+                2 * n
+            ));
+        }
+        let norm = Normalisation::from_metadata(&metadata)?;
+        Ok(DdpgPolicy { name: name.to_string(), actor, n, norm, metadata })
+    }
+
+    /// The swarm size the policy was trained for.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// The policy file's metadata (scenario, episodes, seed, reward mode, ...).
+    pub fn metadata(&self) -> &BTreeMap<String, String> {
+        &self.metadata
+    }
+
+    /// The policy's actor network.
+    pub fn actor(&self) -> &Mlp {
+        &self.actor
+    }
+}
+
+impl Planner for DdpgPolicy {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn plan(&self, world: &World, state: &SwarmState) -> Result<Plan, PlanError> {
+        if state.ids.len() != self.n {
+            return Err(PlanError {
+                code: "swarm_size",
+                message: format!(
+                    "policy {:?} was trained for N = {} UAVs; the request lists {}",
+                    self.name,
+                    self.n,
+                    state.ids.len()
+                ),
+            });
+        }
+        // The policy knows UAVs by index; the sink's slot is the one it was trained with.
+        let obs = self.norm.encode(&state.positions, &state.sensed);
+        let mut ws = Workspace::new();
+        let action = self.actor.forward(&obs, 1, &mut ws).to_vec();
+        let v_max = world.scenario.v_max;
+        let mut commands: Vec<_> = decode_action(&action, v_max).into_iter().map(|c| sanitize(c, v_max)).collect();
+        if !world.scenario.sink_moves {
+            commands[state.sink] = crate::swarm::Command::HOVER;
+        }
+        Ok(Plan { commands, fallback: None })
+    }
+}
