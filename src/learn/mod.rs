@@ -7,4 +7,5 @@
 //! - [`checkpoint`]: policy-only and full training-state encodings as safetensors bytes (no I/O).
 //! - [`pendulum`]: Gymnasium's Pendulum-v1, as a check that the DDPG implementation learns.
 
+pub mod ddpg;
 pub mod nn;
