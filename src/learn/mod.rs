@@ -9,3 +9,4 @@
 
 pub mod ddpg;
 pub mod nn;
+pub mod pendulum;
