@@ -7,6 +7,7 @@
 //! - [`checkpoint`]: policy-only and full training-state encodings as safetensors bytes (no I/O).
 //! - [`pendulum`]: Gymnasium's Pendulum-v1, as a check that the DDPG implementation learns.
 
+pub mod checkpoint;
 pub mod ddpg;
 pub mod nn;
 pub mod pendulum;

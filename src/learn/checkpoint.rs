@@ -1,0 +1,532 @@
+//! Checkpoints as bytes in the safetensors format (the library does no file I/O; callers write
+//! the bytes, e.g. temp file + fsync + rename).
+//!
+//! Two encodings:
+//! - **policy** ([`encode_policy`] / [`decode_policy`]): the online actor only, for deployment.
+//! - **training state** ([`encode_state`] / [`decode_state`]): everything needed to resume
+//!   training bit for bit (actor, critic, both targets, Adam moments and step counts, replay
+//!   buffer contents and ring position, both RNG states, step and episode counters, OU noise
+//!   state, and the full [`DdpgConfig`]). Resuming from a checkpoint taken between episodes gives
+//!   exactly the run that was never interrupted (tested below).
+//!
+//! # Layout
+//! All tensors are little-endian `F32`.
+//! - `{net}.{l}.weight`, shape `[out, in]` row-major (PyTorch `nn.Linear` convention,
+//!   `y = x W^T + b`), and `{net}.{l}.bias`, shape `[out]`, for layer `l = 0, 1, ..` (consecutive
+//!   linear layers; ReLU between them, the output activation after the last). `{net}` is
+//!   `actor` in a policy; `actor`, `critic`, `actor_target`, `critic_target` in a state. The
+//!   critic's input is `concat(state, action)`.
+//! - state only: `actor_adam.m`, `actor_adam.v`, `critic_adam.m`, `critic_adam.v`, shape
+//!   `[n_params]`, in the flat order of [`crate::learn::nn`] (per layer: weight row-major, then
+//!   bias); `replay.obs` `[len, obs_dim]`, `replay.action` `[len, act_dim]`, `replay.reward`
+//!   `[len]`, `replay.next_obs` `[len, obs_dim]`, `replay.terminated` `[len]` (1.0 / 0.0), in
+//!   ring-slot order; `noise.ou` `[act_dim]`.
+//!
+//! Metadata (string to string): the caller's entries (scenario name, N, normalisation, ...) are
+//! stored as given; keys starting with `skycover.` are reserved for this module:
+//! `skycover.format` (`skycover.policy.v1` / `skycover.ddpg_state.v1`),
+//! `skycover.actor.sizes` (e.g. `"3,400,300,1"`), `skycover.actor.output` (`tanh`), and in a
+//! state also `skycover.config` (JSON), `skycover.obs_dim`, `skycover.act_dim`,
+//! `skycover.total_steps`, `skycover.episodes`, `skycover.actor_adam.t`,
+//! `skycover.critic_adam.t`, `skycover.replay.head`, `skycover.rng`, `skycover.env_rng`
+//! (ChaCha8 as `seed_hex:stream:word_pos`).
+//!
+//! Python: `safetensors.numpy.load(data)` gives the arrays; `safe_open(...).metadata()` the map.
+
+use std::collections::{BTreeMap, HashMap};
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+
+use super::ddpg::{Ddpg, DdpgConfig};
+use super::nn::{Adam, Mlp, OutputActivation};
+
+/// Format tag of a policy encoding.
+pub const POLICY_FORMAT: &str = "skycover.policy.v1";
+/// Format tag of a training-state encoding.
+pub const STATE_FORMAT: &str = "skycover.ddpg_state.v1";
+/// Prefix of the metadata keys this module writes.
+pub const RESERVED_PREFIX: &str = "skycover.";
+
+/// Why a checkpoint could not be encoded or decoded.
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointError {
+    /// The safetensors container itself is malformed.
+    #[error("safetensors: {0}")]
+    Safetensors(String),
+    /// A required tensor or metadata entry is absent.
+    #[error("missing {0}")]
+    Missing(String),
+    /// An entry is present but has the wrong format, dtype or shape.
+    #[error("malformed {0}")]
+    Malformed(String),
+    /// A caller metadata key uses the reserved `skycover.` prefix.
+    #[error("metadata key {0:?} uses the reserved prefix \"skycover.\"")]
+    ReservedKey(String),
+}
+
+fn st_err(e: safetensors::SafeTensorError) -> CheckpointError {
+    CheckpointError::Safetensors(e.to_string())
+}
+
+/// Tensors being assembled: name -> (shape, little-endian bytes).
+#[derive(Default)]
+struct Builder {
+    tensors: Vec<(String, Vec<usize>, Vec<u8>)>,
+    meta: HashMap<String, String>,
+}
+
+fn f32_bytes(v: &[f32]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(v.len() * 4);
+    for x in v {
+        out.extend_from_slice(&x.to_le_bytes());
+    }
+    out
+}
+
+impl Builder {
+    fn new(format: &str, user: &BTreeMap<String, String>) -> Result<Self, CheckpointError> {
+        let mut b = Builder::default();
+        for (k, v) in user {
+            if k.starts_with(RESERVED_PREFIX) {
+                return Err(CheckpointError::ReservedKey(k.clone()));
+            }
+            b.meta.insert(k.clone(), v.clone());
+        }
+        b.meta("format", format.to_string());
+        Ok(b)
+    }
+
+    fn meta(&mut self, key: &str, value: String) {
+        self.meta.insert(format!("{RESERVED_PREFIX}{key}"), value);
+    }
+
+    fn tensor(&mut self, name: &str, shape: Vec<usize>, data: &[f32]) {
+        debug_assert_eq!(shape.iter().product::<usize>(), data.len());
+        self.tensors
+            .push((name.to_string(), shape, f32_bytes(data)));
+    }
+
+    fn mlp(&mut self, prefix: &str, net: &Mlp) {
+        for (l, lr) in net.layer_ranges().iter().enumerate() {
+            let p = net.params();
+            self.tensor(
+                &format!("{prefix}.{l}.weight"),
+                vec![lr.fan_out, lr.fan_in],
+                &p[lr.weight..lr.bias],
+            );
+            self.tensor(
+                &format!("{prefix}.{l}.bias"),
+                vec![lr.fan_out],
+                &p[lr.bias..lr.bias + lr.fan_out],
+            );
+        }
+    }
+
+    fn finish(self) -> Result<Vec<u8>, CheckpointError> {
+        let views = self
+            .tensors
+            .iter()
+            .map(|(n, s, d)| {
+                TensorView::new(Dtype::F32, s.clone(), d)
+                    .map(|v| (n.clone(), v))
+                    .map_err(st_err)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        safetensors::serialize(views, Some(self.meta)).map_err(st_err)
+    }
+}
+
+/// A parsed container: tensors plus metadata.
+struct Reader<'a> {
+    st: SafeTensors<'a>,
+    meta: HashMap<String, String>,
+}
+
+impl<'a> Reader<'a> {
+    fn new(bytes: &'a [u8], format: &str) -> Result<Self, CheckpointError> {
+        let (_, md) = SafeTensors::read_metadata(bytes).map_err(st_err)?;
+        let meta = md.metadata().clone().unwrap_or_default();
+        let st = SafeTensors::deserialize(bytes).map_err(st_err)?;
+        let r = Reader { st, meta };
+        let f = r.meta("format")?;
+        if f != format {
+            return Err(CheckpointError::Malformed(format!(
+                "format {f:?}, expected {format:?}"
+            )));
+        }
+        Ok(r)
+    }
+
+    fn meta(&self, key: &str) -> Result<&str, CheckpointError> {
+        let k = format!("{RESERVED_PREFIX}{key}");
+        self.meta
+            .get(&k)
+            .map(|s| s.as_str())
+            .ok_or(CheckpointError::Missing(format!("metadata {k}")))
+    }
+
+    fn meta_parse<T: std::str::FromStr>(&self, key: &str) -> Result<T, CheckpointError> {
+        self.meta(key)?
+            .parse()
+            .map_err(|_| CheckpointError::Malformed(format!("metadata {RESERVED_PREFIX}{key}")))
+    }
+
+    fn user_meta(&self) -> BTreeMap<String, String> {
+        self.meta
+            .iter()
+            .filter(|(k, _)| !k.starts_with(RESERVED_PREFIX))
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect()
+    }
+
+    fn tensor(&self, name: &str, shape: &[usize]) -> Result<Vec<f32>, CheckpointError> {
+        let t = self
+            .st
+            .tensor(name)
+            .map_err(|_| CheckpointError::Missing(format!("tensor {name}")))?;
+        if t.dtype() != Dtype::F32 || t.shape() != shape {
+            return Err(CheckpointError::Malformed(format!(
+                "tensor {name}: {:?} {:?}, expected F32 {shape:?}",
+                t.dtype(),
+                t.shape()
+            )));
+        }
+        Ok(t.data()
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect())
+    }
+
+    fn mlp_into(&self, prefix: &str, net: &mut Mlp) -> Result<(), CheckpointError> {
+        let ranges = net.layer_ranges().to_vec();
+        for (l, lr) in ranges.iter().enumerate() {
+            let w = self.tensor(&format!("{prefix}.{l}.weight"), &[lr.fan_out, lr.fan_in])?;
+            let b = self.tensor(&format!("{prefix}.{l}.bias"), &[lr.fan_out])?;
+            let p = net.params_mut();
+            p[lr.weight..lr.bias].copy_from_slice(&w);
+            p[lr.bias..lr.bias + lr.fan_out].copy_from_slice(&b);
+        }
+        Ok(())
+    }
+
+    fn sizes(&self, key: &str) -> Result<Vec<usize>, CheckpointError> {
+        let s = self.meta(key)?;
+        let v: Result<Vec<usize>, _> = s.split(',').map(|x| x.trim().parse()).collect();
+        match v {
+            Ok(v) if v.len() >= 2 && v.iter().all(|&x| x > 0) => Ok(v),
+            _ => Err(CheckpointError::Malformed(format!(
+                "metadata {key} = {s:?}"
+            ))),
+        }
+    }
+
+    fn rng(&self, key: &str) -> Result<ChaCha8Rng, CheckpointError> {
+        let s = self.meta(key)?;
+        let bad = || CheckpointError::Malformed(format!("metadata {RESERVED_PREFIX}{key}"));
+        let parts: Vec<&str> = s.split(':').collect();
+        if parts.len() != 3 || parts[0].len() != 64 {
+            return Err(bad());
+        }
+        let mut seed = [0u8; 32];
+        for (i, b) in seed.iter_mut().enumerate() {
+            *b = u8::from_str_radix(&parts[0][2 * i..2 * i + 2], 16).map_err(|_| bad())?;
+        }
+        let stream: u64 = parts[1].parse().map_err(|_| bad())?;
+        let pos: u128 = parts[2].parse().map_err(|_| bad())?;
+        let mut rng = ChaCha8Rng::from_seed(seed);
+        rng.set_stream(stream);
+        rng.set_word_pos(pos);
+        Ok(rng)
+    }
+}
+
+fn sizes_str(s: &[usize]) -> String {
+    s.iter()
+        .map(|x| x.to_string())
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+fn rng_str(r: &ChaCha8Rng) -> String {
+    let hex: String = r.get_seed().iter().map(|b| format!("{b:02x}")).collect();
+    format!("{hex}:{}:{}", r.get_stream(), r.get_word_pos())
+}
+
+/// Encode the agent's online actor as a policy checkpoint, with the caller's `metadata`.
+pub fn encode_policy(
+    agent: &Ddpg,
+    metadata: &BTreeMap<String, String>,
+) -> Result<Vec<u8>, CheckpointError> {
+    let mut b = Builder::new(POLICY_FORMAT, metadata)?;
+    write_actor_meta(&mut b, agent.actor());
+    b.mlp("actor", agent.actor());
+    b.finish()
+}
+
+fn write_actor_meta(b: &mut Builder, actor: &Mlp) {
+    b.meta("actor.sizes", sizes_str(actor.sizes()));
+    b.meta("actor.output", actor.output_activation().name().to_string());
+}
+
+fn read_actor_shape(r: &Reader) -> Result<Mlp, CheckpointError> {
+    let sizes = r.sizes("actor.sizes")?;
+    let out = r.meta("actor.output")?;
+    let act = OutputActivation::from_name(out)
+        .ok_or_else(|| CheckpointError::Malformed(format!("actor output {out:?}")))?;
+    Ok(Mlp::zeros(&sizes, act))
+}
+
+/// Decode a policy checkpoint: the actor network and the caller's metadata (reserved keys
+/// removed). Evaluate it with [`Mlp::forward`]; actions are in [-1, 1].
+pub fn decode_policy(bytes: &[u8]) -> Result<(Mlp, BTreeMap<String, String>), CheckpointError> {
+    let r = Reader::new(bytes, POLICY_FORMAT)?;
+    let mut actor = read_actor_shape(&r)?;
+    r.mlp_into("actor", &mut actor)?;
+    Ok((actor, r.user_meta()))
+}
+
+/// Encode the complete training state of `agent`, with the caller's `metadata`.
+pub fn encode_state(
+    agent: &Ddpg,
+    metadata: &BTreeMap<String, String>,
+) -> Result<Vec<u8>, CheckpointError> {
+    let mut b = Builder::new(STATE_FORMAT, metadata)?;
+    write_actor_meta(&mut b, &agent.actor);
+    let cfg = serde_json::to_string(&agent.cfg)
+        .map_err(|e| CheckpointError::Malformed(format!("config: {e}")))?;
+    b.meta("config", cfg);
+    b.meta("obs_dim", agent.obs_dim.to_string());
+    b.meta("act_dim", agent.act_dim.to_string());
+    b.meta("total_steps", agent.total_steps.to_string());
+    b.meta("episodes", agent.episodes.to_string());
+    b.meta("actor_adam.t", agent.actor_opt.t.to_string());
+    b.meta("critic_adam.t", agent.critic_opt.t.to_string());
+    b.meta("replay.head", agent.buffer.head.to_string());
+    b.meta("rng", rng_str(&agent.rng));
+    b.meta("env_rng", rng_str(&agent.env_rng));
+    b.mlp("actor", &agent.actor);
+    b.mlp("critic", &agent.critic);
+    b.mlp("actor_target", &agent.actor_target);
+    b.mlp("critic_target", &agent.critic_target);
+    for (name, opt) in [
+        ("actor_adam", &agent.actor_opt),
+        ("critic_adam", &agent.critic_opt),
+    ] {
+        b.tensor(&format!("{name}.m"), vec![opt.m.len()], &opt.m);
+        b.tensor(&format!("{name}.v"), vec![opt.v.len()], &opt.v);
+    }
+    let rb = &agent.buffer;
+    let (n, od, ad) = (rb.len(), agent.obs_dim, agent.act_dim);
+    b.tensor("replay.obs", vec![n, od], &rb.obs);
+    b.tensor("replay.action", vec![n, ad], &rb.act);
+    b.tensor("replay.reward", vec![n], &rb.rew);
+    b.tensor("replay.next_obs", vec![n, od], &rb.next_obs);
+    b.tensor("replay.terminated", vec![n], &rb.term);
+    b.tensor("noise.ou", vec![ad], &agent.ou);
+    b.finish()
+}
+
+/// Decode a training-state checkpoint into an agent that continues exactly where the encoded one
+/// stopped, plus the caller's metadata (reserved keys removed).
+pub fn decode_state(bytes: &[u8]) -> Result<(Ddpg, BTreeMap<String, String>), CheckpointError> {
+    let r = Reader::new(bytes, STATE_FORMAT)?;
+    let cfg: DdpgConfig = serde_json::from_str(r.meta("config")?)
+        .map_err(|e| CheckpointError::Malformed(format!("config: {e}")))?;
+    cfg.validate()
+        .map_err(|e| CheckpointError::Malformed(format!("config: {e}")))?;
+    let od: usize = r.meta_parse("obs_dim")?;
+    let ad: usize = r.meta_parse("act_dim")?;
+    // Fresh agent of the right shapes; every piece of state is overwritten below.
+    let mut agent = Ddpg::new(cfg.clone(), od, ad)
+        .map_err(|e| CheckpointError::Malformed(format!("config: {e}")))?;
+    if agent.actor.sizes() != r.sizes("actor.sizes")?.as_slice() {
+        return Err(CheckpointError::Malformed(
+            "actor.sizes disagrees with the config".into(),
+        ));
+    }
+    r.mlp_into("actor", &mut agent.actor)?;
+    r.mlp_into("critic", &mut agent.critic)?;
+    r.mlp_into("actor_target", &mut agent.actor_target)?;
+    r.mlp_into("critic_target", &mut agent.critic_target)?;
+    let read_adam = |name: &str, n: usize, lr: f32| -> Result<Adam, CheckpointError> {
+        let mut a = Adam::new(n, lr);
+        a.m = r.tensor(&format!("{name}.m"), &[n])?;
+        a.v = r.tensor(&format!("{name}.v"), &[n])?;
+        a.t = r.meta_parse(&format!("{name}.t"))?;
+        Ok(a)
+    };
+    agent.actor_opt = read_adam("actor_adam", agent.actor.num_params(), cfg.actor_lr)?;
+    agent.critic_opt = read_adam("critic_adam", agent.critic.num_params(), cfg.critic_lr)?;
+    let n =
+        r.st.tensor("replay.reward")
+            .map_err(|_| CheckpointError::Missing("tensor replay.reward".into()))?
+            .shape()
+            .first()
+            .copied()
+            .unwrap_or(0);
+    if n > cfg.buffer_capacity {
+        return Err(CheckpointError::Malformed(
+            "replay holds more than its capacity".into(),
+        ));
+    }
+    let rb = &mut agent.buffer;
+    rb.obs = r.tensor("replay.obs", &[n, od])?;
+    rb.act = r.tensor("replay.action", &[n, ad])?;
+    rb.rew = r.tensor("replay.reward", &[n])?;
+    rb.next_obs = r.tensor("replay.next_obs", &[n, od])?;
+    rb.term = r.tensor("replay.terminated", &[n])?;
+    rb.head = r.meta_parse("replay.head")?;
+    if rb.head >= cfg.buffer_capacity || (n < cfg.buffer_capacity && rb.head != n) {
+        return Err(CheckpointError::Malformed("replay.head".into()));
+    }
+    agent.ou = r.tensor("noise.ou", &[ad])?;
+    agent.total_steps = r.meta_parse("total_steps")?;
+    agent.episodes = r.meta_parse("episodes")?;
+    agent.rng = r.rng("rng")?;
+    agent.env_rng = r.rng("env_rng")?;
+    Ok((agent, r.user_meta()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::learn::ddpg::{EpisodeStats, NoiseConfig};
+    use crate::learn::nn::Workspace;
+    use crate::learn::pendulum::Pendulum;
+
+    fn cfg(noise: NoiseConfig) -> DdpgConfig {
+        DdpgConfig {
+            actor_hidden: vec![16, 8],
+            critic_hidden: vec![24],
+            batch_size: 16,
+            buffer_capacity: 500, // smaller than the run: the ring wraps before the checkpoint
+            warmup_steps: 150,
+            noise,
+            seed: 11,
+            ..DdpgConfig::default()
+        }
+    }
+
+    /// Everything observable about an agent's state, bit for bit.
+    fn fingerprint(a: &Ddpg) -> Vec<u32> {
+        let mut v: Vec<u32> = Vec::new();
+        for net in [&a.actor, &a.critic, &a.actor_target, &a.critic_target] {
+            v.extend(net.params().iter().map(|x| x.to_bits()));
+        }
+        for o in [&a.actor_opt, &a.critic_opt] {
+            v.extend(o.m.iter().chain(&o.v).map(|x| x.to_bits()));
+            v.push(o.t as u32);
+        }
+        let rb = &a.buffer;
+        for s in [&rb.obs, &rb.act, &rb.rew, &rb.next_obs, &rb.term, &a.ou] {
+            v.extend(s.iter().map(|x| x.to_bits()));
+        }
+        v.extend([rb.head as u32, a.total_steps as u32, a.episodes as u32]);
+        v
+    }
+
+    fn stats_bits(s: &EpisodeStats) -> (u64, u64, u64, u64, usize) {
+        (
+            s.ret.to_bits(),
+            s.mean_critic_loss.to_bits(),
+            s.mean_actor_loss.to_bits(),
+            s.total_steps,
+            s.updates,
+        )
+    }
+
+    #[test]
+    fn learn_checkpoint_resume_is_bit_exact() {
+        for noise in [
+            NoiseConfig::Gaussian { std: 0.1 },
+            NoiseConfig::ou_default(),
+        ] {
+            let mut env = Pendulum::new();
+            // Uninterrupted: 5 episodes (1000 steps).
+            let mut a = Ddpg::new(cfg(noise), 3, 1).unwrap();
+            let full: Vec<_> = (0..5)
+                .map(|_| stats_bits(&a.train_episode(&mut env)))
+                .collect();
+            // Interrupted after 3 episodes (600 steps, past warm-up, ring wrapped).
+            let mut b = Ddpg::new(cfg(noise), 3, 1).unwrap();
+            let mut part: Vec<_> = (0..3)
+                .map(|_| stats_bits(&b.train_episode(&mut env)))
+                .collect();
+            let mut meta = BTreeMap::new();
+            meta.insert("scenario".to_string(), "pendulum".to_string());
+            let bytes = encode_state(&b, &meta).unwrap();
+            drop(b);
+            let (mut c, m) = decode_state(&bytes).unwrap();
+            assert_eq!(m, meta);
+            part.extend((0..2).map(|_| stats_bits(&c.train_episode(&mut env))));
+            assert_eq!(full, part, "episode stats differ after resume ({noise:?})");
+            assert_eq!(
+                fingerprint(&a),
+                fingerprint(&c),
+                "state differs ({noise:?})"
+            );
+            assert_eq!(a.rng, c.rng);
+            assert_eq!(a.env_rng, c.env_rng);
+        }
+    }
+
+    #[test]
+    fn learn_checkpoint_policy_roundtrip_and_layout() {
+        let mut env = Pendulum::new();
+        let mut a = Ddpg::new(cfg(NoiseConfig::None), 3, 1).unwrap();
+        a.train_episode(&mut env);
+        let mut meta = BTreeMap::new();
+        meta.insert("n_uav".to_string(), "20".to_string());
+        let bytes = encode_policy(&a, &meta).unwrap();
+        let (actor, m) = decode_policy(&bytes).unwrap();
+        assert_eq!(m, meta);
+        let obs = [0.3f32, -0.9, 1.7];
+        let y = actor.forward(&obs, 1, &mut Workspace::new()).to_vec();
+        assert_eq!(y, a.act(&obs));
+        // Layout, read back with safetensors directly: [out, in] row-major like PyTorch.
+        let st = SafeTensors::deserialize(&bytes).unwrap();
+        let mut names = st.names();
+        names.sort();
+        assert_eq!(
+            names,
+            [
+                "actor.0.bias",
+                "actor.0.weight",
+                "actor.1.bias",
+                "actor.1.weight",
+                "actor.2.bias",
+                "actor.2.weight"
+            ]
+        );
+        let w0 = st.tensor("actor.0.weight").unwrap();
+        assert_eq!(w0.shape(), &[16, 3]);
+        // Element [1][2] of W0 is params[1 * 3 + 2].
+        let d = w0.data();
+        let e = f32::from_le_bytes([d[20], d[21], d[22], d[23]]);
+        assert_eq!(e, a.actor.params()[5]);
+        assert_eq!(st.tensor("actor.2.weight").unwrap().shape(), &[1, 8]);
+    }
+
+    #[test]
+    fn learn_checkpoint_rejects_bad_input() {
+        let a = Ddpg::new(cfg(NoiseConfig::None), 3, 1).unwrap();
+        let mut meta = BTreeMap::new();
+        meta.insert("skycover.format".to_string(), "x".to_string());
+        assert!(matches!(
+            encode_policy(&a, &meta),
+            Err(CheckpointError::ReservedKey(_))
+        ));
+        let policy = encode_policy(&a, &BTreeMap::new()).unwrap();
+        // A policy is not a training state, and garbage is not a checkpoint.
+        assert!(matches!(
+            decode_state(&policy),
+            Err(CheckpointError::Malformed(_))
+        ));
+        assert!(decode_policy(&[1, 2, 3]).is_err());
+        let mut cut = policy.clone();
+        cut.truncate(policy.len() - 4);
+        assert!(decode_policy(&cut).is_err());
+    }
+}
