@@ -33,7 +33,7 @@ fn main() {
     let t0 = Instant::now();
     while agent.total_steps() < args.steps {
         let s = agent.train_episode(&mut env);
-        if s.episode % 10 == 0 {
+        if s.episode.is_multiple_of(10) {
             println!(
                 "episode {:4} steps {:6} return {:9.2} critic_loss {:.4} actor_loss {:.3} ({:.0} s)",
                 s.episode,

@@ -598,8 +598,8 @@ impl Ddpg {
         sc.y.resize(b, 0.0);
         {
             let q2 = critic_target.forward(&sc.sa, b, &mut sc.ws_target);
-            for i in 0..b {
-                sc.y[i] = sc.r[i] + cfg.gamma * (1.0 - sc.term[i]) * q2[i];
+            for (((y, &r), &t), &q) in sc.y.iter_mut().zip(&sc.r).zip(&sc.term).zip(q2) {
+                *y = r + cfg.gamma * (1.0 - t) * q;
             }
         }
 
@@ -613,10 +613,10 @@ impl Ddpg {
         let mut critic_loss = 0.0f64;
         {
             let q = critic.forward(&sc.sa, b, &mut sc.ws_critic);
-            for i in 0..b {
-                let e = q[i] - sc.y[i];
+            for ((d, &qv), &y) in sc.dq.iter_mut().zip(q).zip(&sc.y) {
+                let e = qv - y;
                 critic_loss += (e as f64) * (e as f64);
-                sc.dq[i] = 2.0 * e / b as f32;
+                *d = 2.0 * e / b as f32;
             }
         }
         critic_loss /= b as f64;

@@ -153,11 +153,8 @@ mod tests {
         assert!((s.reward as f64 + 1.02725).abs() < 1e-6);
         assert!(close(p.thdot, 1.3561032386059226));
         assert!(close(p.th, 1.0678051619302962));
-        let want = [
-            0.48204838409011624f32,
-            0.8761445973103457,
-            1.3561032386059226,
-        ];
+        // cos/sin of 1.0678051619302962 and thdot', rounded to f32.
+        let want = [0.482_048_4_f32, 0.876_144_6, 1.356_103_2];
         for (o, w) in s.obs.iter().zip(want) {
             assert!((o - w).abs() < 1e-6, "{o} vs {w}");
         }
