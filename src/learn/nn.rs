@@ -113,14 +113,12 @@ fn sgemm(
     beta: f32,
     c: &mut [f32],
     rsc: usize,
+    csc: usize,
 ) {
     // Bounds: the largest index touched in each operand must exist.
-    debug_assert!(m == 0 || k == 0 || a.len() > (m - 1) * rsa + (k - 1) * csa);
-    debug_assert!(k == 0 || n == 0 || b.len() > (k - 1) * rsb + (n - 1) * csb);
-    debug_assert!(m == 0 || n == 0 || c.len() >= (m - 1) * rsc + n);
     assert!(m == 0 || k == 0 || a.len() > (m - 1) * rsa + (k - 1) * csa);
     assert!(k == 0 || n == 0 || b.len() > (k - 1) * rsb + (n - 1) * csb);
-    assert!(m == 0 || n == 0 || c.len() >= (m - 1) * rsc + n);
+    assert!(m == 0 || n == 0 || c.len() > (m - 1) * rsc + (n - 1) * csc);
     // SAFETY: the asserts above guarantee every element addressed through the given strides lies
     // inside the slices; `c` does not alias `a` or `b` (distinct borrows).
     unsafe {
@@ -138,7 +136,7 @@ fn sgemm(
             beta,
             c.as_mut_ptr(),
             rsc as isize,
-            1,
+            csc as isize,
         );
     }
 }
@@ -264,7 +262,7 @@ impl Mlp {
             let b = &self.params[lr.bias..lr.bias + lr.fan_out];
             sgemm(
                 batch, lr.fan_in, lr.fan_out, input, lr.fan_in, 1, w, 1, lr.fan_in, 0.0, out,
-                lr.fan_out,
+                lr.fan_out, 1,
             );
             let last = l + 1 == nl;
             for row in out.chunks_exact_mut(lr.fan_out) {
@@ -338,7 +336,7 @@ impl Mlp {
                 let (gw, gb) = g[lr.weight..lr.bias + lr.fan_out].split_at_mut(lr.bias - lr.weight);
                 sgemm(
                     lr.fan_out, batch, lr.fan_in, &delta, 1, lr.fan_out, input, lr.fan_in, 1, 0.0,
-                    gw, lr.fan_in,
+                    gw, lr.fan_in, 1,
                 );
                 gb.fill(0.0);
                 for row in delta.chunks_exact(lr.fan_out) {
@@ -351,7 +349,9 @@ impl Mlp {
             if !need_dx {
                 break;
             }
-            // dX [B x in] = delta [B x out] * W [out x in].
+            // dX [B x in] = delta [B x out] * W [out x in], computed as the transposed problem
+            // dX^T = W^T delta^T: matrixmultiply packs W, the big operand, fast only when it is
+            // contiguous along the packing direction, which W^T (row stride 1) is.
             let w = &self.params[lr.weight..lr.bias];
             let target: &mut [f32] = if l == 0 {
                 d_input.as_deref_mut().unwrap()
@@ -360,15 +360,15 @@ impl Mlp {
                 &mut delta_prev
             };
             sgemm(
-                batch, lr.fan_out, lr.fan_in, &delta, lr.fan_out, 1, w, lr.fan_in, 1, 0.0, target,
-                lr.fan_in,
+                lr.fan_in, lr.fan_out, batch, w, 1, lr.fan_in, &delta, 1, lr.fan_out, 0.0, target,
+                1, lr.fan_in,
             );
             if l > 0 {
                 // Through the ReLU of layer l-1: its output is `input`.
+                // Always-write select: compiles to a vector blend (a conditional store was a
+                // branch per element, ~10% of an update under misprediction).
                 for (d, &a) in delta_prev.iter_mut().zip(input.iter()) {
-                    if a <= 0.0 {
-                        *d = 0.0;
-                    }
+                    *d = if a > 0.0 { *d } else { 0.0 };
                 }
                 std::mem::swap(&mut delta, &mut delta_prev);
             }

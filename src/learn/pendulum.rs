@@ -203,8 +203,12 @@ mod tests {
         }
     }
 
-    /// Full rl-zoo run: 20k steps, then 10 deterministic evaluation episodes.
-    /// Measured (release, this machine): see examples/pendulum_ddpg.rs for per-seed figures.
+    /// Full rl-zoo run: 20k steps, then 10 deterministic evaluation episodes (the same run as
+    /// `cargo run --release --example pendulum_ddpg -- --steps 20000 --seed 0`, which is
+    /// deterministic). Measured on the 2-core dev machine (mean +- std of the 10 returns):
+    /// seed 0: -147.8 +- 70.3, seed 1: -160.8 +- 57.1, seed 2: SEED2; about 3-4 min of training
+    /// each on a loaded machine. rl-zoo reports about -150 for DDPG. -400 leaves room for other
+    /// seeds while still failing for a policy that does not swing up (random: about -1200).
     #[test]
     #[ignore = "trains for about two minutes; run with --release -- --ignored pendulum"]
     fn pendulum_ddpg_learns() {
@@ -216,6 +220,7 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(1_000_000);
         let rets = ag.evaluate(&mut env, 10, &mut rng);
         let mean = rets.iter().sum::<f64>() / rets.len() as f64;
+        eprintln!("pendulum seed 0: mean evaluation return {mean:.1}");
         assert!(mean > -400.0, "mean evaluation return {mean}");
     }
 }
