@@ -14,11 +14,13 @@
 //! - [`model`]: a scenario prepared for stepping ([`model::World`]).
 //! - [`planner`]: the [`planner::Planner`] interface and the planners behind it.
 //! - [`api`]: request/response bodies shared by the CLI and the service, and their validation.
+//! - [`learn`]: DDPG (networks, replay, noise, checkpoints) and the swarm as its environment.
 
 pub mod api;
 pub mod connectivity;
 pub mod field;
 pub mod generate;
+pub mod learn;
 pub mod metrics;
 pub mod model;
 pub mod planner;
@@ -28,3 +30,4 @@ pub mod swarm;
 
 // Shell-side helpers (file I/O), used by the CLI and the service only.
 pub mod files;
+pub mod training;

@@ -5,9 +5,12 @@ use clap::{Parser, Subcommand};
 use skycover::api::{evaluate, EvaluateRequest};
 use skycover::files::load_scenario;
 use skycover::generate::{generate, GenerateOptions};
+use skycover::learn::ddpg::{DdpgConfig, NoiseConfig};
 use skycover::model::World;
 use skycover::scenario::{json_path, Scenario, StartFile, BUNDLED};
-use std::io::Read;
+use skycover::training;
+use std::io::{IsTerminal, Read};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -34,6 +37,39 @@ enum Command {
         /// List the bundled scenarios.
         #[arg(long)]
         list: bool,
+    },
+    /// Train a DDPG policy on a scenario (progress bar, CSV, plot, atomic checkpoints).
+    Train {
+        /// Scenario: a bundled name or a path.
+        scenario: String,
+        /// Episodes in all (a resumed run continues up to this count).
+        #[arg(long, default_value_t = 500)]
+        episodes: u64,
+        /// Seed of all randomness.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// The policy file to write (safetensors). Default: policies/<scenario>.safetensors.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Directory for the checkpoint, episodes.csv, reward.svg and summary.json.
+        /// Default: the policy path with the extension `.train`.
+        #[arg(long)]
+        run_dir: Option<PathBuf>,
+        /// Continue from the run directory's checkpoint.
+        #[arg(long)]
+        resume: bool,
+        /// Checkpoint every this many episodes.
+        #[arg(long, default_value_t = 10)]
+        checkpoint_every: u64,
+        /// Multiplier of the reward the learner sees (logs stay unscaled).
+        #[arg(long, default_value_t = 0.01)]
+        reward_scale: f64,
+        /// Ornstein-Uhlenbeck exploration noise (theta 0.15, sigma 0.2) instead of Gaussian 0.1.
+        #[arg(long)]
+        ou_noise: bool,
+        /// Override the scenario's reward mode (`paper` or `coverage`).
+        #[arg(long)]
+        reward_mode: Option<String>,
     },
     /// Write a new random scenario (MODEL.md's paper style) to standard output.
     NewScenario {
@@ -105,6 +141,50 @@ fn run(cli: Cli) -> Result<()> {
             }
             let s = load_scenario(name.as_deref())?;
             println!("{}", serde_json::to_string_pretty(&s.to_file())?);
+        }
+        Command::Train {
+            scenario,
+            episodes,
+            seed,
+            out,
+            run_dir,
+            resume,
+            checkpoint_every,
+            reward_scale,
+            ou_noise,
+            reward_mode,
+        } => {
+            let mut sc = load_scenario(Some(&scenario))?;
+            if let Some(mode) = reward_mode {
+                sc.reward_mode = serde_json::from_value(serde_json::Value::String(mode.clone()))
+                    .map_err(|_| {
+                        anyhow::anyhow!("unknown reward mode {mode:?}: expected paper or coverage")
+                    })?;
+            }
+            if !(reward_scale.is_finite() && reward_scale > 0.0) {
+                anyhow::bail!("--reward-scale must be a finite number > 0, got {reward_scale}");
+            }
+            let out =
+                out.unwrap_or_else(|| PathBuf::from(format!("policies/{}.safetensors", sc.name)));
+            let run_dir = run_dir.unwrap_or_else(|| training::default_run_dir(&out));
+            let mut ddpg = DdpgConfig::default();
+            if ou_noise {
+                ddpg.noise = NoiseConfig::ou_default();
+            }
+            let opts = training::TrainOptions {
+                episodes,
+                seed,
+                out: out.clone(),
+                run_dir: run_dir.clone(),
+                checkpoint_every,
+                reward_scale,
+                resume,
+                progress: std::io::stderr().is_terminal(),
+                ddpg,
+            };
+            let report = training::train(sc, &opts)?;
+            println!("{}", serde_json::to_string_pretty(&report)?);
+            eprintln!("policy: {}; logs: {}", out.display(), run_dir.display());
         }
         Command::NewScenario {
             name,

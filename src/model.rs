@@ -83,8 +83,13 @@ impl World {
             .collect();
         let collisions = in_no_fly_zone.iter().filter(|c| **c).count() as f64;
         let (spread, overlap) = spread_and_overlap(&moved.positions, s.d_th());
-        let interest_connected =
-            moved.sensed.iter().zip(&reach).filter(|(_, r)| r.connected).map(|(phi, _)| phi).sum();
+        let interest_connected = moved
+            .sensed
+            .iter()
+            .zip(&reach)
+            .filter(|(_, r)| r.connected)
+            .map(|(phi, _)| phi)
+            .sum();
         let terms = RewardTerms {
             interest: moved.sensed.iter().sum(),
             spread,

@@ -60,7 +60,13 @@ fn csv_row(episode: u64, s: &EpisodeSummary, critic: f64, actor: f64, sps: f64) 
     });
     let m = s.mean_metrics.expect("an episode has at least one period");
     let f = s.final_metrics.expect("an episode has at least one period");
-    let fin = |x: f64| if x.is_finite() { format!("{x:.6}") } else { String::new() };
+    let fin = |x: f64| {
+        if x.is_finite() {
+            format!("{x:.6}")
+        } else {
+            String::new()
+        }
+    };
     format!(
         "{episode},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6e},{:.6},{:.6},{},{},{:.1}",
         s.reward,
@@ -85,7 +91,9 @@ fn csv_row(episode: u64, s: &EpisodeSummary, critic: f64, actor: f64, sps: f64) 
 
 /// Rewards (column 2) of CSV rows.
 pub fn rewards_of(rows: &[String]) -> Vec<f64> {
-    rows.iter().filter_map(|r| r.split(',').nth(1)?.parse().ok()).collect()
+    rows.iter()
+        .filter_map(|r| r.split(',').nth(1)?.parse().ok())
+        .collect()
 }
 
 /// The result of a finished run.
@@ -177,7 +185,9 @@ pub fn convergence_episode(rewards: &[f64]) -> Option<u64> {
     let tail = &rewards[rewards.len().saturating_sub(50)..];
     let target = tail.iter().sum::<f64>() / tail.len() as f64;
     let band = 0.05 * target.abs().max(1e-9);
-    let ma: Vec<f64> = (9..rewards.len()).map(|i| rewards[i - 9..=i].iter().sum::<f64>() / 10.0).collect();
+    let ma: Vec<f64> = (9..rewards.len())
+        .map(|i| rewards[i - 9..=i].iter().sum::<f64>() / 10.0)
+        .collect();
     let mut first = None;
     for (k, m) in ma.iter().enumerate().rev() {
         if (m - target).abs() > band {
@@ -197,7 +207,12 @@ fn mean(v: &[f64]) -> f64 {
 }
 
 /// The policy file's metadata.
-pub fn policy_metadata(world: &World, env: &SwarmEnv, episodes: u64, seed: u64) -> BTreeMap<String, String> {
+pub fn policy_metadata(
+    world: &World,
+    env: &SwarmEnv,
+    episodes: u64,
+    seed: u64,
+) -> BTreeMap<String, String> {
     let s = &world.scenario;
     let mut m = BTreeMap::new();
     m.insert(ENCODING_KEY.into(), ENCODING.into());
@@ -213,8 +228,8 @@ pub fn policy_metadata(world: &World, env: &SwarmEnv, episodes: u64, seed: u64) 
     m
 }
 
-/// Train (or resume training) a policy on `scenario`. `on_episode` sees every finished episode
-/// (for tests); the progress bar is drawn when `opts.progress`.
+/// Train (or resume training) a policy on `scenario`: a progress bar when `opts.progress`,
+/// otherwise a line on stderr at every checkpoint.
 pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
     let world = Arc::new(World::new(scenario));
     let s = &world.scenario;
@@ -223,38 +238,59 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
     let ckpt_path = opts.run_dir.join("checkpoint.safetensors");
     let csv_path = opts.run_dir.join("episodes.csv");
     let plot_path = opts.run_dir.join("reward.svg");
-    std::fs::create_dir_all(&opts.run_dir).with_context(|| format!("cannot create {}", opts.run_dir.display()))?;
+    std::fs::create_dir_all(&opts.run_dir)
+        .with_context(|| format!("cannot create {}", opts.run_dir.display()))?;
 
     let (mut agent, mut rows) = if opts.resume && ckpt_path.exists() {
-        let bytes = std::fs::read(&ckpt_path).with_context(|| format!("cannot read {}", ckpt_path.display()))?;
-        let (agent, meta) = decode_state(&bytes).with_context(|| format!("{} is not a training checkpoint", ckpt_path.display()))?;
+        let bytes = std::fs::read(&ckpt_path)
+            .with_context(|| format!("cannot read {}", ckpt_path.display()))?;
+        let (agent, meta) = decode_state(&bytes)
+            .with_context(|| format!("{} is not a training checkpoint", ckpt_path.display()))?;
         if meta.get("train.scenario").map(String::as_str) != Some(scenario_json.as_str()) {
             bail!("{} was made for another scenario (or one since edited); train into a new --run-dir", ckpt_path.display());
         }
         let same = |k: &str, v: String| meta.get(k) == Some(&v);
-        if !same("train.seed", opts.seed.to_string()) || !same("train.reward_scale", opts.reward_scale.to_string()) {
+        if !same("train.seed", opts.seed.to_string())
+            || !same("train.reward_scale", opts.reward_scale.to_string())
+        {
             bail!(
                 "{} was made with seed {} and reward scale {}; resume with the same options",
                 ckpt_path.display(),
                 meta.get("train.seed").map(String::as_str).unwrap_or("?"),
-                meta.get("train.reward_scale").map(String::as_str).unwrap_or("?")
+                meta.get("train.reward_scale")
+                    .map(String::as_str)
+                    .unwrap_or("?")
             );
         }
-        let rows: Vec<String> = meta.get("train.csv").map(|c| c.lines().map(String::from).collect()).unwrap_or_default();
+        let rows: Vec<String> = meta
+            .get("train.csv")
+            .map(|c| c.lines().map(String::from).collect())
+            .unwrap_or_default();
         if rows.len() as u64 != agent.episodes() {
-            bail!("{} is inconsistent: {} CSV rows for {} episodes", ckpt_path.display(), rows.len(), agent.episodes());
+            bail!(
+                "{} is inconsistent: {} CSV rows for {} episodes",
+                ckpt_path.display(),
+                rows.len(),
+                agent.episodes()
+            );
         }
         (agent, rows)
     } else {
         if opts.resume {
-            eprintln!("no checkpoint in {}: starting afresh", opts.run_dir.display());
+            eprintln!(
+                "no checkpoint in {}: starting afresh",
+                opts.run_dir.display()
+            );
         } else if ckpt_path.exists() {
             bail!(
                 "{} already holds a checkpoint: pass --resume to continue it, or choose another --run-dir",
                 opts.run_dir.display()
             );
         }
-        let cfg = DdpgConfig { seed: opts.seed, ..opts.ddpg.clone() };
+        let cfg = DdpgConfig {
+            seed: opts.seed,
+            ..opts.ddpg.clone()
+        };
         (Ddpg::new(cfg, env.obs_dim(), env.act_dim())?, Vec::new())
     };
 
@@ -289,7 +325,10 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
             csv.push('\n');
         }
         write_atomic(&csv_path, csv.as_bytes())?;
-        write_atomic(&plot_path, reward_plot_svg(&s.name, &rewards_of(rows)).as_bytes())?;
+        write_atomic(
+            &plot_path,
+            reward_plot_svg(&s.name, &rewards_of(rows)).as_bytes(),
+        )?;
         let meta = policy_metadata(&world, env, agent.episodes(), opts.seed);
         write_atomic(&opts.out, &encode_policy(agent, &meta)?)?;
         Ok(())
@@ -301,15 +340,39 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
         let stats = agent.train_episode(&mut env);
         let sps = stats.steps as f64 / t.elapsed().as_secs_f64().max(1e-9);
         let summary = env.summary();
-        rows.push(csv_row(stats.episode, &summary, stats.mean_critic_loss, stats.mean_actor_loss, sps));
+        rows.push(csv_row(
+            stats.episode,
+            &summary,
+            stats.mean_critic_loss,
+            stats.mean_actor_loss,
+            sps,
+        ));
         let m = summary.final_metrics.expect("an episode has a period");
         bar.set_message(format!(
             "reward {:.1}, connected {:.2}, coverage {:.3}, {:.0} steps/s",
             summary.reward, m.connected_fraction, m.coverage_interest, sps
         ));
         bar.set_position(agent.episodes());
-        if agent.episodes() % opts.checkpoint_every.max(1) == 0 || agent.episodes() == opts.episodes {
+        if agent.episodes() % opts.checkpoint_every.max(1) == 0 || agent.episodes() == opts.episodes
+        {
             write_outputs(&agent, &rows, &env)?;
+            if !opts.progress {
+                // No terminal to draw a bar on (logs, CI): one line per checkpoint instead.
+                let done = agent.episodes() - start_episode;
+                let rate = done as f64 / t0.elapsed().as_secs_f64().max(1e-9);
+                let left = (opts.episodes - agent.episodes()) as f64 / rate.max(1e-9);
+                eprintln!(
+                    "train {}: episode {}/{}: reward {:.1}, connected {:.2}, coverage {:.3}, {:.0} steps/s, about {:.0} s left",
+                    s.name,
+                    agent.episodes(),
+                    opts.episodes,
+                    summary.reward,
+                    m.connected_fraction,
+                    m.coverage_interest,
+                    sps,
+                    left
+                );
+            }
         }
     }
     if agent.episodes() == start_episode {
@@ -331,12 +394,19 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
         wall_time_s: t0.elapsed().as_secs_f64(),
         initial_reward: initial,
         final_reward: final_,
-        gain: if initial != 0.0 { (final_ - initial) / initial.abs() } else { 0.0 },
+        gain: if initial != 0.0 {
+            (final_ - initial) / initial.abs()
+        } else {
+            0.0
+        },
         converged_at: convergence_episode(&rewards),
         policy,
         hover,
     };
-    write_atomic(&opts.run_dir.join("summary.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    write_atomic(
+        &opts.run_dir.join("summary.json"),
+        serde_json::to_string_pretty(&report)?.as_bytes(),
+    )?;
     Ok(report)
 }
 
@@ -348,8 +418,16 @@ pub fn reward_plot_svg(title: &str, rewards: &[f64]) -> String {
         let root = SVGBackend::with_string(&mut svg, (900, 500)).into_drawing_area();
         let _ = root.fill(&WHITE);
         let n = rewards.len().max(2) as f64;
-        let (lo, hi) = rewards.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| (a.min(*r), b.max(*r)));
-        let (lo, hi) = if lo.is_finite() && hi > lo { (lo, hi) } else { (lo.min(0.0) - 1.0, hi.max(0.0) + 1.0) };
+        let (lo, hi) = rewards
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
+                (a.min(*r), b.max(*r))
+            });
+        let (lo, hi) = if lo.is_finite() && hi > lo {
+            (lo, hi)
+        } else {
+            (lo.min(0.0) - 1.0, hi.max(0.0) + 1.0)
+        };
         let pad = 0.05 * (hi - lo);
         let chart = ChartBuilder::on(&root)
             .caption(format!("{title}: episode reward"), ("sans-serif", 20))
@@ -358,11 +436,26 @@ pub fn reward_plot_svg(title: &str, rewards: &[f64]) -> String {
             .y_label_area_size(70)
             .build_cartesian_2d(1f64..n, (lo - pad)..(hi + pad));
         if let Ok(mut chart) = chart {
-            let _ = chart.configure_mesh().x_desc("episode").y_desc("reward").draw();
-            let raw: Vec<(f64, f64)> = rewards.iter().enumerate().map(|(i, r)| (i as f64 + 1.0, *r)).collect();
             let _ = chart
-                .draw_series(LineSeries::new(raw, RGBColor(150, 170, 220).stroke_width(1)))
-                .map(|s| s.label("episode").legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RGBColor(150, 170, 220))));
+                .configure_mesh()
+                .x_desc("episode")
+                .y_desc("reward")
+                .draw();
+            let raw: Vec<(f64, f64)> = rewards
+                .iter()
+                .enumerate()
+                .map(|(i, r)| (i as f64 + 1.0, *r))
+                .collect();
+            let _ = chart
+                .draw_series(LineSeries::new(
+                    raw,
+                    RGBColor(150, 170, 220).stroke_width(1),
+                ))
+                .map(|s| {
+                    s.label("episode").legend(|(x, y)| {
+                        PathElement::new([(x, y), (x + 20, y)], RGBColor(150, 170, 220))
+                    })
+                });
             let ma: Vec<(f64, f64)> = (0..rewards.len())
                 .map(|i| {
                     let w = &rewards[i.saturating_sub(9)..=i];
@@ -371,8 +464,16 @@ pub fn reward_plot_svg(title: &str, rewards: &[f64]) -> String {
                 .collect();
             let _ = chart
                 .draw_series(LineSeries::new(ma, RGBColor(200, 40, 40).stroke_width(2)))
-                .map(|s| s.label("10-episode mean").legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RGBColor(200, 40, 40))));
-            let _ = chart.configure_series_labels().border_style(BLACK).background_style(WHITE).draw();
+                .map(|s| {
+                    s.label("10-episode mean").legend(|(x, y)| {
+                        PathElement::new([(x, y), (x + 20, y)], RGBColor(200, 40, 40))
+                    })
+                });
+            let _ = chart
+                .configure_series_labels()
+                .border_style(BLACK)
+                .background_style(WHITE)
+                .draw();
         }
         let _ = root.present();
     }

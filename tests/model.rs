@@ -196,7 +196,11 @@ fn three_uav_reward_worked_by_hand() {
     // overlap O = 2 * max(d_th - d01, 0) = 2 * (138.5640646 - 90) = 97.1281292 (other pairs are
     // farther than d_th);
     // r = 3.3038084 - 0.001 * 97.1281292 + 2 - 0.24 - 10 = -5.0333197
-    assert!(close(t.interest_connected, 3.3038084, 1e-7), "I_c = {}", t.interest_connected);
+    assert!(
+        close(t.interest_connected, 3.3038084, 1e-7),
+        "I_c = {}",
+        t.interest_connected
+    );
     assert!(close(t.overlap, 97.1281292, 1e-9), "O = {}", t.overlap);
     let w = skycover::reward::RewardWeights::default();
     let rc = t.reward(skycover::reward::RewardMode::Coverage, &w);

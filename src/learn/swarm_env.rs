@@ -39,7 +39,11 @@ impl Normalisation {
     /// The normalisation of a scenario.
     pub fn of(world: &World) -> Self {
         let peak = world.grid.density().iter().cloned().fold(0.0, f64::max);
-        let peak = if peak > 0.0 { peak } else { world.scenario.field.beta_sum() };
+        let peak = if peak > 0.0 {
+            peak
+        } else {
+            world.scenario.field.beta_sum()
+        };
         Normalisation {
             width: world.scenario.area.width,
             height: world.scenario.area.height,
@@ -57,15 +61,23 @@ impl Normalisation {
     /// From policy-file metadata.
     pub fn from_metadata(meta: &BTreeMap<String, String>) -> Result<Self, String> {
         let get = |k: &str| -> Result<f64, String> {
-            let v = meta.get(k).ok_or_else(|| format!("policy metadata lacks {k}"))?;
-            let x: f64 = v.parse().map_err(|_| format!("policy metadata {k} = {v:?} is not a number"))?;
+            let v = meta
+                .get(k)
+                .ok_or_else(|| format!("policy metadata lacks {k}"))?;
+            let x: f64 = v
+                .parse()
+                .map_err(|_| format!("policy metadata {k} = {v:?} is not a number"))?;
             if x.is_finite() && x > 0.0 {
                 Ok(x)
             } else {
                 Err(format!("policy metadata {k} = {v} must be finite and > 0"))
             }
         };
-        Ok(Normalisation { width: get("norm.width")?, height: get("norm.height")?, phi_scale: get("norm.phi_scale")? })
+        Ok(Normalisation {
+            width: get("norm.width")?,
+            height: get("norm.height")?,
+            phi_scale: get("norm.phi_scale")?,
+        })
     }
 
     /// The 3N-number state of a swarm.
@@ -90,7 +102,10 @@ pub fn decode_action(action: &[f32], v_max: f64) -> Vec<Command> {
             if !norm.is_finite() || norm < 1e-9 {
                 return Command::HOVER;
             }
-            Command { speed: v_max * norm.min(1.0), heading: normalize_heading(ay.atan2(ax)) }
+            Command {
+                speed: v_max * norm.min(1.0),
+                heading: normalize_heading(ay.atan2(ax)),
+            }
         })
         .collect()
 }
@@ -164,7 +179,11 @@ impl SwarmEnv {
     fn restart(&mut self) -> Vec<f32> {
         let s = &self.world.scenario;
         self.positions = s.start.clone();
-        self.sensed = self.positions.iter().map(|p| self.world.sensed_at(*p)).collect();
+        self.sensed = self
+            .positions
+            .iter()
+            .map(|p| self.world.sensed_at(*p))
+            .collect();
         self.t = 0;
         self.summary = EpisodeSummary::default();
         self.norm.encode(&self.positions, &self.sensed)

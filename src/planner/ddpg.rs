@@ -28,10 +28,15 @@ pub struct DdpgPolicy {
 impl DdpgPolicy {
     /// Load a policy from the bytes of a policy file; `name` is how clients select it.
     pub fn from_bytes(name: &str, bytes: &[u8]) -> Result<Self, String> {
-        let (actor, metadata) = decode_policy(bytes).map_err(|e| format!("not a skycover policy file: {e}"))?;
+        let (actor, metadata) =
+            decode_policy(bytes).map_err(|e| format!("not a skycover policy file: {e}"))?;
         match metadata.get(ENCODING_KEY) {
             Some(e) if e == ENCODING => {}
-            Some(e) => return Err(format!("policy uses state encoding {e:?}; this build reads {ENCODING:?}")),
+            Some(e) => {
+                return Err(format!(
+                    "policy uses state encoding {e:?}; this build reads {ENCODING:?}"
+                ))
+            }
             None => return Err(format!("policy metadata lacks {ENCODING_KEY}")),
         }
         let n: usize = metadata
@@ -48,7 +53,13 @@ impl DdpgPolicy {
             ));
         }
         let norm = Normalisation::from_metadata(&metadata)?;
-        Ok(DdpgPolicy { name: name.to_string(), actor, n, norm, metadata })
+        Ok(DdpgPolicy {
+            name: name.to_string(),
+            actor,
+            n,
+            norm,
+            metadata,
+        })
     }
 
     /// The swarm size the policy was trained for.
@@ -89,10 +100,16 @@ impl Planner for DdpgPolicy {
         let mut ws = Workspace::new();
         let action = self.actor.forward(&obs, 1, &mut ws).to_vec();
         let v_max = world.scenario.v_max;
-        let mut commands: Vec<_> = decode_action(&action, v_max).into_iter().map(|c| sanitize(c, v_max)).collect();
+        let mut commands: Vec<_> = decode_action(&action, v_max)
+            .into_iter()
+            .map(|c| sanitize(c, v_max))
+            .collect();
         if !world.scenario.sink_moves {
             commands[state.sink] = crate::swarm::Command::HOVER;
         }
-        Ok(Plan { commands, fallback: None })
+        Ok(Plan {
+            commands,
+            fallback: None,
+        })
     }
 }

@@ -4,6 +4,8 @@
 //! return finite commands with speed in [0, v_max] and heading in [0, 2 pi); [`sanitize`] is the
 //! last line of defence that enforces it.
 
+pub mod ddpg;
+
 use crate::api::SwarmState;
 use crate::model::World;
 use crate::swarm::{normalize_heading, Command};
