@@ -70,6 +70,11 @@ enum Command {
         /// Override the scenario's reward mode (`paper` or `coverage`).
         #[arg(long)]
         reward_mode: Option<String>,
+        /// Scale of the actor's and critic's output-layer init (Xavier x this). Small values
+        /// start the swarm near hover, which keeps it connected while it learns (Lillicrap et
+        /// al. use U(-3e-3, 3e-3), about 0.03 here).
+        #[arg(long, default_value_t = 0.03)]
+        init_scale: f32,
     },
     /// Write a new random scenario (MODEL.md's paper style) to standard output.
     NewScenario {
@@ -153,6 +158,7 @@ fn run(cli: Cli) -> Result<()> {
             reward_scale,
             ou_noise,
             reward_mode,
+            init_scale,
         } => {
             let mut sc = load_scenario(Some(&scenario))?;
             if let Some(mode) = reward_mode {
@@ -167,7 +173,10 @@ fn run(cli: Cli) -> Result<()> {
             let out =
                 out.unwrap_or_else(|| PathBuf::from(format!("policies/{}.safetensors", sc.name)));
             let run_dir = run_dir.unwrap_or_else(|| training::default_run_dir(&out));
-            let mut ddpg = DdpgConfig::default();
+            if !(init_scale.is_finite() && init_scale > 0.0) {
+                anyhow::bail!("--init-scale must be a finite number > 0, got {init_scale}");
+            }
+            let mut ddpg = DdpgConfig { final_layer_scale: init_scale, ..DdpgConfig::default() };
             if ou_noise {
                 ddpg.noise = NoiseConfig::ou_default();
             }
