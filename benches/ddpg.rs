@@ -45,13 +45,30 @@ fn update_flops(actor: &Mlp, critic: &Mlp, b: usize) -> f64 {
     2.0 * per_sample * b as f64
 }
 
-fn gemm_gflops(n: usize, reps: usize) -> f64 {
-    let mut rng = ChaCha8Rng::seed_from_u64(0);
-    let a: Vec<f32> = (0..n * n).map(|_| rng.random_range(-1.0..1.0)).collect();
-    let b: Vec<f32> = (0..n * n).map(|_| rng.random_range(-1.0..1.0)).collect();
-    let mut c = vec![0.0f32; n * n];
-    let mut times = Vec::new();
-    for _ in 0..reps + 2 {
+/// Square sgemm operands for the peak measurement.
+struct Gemm {
+    n: usize,
+    a: Vec<f32>,
+    b: Vec<f32>,
+    c: Vec<f32>,
+}
+
+impl Gemm {
+    fn new(n: usize) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let a = (0..n * n).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let b = (0..n * n).map(|_| rng.random_range(-1.0..1.0)).collect();
+        Self {
+            n,
+            a,
+            b,
+            c: vec![0.0; n * n],
+        }
+    }
+
+    /// Seconds for one n^3 sgemm.
+    fn time(&mut self) -> f64 {
+        let n = self.n;
         let t = Instant::now();
         // SAFETY: all three buffers are n x n row-major and distinct.
         unsafe {
@@ -60,23 +77,26 @@ fn gemm_gflops(n: usize, reps: usize) -> f64 {
                 n,
                 n,
                 1.0,
-                a.as_ptr(),
+                self.a.as_ptr(),
                 n as isize,
                 1,
-                b.as_ptr(),
+                self.b.as_ptr(),
                 n as isize,
                 1,
                 0.0,
-                c.as_mut_ptr(),
+                self.c.as_mut_ptr(),
                 n as isize,
                 1,
             );
         }
-        times.push(t.elapsed().as_secs_f64());
+        let dt = t.elapsed().as_secs_f64();
+        std::hint::black_box(&self.c);
+        dt
     }
-    std::hint::black_box(&c);
-    let t = median(times[2..].to_vec());
-    2.0 * (n * n * n) as f64 / t / 1e9
+
+    fn flops(&self) -> f64 {
+        2.0 * (self.n * self.n * self.n) as f64
+    }
 }
 
 fn main() {
@@ -95,19 +115,24 @@ fn main() {
         let s2: Vec<f32> = (0..obs_dim).map(|_| rng.random_range(-1.0..1.0)).collect();
         agent.observe(&s, &a, rng.random_range(-1.0..1.0), &s2, false);
     }
-    let gemm_before = gemm_gflops(512, 15);
+    // Interleave the two measurements in rounds so that both see the same load from other
+    // processes on a shared machine; report the median of each.
+    let mut gemm = Gemm::new(512);
     for _ in 0..30 {
         agent.update();
     }
-    let mut times = Vec::new();
-    for _ in 0..300 {
-        let t = Instant::now();
-        std::hint::black_box(agent.update());
-        times.push(t.elapsed().as_secs_f64());
+    gemm.time();
+    let (mut times, mut gemm_times) = (Vec::new(), Vec::new());
+    for _ in 0..20 {
+        for _ in 0..15 {
+            let t = Instant::now();
+            std::hint::black_box(agent.update());
+            times.push(t.elapsed().as_secs_f64());
+        }
+        gemm_times.push(gemm.time());
     }
     let t_update = median(times);
-    let gemm_after = gemm_gflops(512, 15);
-    let gemm = gemm_before.max(gemm_after);
+    let gemm_gflops = gemm.flops() / median(gemm_times) / 1e9;
     let flops = update_flops(agent.actor(), agent.critic(), batch);
     let achieved = flops / t_update / 1e9;
     println!(
@@ -121,10 +146,8 @@ fn main() {
     );
     println!("  GEMM work per update    {:.1} MFLOP", flops / 1e6);
     println!("  achieved                {achieved:.1} GFLOP/s");
-    println!(
-        "  sgemm 512^3 single core {gemm:.1} GFLOP/s (median of 15, before {gemm_before:.1} / after {gemm_after:.1})"
-    );
-    println!("  ratio achieved / sgemm  {:.2}", achieved / gemm);
+    println!("  sgemm 512^3 single core {gemm_gflops:.1} GFLOP/s (median of 20, interleaved)");
+    println!("  ratio achieved / sgemm  {:.2}", achieved / gemm_gflops);
 
     // Where the time goes: the element-wise parameter passes, and one network alone.
     let (actor, critic) = (agent.actor().clone(), agent.critic().clone());

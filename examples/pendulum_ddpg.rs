@@ -3,8 +3,9 @@
 //!
 //! `cargo run --release --example pendulum_ddpg -- --steps 20000 --seed 0`
 //!
-//! rl-zoo's DDPG reaches about -150 on Pendulum. Measured here: see the report in the commit
-//! that added this example (and `src/learn/pendulum.rs`).
+//! rl-zoo's DDPG reaches about -150 on Pendulum. Measured here (20k steps, mean +- std of 10
+//! deterministic evaluation episodes): seed 0 -147.8 +- 70.3, seed 1 -160.8 +- 57.1,
+//! seed 2 -115.7 +- 93.7. Runs are deterministic: the same seed prints the same figures.
 
 use clap::Parser;
 use rand::SeedableRng;

@@ -206,11 +206,11 @@ mod tests {
     /// Full rl-zoo run: 20k steps, then 10 deterministic evaluation episodes (the same run as
     /// `cargo run --release --example pendulum_ddpg -- --steps 20000 --seed 0`, which is
     /// deterministic). Measured on the 2-core dev machine (mean +- std of the 10 returns):
-    /// seed 0: -147.8 +- 70.3, seed 1: -160.8 +- 57.1, seed 2: SEED2; about 3-4 min of training
-    /// each on a loaded machine. rl-zoo reports about -150 for DDPG. -400 leaves room for other
+    /// seed 0: -147.8 +- 70.3, seed 1: -160.8 +- 57.1, seed 2: -115.7 +- 93.7 (each reproduced
+    /// bit for bit by a second run); 3-5 min of training each on the shared, loaded machine. rl-zoo reports about -150 for DDPG. -400 leaves room for other
     /// seeds while still failing for a policy that does not swing up (random: about -1200).
     #[test]
-    #[ignore = "trains for about two minutes; run with --release -- --ignored pendulum"]
+    #[ignore = "trains for 3-5 minutes; run with --release -- --ignored pendulum"]
     fn pendulum_ddpg_learns() {
         let mut ag = Ddpg::new(zoo_config(0), 3, 1).unwrap();
         let mut env = Pendulum::new();
