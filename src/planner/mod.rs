@@ -4,6 +4,12 @@
 //! return finite commands with speed in [0, v_max] and heading in [0, 2 pi); [`sanitize`] is the
 //! last line of defence that enforces it.
 
+pub mod convex;
+pub mod lloyd;
+
+pub use convex::{Convex, ConvexConfig, ConvexReport, TreeKind};
+pub use lloyd::Lloyd;
+
 use crate::api::SwarmState;
 use crate::model::World;
 use crate::swarm::{normalize_heading, Command};
@@ -63,5 +69,20 @@ pub fn sanitize(c: Command, v_max: f64) -> Command {
     Command {
         speed: c.speed.clamp(0.0, v_max),
         heading: normalize_heading(c.heading),
+    }
+}
+
+/// Names of the built-in planners [`by_name`] constructs.
+pub const BUILT_IN: &[&str] = &["hover", "lloyd", "convex"];
+
+/// A built-in planner with its default configuration, by name; `None` for an unknown name.
+/// (Planners that need loaded state, such as a trained `ddpg` policy, are constructed by their
+/// own modules.)
+pub fn by_name(name: &str) -> Option<Box<dyn Planner>> {
+    match name {
+        "hover" => Some(Box::new(Hover)),
+        "lloyd" => Some(Box::new(Lloyd)),
+        "convex" => Some(Box::new(Convex::default())),
+        _ => None,
     }
 }

@@ -1,0 +1,562 @@
+//! A convex receding-horizon planner: one second-order cone program (SOCP) per control period,
+//! solved with clarabel.
+//!
+//! # Formulation
+//!
+//! Variables, 3 per UAV: the displacement `u_i` (m, 2 numbers) for the coming period and an
+//! epigraph variable `t_i >= ||u_i||` (m), which is the distance flown, so the period's energy is
+//! `e0 * t_i` (J) (`e_i = tau e0 v_i` with `v_i = ||u_i|| / tau`).
+//!
+//! Objective (minimised; every term is "reward units", the paper reward's scale):
+//!
+//! ```text
+//! min  sum_i [ -w_I M g_i . u_i  +  (w_I M L_i / 2) ||u_i||^2  +  w_E e0 t_i  -  s_i . u_i ]
+//! ```
+//!
+//! - `g_i = grad delta(p_i)`, `M` the samples a period: the interest of the new position,
+//!   linearised (a UAV that moves by `u_i` then senses `M delta(p_i + u_i)` each period).
+//! - `L_i`, the curvature term (on by default, `curvature = 1`): a local bound on the Hessian of
+//!   delta over the trust region, `L_i = sum_k beta_k / sigma_k^2 * h(max(0, |p_i - q_k| - T) /
+//!   sigma_k)`, where `h(x) = sup_{y >= x} exp(-y^2/2) max(|y^2 - 1|, 1)` bounds the Hessian of one
+//!   Gaussian at distance `y sigma`. Then `g.u - L/2 |u|^2` is a lower bound on
+//!   `delta(p + u) - delta(p)`, so the planner maximises a minorant of the true gain
+//!   (majorise-minimise); without it the linear objective is bang-bang and UAVs chatter across
+//!   the peaks by a full trust radius. `P` is diagonal (clarabel reads its upper triangle).
+//! - `s_i`, the spreading term: for every pair closer than `d_th = sqrt(3) r_s` (the hexagonal
+//!   spacing of Eq. 8), a linearised repulsion `w_S k_ij e_ij . (u_i - u_j)`, with `e_ij` the unit
+//!   vector from j to i and `k_ij = (d_th - d_ij) / d_th` in (0, 1]. It is the gradient of the
+//!   convex penalty `w_S sum (d_th - d_ij)^2 / (2 d_th)` over close pairs, i.e. it only pushes
+//!   apart pairs that overlap more than a hexagonal packing; unlike the paper's S it never
+//!   rewards drifting apart beyond d_th (which works against connectivity).
+//! - disconnected UAVs (not reached from the sink over links `d <= r_c` at the start of the
+//!   period) get an extra pull `w_R n_i . u_i` toward the nearest connected UAV (`n_i` the unit
+//!   vector to it); `w_R` is large, so they fly toward it at full speed until they rejoin.
+//!
+//! Constraints:
+//! - trust region and speed limit: `||u_i|| <= t_i <= T`, `T = tau v_max (1 - 1e-9)` (one
+//!   second-order cone and one linear row per UAV).
+//! - area box: `0 <= p_i + u_i <= (W, H)` (linear).
+//! - connectivity: `||(p_i + u_i) - (p_j + u_j)|| <= r_c (1 - shrink)` on every edge of a spanning
+//!   tree toward the sink of the current radio graph (one second-order cone per edge). The tree is
+//!   the minimum spanning tree of the sink's component (Prim from the sink), which minimises the
+//!   longest tree edge and so leaves the most slack; a BFS tree is available
+//!   ([`TreeKind::Bfs`]). So a swarm connected before a period is connected after it.
+//!   Disconnected UAVs are not constrained (see the pull above).
+//! - the sink: `u_sink = 0` (zero cone) unless `scenario.sink_moves`.
+//! - no-fly zones, linearised: for a zone (c, R) with `|p_i - c| <= T + R + margin`, the half-plane
+//!   `n . (p_i + u_i - c) >= R + margin`, `n = (p_i - c) / |p_i - c|` (the tangent half-plane,
+//!   an inner approximation of the outside of the circle). A UAV already inside must move out
+//!   along n by `min(R + margin - |p_i - c|, T / 2)`, i.e. it is pushed out over one or more
+//!   periods.
+//!
+//! # Status handling
+//! `Solved` is used after verification; `AlmostSolved` likewise (the shrink margin on r_c absorbs
+//! the reduced accuracy). Verification: the solution is finite, and the positions the
+//! *commands* produce (speed and heading, clamped to the area, exactly as [`World::step`] moves)
+//! keep every tree edge within r_c and the sink at rest. Anything else (`MaxTime`,
+//! `MaxIterations`, infeasible, numerical errors, failed verification) falls back to hover, which
+//! is always safe for connectivity, with [`Plan::fallback`] saying why.
+
+use super::{sanitize, Plan, PlanError, Planner};
+use crate::api::SwarmState;
+use crate::connectivity;
+use crate::field::{InterestField, Vec2};
+use crate::model::World;
+use crate::swarm::Command;
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+use std::collections::VecDeque;
+
+/// Which spanning tree of the radio graph carries the connectivity cones.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TreeKind {
+    /// Minimum spanning tree of the sink's component (Prim from the sink): the longest tree
+    /// edge is as short as possible, so the cones leave the most slack. Default.
+    #[default]
+    MinSpanning,
+    /// Breadth-first tree from the sink (fewest hops; edges are often near r_c).
+    Bfs,
+}
+
+/// Weights and solver settings of [`Convex`]. Objective terms are in reward units (the paper
+/// reward's scale: interest sensed, and joules weighted like `w_energy`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConvexConfig {
+    /// w_I: weight of the linearised interest gain `M grad delta . u` (1/interest). Default 1
+    /// (the paper reward's `w_interest`).
+    pub w_interest: f64,
+    /// w_E: weight of the energy `e0 t_i` (1/J). Default 0.001 (the paper reward's `w_energy`),
+    /// so a metre costs 0.008 at e0 = 8 J/m.
+    pub w_energy: f64,
+    /// w_S: weight of the linearised repulsion between pairs closer than d_th (per metre of
+    /// displacement). Default 0.02: a fully overlapping pair pushes with about half the pull of
+    /// the steepest slope of a sigma = 50 m, beta = 1 Gaussian (M = 4).
+    pub w_spread: f64,
+    /// w_R: pull of a disconnected UAV toward its nearest connected UAV (per metre). Default 1,
+    /// larger than any interest slope, so it flies back at full speed.
+    pub w_rejoin: f64,
+    /// Scale of the curvature (majorise-minimise) term `w_I M L_i / 2 |u_i|^2`; 0 turns it off
+    /// (a purely linear objective). Default 1.
+    pub curvature: f64,
+    /// Relative shrink of r_c in the connectivity cones, so numerical slack cannot break a link.
+    /// Default 1e-6.
+    pub r_c_shrink: f64,
+    /// Clearance kept outside no-fly zones (m). Default 1.
+    pub no_fly_margin: f64,
+    /// Spanning tree for the connectivity cones. Default [`TreeKind::MinSpanning`].
+    pub tree: TreeKind,
+    /// Solver time limit per period (s). Default 0.5.
+    pub time_limit_s: f64,
+    /// Solver iteration limit. Default 100.
+    pub max_iter: u32,
+    /// Solver feasibility tolerance (clarabel `tol_feas`). Default 1e-8.
+    pub tol_feas: f64,
+    /// Solver duality-gap tolerances, absolute and relative. Default 1e-8.
+    pub tol_gap: f64,
+}
+
+impl Default for ConvexConfig {
+    fn default() -> Self {
+        ConvexConfig {
+            w_interest: 1.0,
+            w_energy: 0.001,
+            w_spread: 0.02,
+            w_rejoin: 1.0,
+            curvature: 1.0,
+            r_c_shrink: 1e-6,
+            no_fly_margin: 1.0,
+            tree: TreeKind::MinSpanning,
+            time_limit_s: 0.5,
+            max_iter: 100,
+            tol_feas: 1e-8,
+            tol_gap: 1e-8,
+        }
+    }
+}
+
+/// The convex receding-horizon planner (`convex`).
+#[derive(Debug, Clone, Default)]
+pub struct Convex {
+    /// Weights and solver settings.
+    pub config: ConvexConfig,
+}
+
+/// What one convex solve did, beyond the plan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConvexReport {
+    /// The plan (hover with `fallback` set when the solve could not be used).
+    pub plan: Plan,
+    /// clarabel's status, `None` when no solve ran (a single UAV, or a malformed problem).
+    pub status: Option<SolverStatus>,
+    /// The displacements the solver chose (m), before conversion to commands; empty when no
+    /// solution was available.
+    pub displacements: Vec<Vec2>,
+    /// Solver iterations.
+    pub iterations: u32,
+    /// Solver wall time (s).
+    pub solve_time_s: f64,
+    /// Tree edges (child, parent) carrying connectivity cones.
+    pub tree_edges: Vec<(usize, usize)>,
+}
+
+impl Convex {
+    /// A convex planner with the given configuration.
+    pub fn new(config: ConvexConfig) -> Self {
+        Convex { config }
+    }
+
+    /// Plan one period and report the solver's status and raw solution.
+    pub fn solve(&self, world: &World, state: &SwarmState) -> ConvexReport {
+        let s = &world.scenario;
+        let c = &self.config;
+        let n = state.positions.len();
+        let p = &state.positions;
+        let sink = state.sink;
+        let trust = s.tau * s.v_max * (1.0 - 1e-9);
+        let hover = |reason: String| Plan {
+            commands: vec![Command::HOVER; n],
+            fallback: Some(reason),
+        };
+
+        let tree = spanning_tree(p, s.r_c, sink, c.tree);
+        let connected: Vec<bool> = (0..n)
+            .map(|i| i == sink || tree.parent[i].is_some())
+            .collect();
+        let tree_edges: Vec<(usize, usize)> = (0..n)
+            .filter_map(|i| tree.parent[i].map(|j| (i, j)))
+            .collect();
+        let mut report = ConvexReport {
+            plan: hover(String::new()),
+            status: None,
+            displacements: Vec::new(),
+            iterations: 0,
+            solve_time_s: 0.0,
+            tree_edges: tree_edges.clone(),
+        };
+        if n == 0 {
+            report.plan = Plan {
+                commands: vec![],
+                fallback: None,
+            };
+            return report;
+        }
+        let sink_fixed = !s.sink_moves;
+        let movable = |i: usize| !(sink_fixed && i == sink);
+
+        // Linear objective q and diagonal P.
+        let nv = 3 * n;
+        let mut q = vec![0.0; nv];
+        let mut p_diag = vec![0.0; nv];
+        let m = s.samples_per_period() as f64;
+        for i in 0..n {
+            let g = s.field.gradient(p[i]);
+            q[3 * i] -= c.w_interest * m * g.x;
+            q[3 * i + 1] -= c.w_interest * m * g.y;
+            q[3 * i + 2] += c.w_energy * s.e0;
+            if c.curvature > 0.0 {
+                let l = curvature_bound(&s.field, p[i], trust);
+                let h = c.curvature * c.w_interest * m * l;
+                p_diag[3 * i] = h;
+                p_diag[3 * i + 1] = h;
+            }
+        }
+        // Spreading: pairs closer than d_th.
+        let d_th = s.d_th();
+        for i in 0..n {
+            for j in i + 1..n {
+                let d = p[i] - p[j];
+                let dist = d.norm();
+                if dist >= d_th {
+                    continue;
+                }
+                let e = if dist > 1e-9 {
+                    d / dist
+                } else {
+                    // Coincident: a deterministic direction from the indices.
+                    let a = (i * 7919 + j * 104_729) as f64 * 2.399_963_229_728_653;
+                    Vec2::new(a.cos(), a.sin())
+                };
+                let k = (d_th - dist) / d_th;
+                let f = e * (c.w_spread * k);
+                q[3 * i] -= f.x;
+                q[3 * i + 1] -= f.y;
+                q[3 * j] += f.x;
+                q[3 * j + 1] += f.y;
+            }
+        }
+        // Rejoin pull for disconnected UAVs.
+        for i in 0..n {
+            if connected[i] || !movable(i) {
+                continue;
+            }
+            let nearest = (0..n)
+                .filter(|&j| connected[j])
+                .min_by(|&a, &b| {
+                    (p[a] - p[i])
+                        .norm_squared()
+                        .total_cmp(&(p[b] - p[i]).norm_squared())
+                })
+                .expect("the sink is connected");
+            let d = p[nearest] - p[i];
+            if d.norm() > 1e-9 {
+                let dir = d / d.norm();
+                q[3 * i] -= c.w_rejoin * dir.x;
+                q[3 * i + 1] -= c.w_rejoin * dir.y;
+            }
+        }
+
+        // Constraints: A x + s = b, s in K. Rows are grouped by cone: zero, nonnegative, SOCs.
+        let mut zero = Rows::default();
+        let mut nonneg = Rows::default();
+        let mut socs: Vec<Rows> = Vec::new();
+        for i in 0..n {
+            let (ux, uy, t) = (3 * i, 3 * i + 1, 3 * i + 2);
+            if !movable(i) {
+                zero.push(&[(ux, 1.0)], 0.0);
+                zero.push(&[(uy, 1.0)], 0.0);
+            }
+            // t_i <= T.
+            nonneg.push(&[(t, 1.0)], trust);
+            // Area box: -u <= p and u <= W - p.
+            nonneg.push(&[(ux, -1.0)], p[i].x);
+            nonneg.push(&[(ux, 1.0)], s.area.width - p[i].x);
+            nonneg.push(&[(uy, -1.0)], p[i].y);
+            nonneg.push(&[(uy, 1.0)], s.area.height - p[i].y);
+            // ||u_i|| <= t_i: s = (t, ux, uy).
+            let mut cone = Rows::default();
+            cone.push(&[(t, -1.0)], 0.0);
+            cone.push(&[(ux, -1.0)], 0.0);
+            cone.push(&[(uy, -1.0)], 0.0);
+            socs.push(cone);
+            // No-fly zones.
+            if movable(i) {
+                for z in &s.no_fly_zones {
+                    let cz = Vec2::new(z.x, z.y);
+                    let d = p[i] - cz;
+                    let dist = d.norm();
+                    let need = z.radius + c.no_fly_margin;
+                    if dist > trust + need {
+                        continue;
+                    }
+                    let nrm = if dist > 1e-9 {
+                        d / dist
+                    } else {
+                        Vec2::new(1.0, 0.0)
+                    };
+                    // n . u >= min(need - dist, T / 2) when inside, else n . u >= need - dist.
+                    let lower = if dist < need {
+                        (need - dist).min(0.5 * trust)
+                    } else {
+                        need - dist
+                    };
+                    nonneg.push(&[(ux, -nrm.x), (uy, -nrm.y)], -lower);
+                }
+            }
+        }
+        let r_eff = s.r_c * (1.0 - c.r_c_shrink);
+        for &(i, j) in &tree_edges {
+            let d = p[i] - p[j];
+            let mut cone = Rows::default();
+            cone.push(&[], r_eff);
+            cone.push(&[(3 * i, -1.0), (3 * j, 1.0)], d.x);
+            cone.push(&[(3 * i + 1, -1.0), (3 * j + 1, 1.0)], d.y);
+            socs.push(cone);
+        }
+
+        let mut cones = Vec::new();
+        let mut all = Rows::default();
+        if !zero.b.is_empty() {
+            cones.push(SupportedConeT::ZeroConeT(zero.b.len()));
+            all.append(zero);
+        }
+        cones.push(SupportedConeT::NonnegativeConeT(nonneg.b.len()));
+        all.append(nonneg);
+        for cone in socs {
+            cones.push(SupportedConeT::SecondOrderConeT(cone.b.len()));
+            all.append(cone);
+        }
+        let rows = all.b.len();
+        let a = CscMatrix::new_from_triplets(rows, nv, all.i, all.j, all.v);
+        let (pi, pj, pv): (Vec<usize>, Vec<usize>, Vec<f64>) = {
+            let mut pi = Vec::new();
+            let mut pv = Vec::new();
+            for (k, v) in p_diag.iter().enumerate() {
+                if *v > 0.0 {
+                    pi.push(k);
+                    pv.push(*v);
+                }
+            }
+            (pi.clone(), pi, pv)
+        };
+        let pm = CscMatrix::new_from_triplets(nv, nv, pi, pj, pv);
+        if a.check_format().is_err() || pm.check_format().is_err() {
+            report.plan = hover("convex: malformed problem matrices".into());
+            return report;
+        }
+        let settings = match DefaultSettingsBuilder::default()
+            .verbose(false)
+            .time_limit(c.time_limit_s)
+            .max_iter(c.max_iter)
+            .tol_feas(c.tol_feas)
+            .tol_gap_abs(c.tol_gap)
+            .tol_gap_rel(c.tol_gap)
+            .build()
+        {
+            Ok(s) => s,
+            Err(e) => {
+                report.plan = hover(format!("convex: invalid solver settings: {e}"));
+                return report;
+            }
+        };
+        let mut solver = match DefaultSolver::new(&pm, &q, &a, &all.b, &cones, settings) {
+            Ok(s) => s,
+            Err(e) => {
+                report.plan = hover(format!("convex: solver setup failed: {e}"));
+                return report;
+            }
+        };
+        solver.solve();
+        let sol = &solver.solution;
+        report.status = Some(sol.status);
+        report.iterations = sol.iterations;
+        report.solve_time_s = sol.solve_time;
+        match sol.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {}
+            other => {
+                report.plan = hover(format!("convex: solver status {other:?}; hovering"));
+                return report;
+            }
+        }
+        if sol.x.len() != nv || sol.x.iter().any(|v| !v.is_finite()) {
+            report.plan = hover("convex: non-finite solution; hovering".into());
+            return report;
+        }
+        let u: Vec<Vec2> = (0..n)
+            .map(|i| Vec2::new(sol.x[3 * i], sol.x[3 * i + 1]))
+            .collect();
+        report.displacements = u.clone();
+        let commands: Vec<Command> = (0..n)
+            .map(|i| {
+                if !movable(i) || u[i].norm() < SNAP_M {
+                    Command::HOVER
+                } else {
+                    sanitize(Command::toward(u[i], s.tau, s.v_max), s.v_max)
+                }
+            })
+            .collect();
+        // Verify on the positions the commands actually produce.
+        let next: Vec<Vec2> = (0..n)
+            .map(|i| {
+                s.area
+                    .clamp(p[i] + commands[i].direction() * (s.tau * commands[i].speed))
+            })
+            .collect();
+        for &(i, j) in &tree_edges {
+            let d = (next[i] - next[j]).norm();
+            if !(d <= s.r_c) {
+                report.plan = hover(format!(
+                    "convex: status {:?} but link {i}-{j} would be {d:.6} m > r_c = {} m; hovering",
+                    sol.status, s.r_c
+                ));
+                return report;
+            }
+        }
+        report.plan = Plan {
+            commands,
+            fallback: None,
+        };
+        report
+    }
+}
+
+/// Displacements shorter than this (m) are sent as hover (solver noise, not a move).
+const SNAP_M: f64 = 1e-4;
+
+impl Planner for Convex {
+    fn name(&self) -> &str {
+        "convex"
+    }
+
+    fn plan(&self, world: &World, state: &SwarmState) -> Result<Plan, PlanError> {
+        Ok(self.solve(world, state).plan)
+    }
+}
+
+/// Sparse rows being assembled: triplets and right-hand sides.
+#[derive(Default)]
+struct Rows {
+    i: Vec<usize>,
+    j: Vec<usize>,
+    v: Vec<f64>,
+    b: Vec<f64>,
+}
+
+impl Rows {
+    fn push(&mut self, coefs: &[(usize, f64)], rhs: f64) {
+        let r = self.b.len();
+        for &(col, val) in coefs {
+            if val != 0.0 {
+                self.i.push(r);
+                self.j.push(col);
+                self.v.push(val);
+            }
+        }
+        self.b.push(rhs);
+    }
+
+    fn append(&mut self, other: Rows) {
+        let off = self.b.len();
+        self.i.extend(other.i.into_iter().map(|r| r + off));
+        self.j.extend(other.j);
+        self.v.extend(other.v);
+        self.b.extend(other.b);
+    }
+}
+
+/// A spanning tree of the sink's component of the radio graph (edges with d <= r_c).
+pub struct SpanningTree {
+    /// Each UAV's parent toward the sink; `None` for the sink and for UAVs outside its component.
+    pub parent: Vec<Option<usize>>,
+}
+
+/// The spanning tree of the sink's component used for the connectivity cones.
+pub fn spanning_tree(positions: &[Vec2], r_c: f64, sink: usize, kind: TreeKind) -> SpanningTree {
+    let n = positions.len();
+    let mut parent = vec![None; n];
+    if sink >= n {
+        return SpanningTree { parent };
+    }
+    let r2 = r_c * r_c;
+    let d2 = |a: usize, b: usize| (positions[a] - positions[b]).norm_squared();
+    let mut in_tree = vec![false; n];
+    in_tree[sink] = true;
+    match kind {
+        TreeKind::Bfs => {
+            let graph = connectivity::radio_graph(positions, r_c);
+            let mut queue = VecDeque::from([sink]);
+            while let Some(a) = queue.pop_front() {
+                let mut nbrs: Vec<usize> = graph
+                    .neighbors(petgraph::graph::NodeIndex::new(a))
+                    .map(|x| x.index())
+                    .collect();
+                nbrs.sort_unstable();
+                for b in nbrs {
+                    if !in_tree[b] {
+                        in_tree[b] = true;
+                        parent[b] = Some(a);
+                        queue.push_back(b);
+                    }
+                }
+            }
+        }
+        TreeKind::MinSpanning => {
+            // Prim, O(N^2): best[k] = (squared distance, tree node) of k's cheapest link.
+            let mut best: Vec<(f64, usize)> = (0..n).map(|k| (d2(k, sink), sink)).collect();
+            loop {
+                let next = (0..n)
+                    .filter(|&k| !in_tree[k] && best[k].0 <= r2)
+                    .min_by(|&a, &b| best[a].0.total_cmp(&best[b].0));
+                let Some(k) = next else { break };
+                in_tree[k] = true;
+                parent[k] = Some(best[k].1);
+                for m in 0..n {
+                    if !in_tree[m] {
+                        let dm = d2(m, k);
+                        if dm < best[m].0 {
+                            best[m] = (dm, k);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    SpanningTree { parent }
+}
+
+/// `h(x) = sup_{y >= x} exp(-y^2/2) max(|y^2 - 1|, 1)`: a bound on the Hessian's spectral norm of
+/// a unit Gaussian (in units of beta / sigma^2) at distance at least x sigma from its centre.
+fn hessian_envelope(x: f64) -> f64 {
+    let g = |y: f64| (-0.5 * y * y).exp() * (y * y - 1.0).abs().max(1.0);
+    // g decreases on [0, 1], rises to its local maximum 2 exp(-3/2) at y = sqrt(3), then decays.
+    let peak = 2.0 * (-1.5f64).exp();
+    if x <= 3f64.sqrt() {
+        g(x.max(0.0)).max(peak)
+    } else {
+        g(x)
+    }
+}
+
+/// L_i: a bound on ||Hessian delta|| over the disc of radius `reach` around p.
+pub fn curvature_bound(field: &InterestField, p: Vec2, reach: f64) -> f64 {
+    field
+        .bases()
+        .iter()
+        .map(|b| {
+            let r = (p - Vec2::new(b.x, b.y)).norm();
+            let x = (r - reach).max(0.0) / b.sigma;
+            b.beta / (b.sigma * b.sigma) * hessian_envelope(x)
+        })
+        .sum()
+}

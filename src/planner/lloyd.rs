@@ -1,0 +1,76 @@
+//! Lloyd's algorithm for coverage (Cortes, Martinez, Karatas and Bullo 2004): every UAV moves
+//! toward the interest-weighted centroid of its Voronoi cell, which descends the Lloyd cost
+//! `H(P) = sum_i int_{V_i} ||q - p_i||^2 delta(q) dq` (the `lloyd_cost` metric).
+//!
+//! The Voronoi cells and the centroids are computed on the scenario's metrics grid: each cell
+//! centre belongs to its nearest UAV ([`CoverageGrid::voronoi_owners`]) and weighs
+//! `delta(centre)`, so the centroid of UAV i is `sum_{q in V_i} delta(q) q / sum_{q in V_i}
+//! delta(q)`. The command covers the distance to the centroid at bounded speed,
+//! `min(dist / tau, v_max)` along it ([`Command::toward`]). The sink hovers unless the scenario
+//! lets it move; a UAV whose cell has no mass (or owns no cell) hovers.
+//!
+//! Lloyd ignores connectivity and no-fly zones: it is the classical coverage baseline, not a safe
+//! planner.
+//!
+//! [`CoverageGrid::voronoi_owners`]: crate::metrics::CoverageGrid::voronoi_owners
+
+use super::{sanitize, Plan, PlanError, Planner};
+use crate::api::SwarmState;
+use crate::field::Vec2;
+use crate::model::World;
+use crate::swarm::Command;
+
+/// The Lloyd / centroidal-Voronoi planner (`lloyd`).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Lloyd;
+
+impl Lloyd {
+    /// The interest-weighted centroid of every UAV's Voronoi cell on the metrics grid, `None` for
+    /// a cell of zero mass.
+    pub fn centroids(world: &World, positions: &[Vec2]) -> Vec<Option<Vec2>> {
+        let n = positions.len();
+        let grid = &world.grid;
+        let owners = grid.voronoi_owners(positions);
+        let density = grid.density();
+        let (nx, ny) = grid.dims();
+        let mut mass = vec![0.0; n];
+        let mut moment = vec![Vec2::zeros(); n];
+        for iy in 0..ny {
+            for ix in 0..nx {
+                let k = iy * nx + ix;
+                let (o, d) = (owners[k], density[k]);
+                mass[o] += d;
+                moment[o] += grid.centre(ix, iy) * d;
+            }
+        }
+        (0..n)
+            .map(|i| (mass[i] > 0.0).then(|| moment[i] / mass[i]))
+            .collect()
+    }
+}
+
+impl Planner for Lloyd {
+    fn name(&self) -> &str {
+        "lloyd"
+    }
+
+    fn plan(&self, world: &World, state: &SwarmState) -> Result<Plan, PlanError> {
+        let s = &world.scenario;
+        let centroids = Lloyd::centroids(world, &state.positions);
+        let commands = centroids
+            .iter()
+            .enumerate()
+            .map(|(i, c)| match c {
+                Some(c) if s.sink_moves || i != state.sink => sanitize(
+                    Command::toward(c - state.positions[i], s.tau, s.v_max),
+                    s.v_max,
+                ),
+                _ => Command::HOVER,
+            })
+            .collect();
+        Ok(Plan {
+            commands,
+            fallback: None,
+        })
+    }
+}

@@ -1,0 +1,493 @@
+//! The baseline planners behind the `Planner` interface: connectivity of the convex planner in
+//! closed loop, hand-solved convex instances, Lloyd's fixed point against an independently
+//! integrated centroid, and command validity for every planner up to N = 200.
+
+use proptest::prelude::*;
+use skycover::api::SwarmState;
+use skycover::field::Vec2;
+use skycover::model::World;
+use skycover::planner::{by_name, Convex, ConvexConfig, Hover, Lloyd, Planner, BUILT_IN};
+use skycover::scenario::Scenario;
+use std::f64::consts::TAU;
+
+fn state(world: &World, positions: &[Vec2]) -> SwarmState {
+    SwarmState {
+        ids: (0..positions.len()).map(|i| format!("u{i}")).collect(),
+        positions: positions.to_vec(),
+        sensed: positions.iter().map(|p| world.sensed_at(*p)).collect(),
+        sink: world.scenario.sink,
+    }
+}
+
+/// Connected count straight from the definition (BFS over d <= r_c), independent of the crate.
+fn connected_count(positions: &[Vec2], r_c: f64, sink: usize) -> usize {
+    let n = positions.len();
+    let mut seen = vec![false; n];
+    seen[sink] = true;
+    let mut stack = vec![sink];
+    while let Some(a) = stack.pop() {
+        for b in 0..n {
+            if !seen[b] && (positions[a] - positions[b]).norm() <= r_c {
+                seen[b] = true;
+                stack.push(b);
+            }
+        }
+    }
+    seen.iter().filter(|s| **s).count()
+}
+
+struct Episode {
+    fallbacks: Vec<(u32, String)>,
+    min_connected: usize,
+    final_positions: Vec<Vec2>,
+}
+
+/// Closed loop: plan, step, assess, for `periods` periods.
+fn run(world: &World, planner: &dyn Planner, start: &[Vec2], periods: u32) -> Episode {
+    let n = start.len();
+    let sink = world.scenario.sink;
+    let mut positions = start.to_vec();
+    let mut ep = Episode {
+        fallbacks: vec![],
+        min_connected: n,
+        final_positions: vec![],
+    };
+    for t in 0..periods {
+        let plan = planner.plan(world, &state(world, &positions)).unwrap();
+        assert_eq!(plan.commands.len(), n);
+        if let Some(r) = plan.fallback {
+            ep.fallbacks.push((t, r));
+        }
+        let moved = world.step(&positions, &plan.commands, sink);
+        let a = world.assess(&moved, sink, false);
+        let own = connected_count(&moved.positions, world.scenario.r_c, sink);
+        assert_eq!(
+            a.terms.connected as usize, own,
+            "assess agrees with a plain BFS"
+        );
+        ep.min_connected = ep.min_connected.min(own);
+        positions = moved.positions;
+    }
+    ep.final_positions = positions;
+    ep
+}
+
+fn closed_loop_stays_connected(name: &str) {
+    let world = World::new(Scenario::bundled(name).unwrap());
+    let n = world.scenario.n();
+    let start = world.scenario.start.clone();
+    assert_eq!(
+        connected_count(&start, world.scenario.r_c, world.scenario.sink),
+        n
+    );
+    let ep = run(&world, &Convex::default(), &start, 200);
+    eprintln!(
+        "{name}: convex 200 periods, min connected {} / {n}, fallbacks {}: {:?}",
+        ep.min_connected,
+        ep.fallbacks.len(),
+        ep.fallbacks.iter().take(5).collect::<Vec<_>>()
+    );
+    assert_eq!(ep.min_connected, n, "{name}: the swarm lost a UAV");
+    // The swarm must actually have moved out of the 10 m start ring (hovering is trivially safe).
+    let spread = ep
+        .final_positions
+        .iter()
+        .map(|p| (p - world.scenario.hub).norm())
+        .fold(0.0, f64::max);
+    assert!(
+        spread > 200.0,
+        "{name}: the swarm barely moved ({spread} m)"
+    );
+}
+
+#[test]
+fn convex_keeps_paper_n15_connected_for_an_episode() {
+    closed_loop_stays_connected("paper-n15");
+}
+
+#[test]
+fn convex_keeps_paper_n20_connected_for_an_episode() {
+    closed_loop_stays_connected("paper-n20");
+}
+
+#[test]
+fn convex_keeps_urban_nofly_n20_connected_and_out_of_zones() {
+    let world = World::new(Scenario::bundled("urban-nofly-n20").unwrap());
+    let s = &world.scenario;
+    let mut positions = s.start.clone();
+    let mut fallbacks = 0;
+    for _ in 0..200 {
+        let plan = Convex::default()
+            .plan(&world, &state(&world, &positions))
+            .unwrap();
+        fallbacks += plan.fallback.is_some() as u32;
+        let moved = world.step(&positions, &plan.commands, s.sink);
+        let a = world.assess(&moved, s.sink, false);
+        assert_eq!(a.terms.connected as usize, s.n());
+        assert_eq!(a.terms.collisions, 0.0, "a UAV entered a no-fly zone");
+        positions = moved.positions;
+    }
+    eprintln!("urban-nofly-n20: convex fallbacks {fallbacks} / 200");
+}
+
+/// A small scenario as JSON: sink first, then the listed UAVs.
+fn custom(positions: &[(f64, f64)], field: &[(f64, f64, f64, f64)], extra: &str) -> World {
+    let pos: Vec<String> = positions
+        .iter()
+        .map(|(x, y)| format!("{{\"x\": {x}, \"y\": {y}}}"))
+        .collect();
+    let f: Vec<String> = field
+        .iter()
+        .map(|(x, y, s, b)| format!("{{\"x\": {x}, \"y\": {y}, \"sigma\": {s}, \"beta\": {b}}}"))
+        .collect();
+    let text = format!(
+        "{{\"name\": \"t\", \"start\": {{\"positions\": [{}]}}, \"field\": [{}]{extra}}}",
+        pos.join(", "),
+        f.join(", ")
+    );
+    World::new(Scenario::from_json(&text, "test").unwrap())
+}
+
+/// The displacement a command produces in one period.
+fn displacement(world: &World, c: &skycover::swarm::Command) -> Vec2 {
+    c.direction() * (c.speed * world.scenario.tau)
+}
+
+fn assert_near(a: Vec2, b: Vec2, tol: f64, what: &str) {
+    assert!(
+        (a - b).norm() <= tol,
+        "{what}: got ({:.6}, {:.6}), expected ({:.6}, {:.6})",
+        a.x,
+        a.y,
+        b.x,
+        b.y
+    );
+}
+
+/// Sink at (500, 500), UAV 1 at (600, 500), one Gaussian at (800, 500) with sigma 200, beta 1.
+/// grad delta at UAV 1 = exp(-200^2 / (2 200^2)) * 200 / 200^2 = 0.6065 * 0.005 = 0.003033 along
+/// +x; times M = 4 samples: a gain of 0.01213 per metre along +x. With the linear objective
+/// (curvature 0, no spreading) the problem is: max (0.01213 - w_E e0) |u| along +x over the disc
+/// |u| <= tau v_max = 20 intersected with the r_c disc around the (fixed) sink.
+fn two_uav_world(r_c: f64) -> World {
+    custom(
+        &[(500.0, 500.0), (600.0, 500.0)],
+        &[(800.0, 500.0, 200.0, 1.0)],
+        &format!(", \"r_c\": {r_c}"),
+    )
+}
+
+fn linear_config(w_energy: f64) -> ConvexConfig {
+    ConvexConfig {
+        w_energy,
+        w_spread: 0.0,
+        curvature: 0.0,
+        ..ConvexConfig::default()
+    }
+}
+
+#[test]
+fn convex_two_uavs_hand_optima() {
+    // Gain per metre along +x, computed here from the Gaussian.
+    let g = 4.0 * (-0.5f64).exp() * 200.0 / (200.0 * 200.0);
+    assert!((g - 0.012131).abs() < 1e-5);
+
+    // (1) Energy 1e-4 * 8 = 0.0008 per metre < g; the r_c = 160 cone is slack (100 + 20 = 120 <=
+    // 160): the optimum is the trust-region boundary along the gradient, u = (20, 0).
+    let w = two_uav_world(160.0);
+    let r = Convex::new(linear_config(1e-4)).solve(&w, &state(&w, &w.scenario.start));
+    assert_eq!(r.plan.fallback, None);
+    assert_near(
+        r.displacements[1],
+        Vec2::new(20.0, 0.0),
+        1e-3,
+        "trust region binds",
+    );
+    assert_near(
+        displacement(&w, &r.plan.commands[1]),
+        Vec2::new(20.0, 0.0),
+        1e-3,
+        "command",
+    );
+    assert_near(r.displacements[0], Vec2::zeros(), 1e-9, "the sink stays");
+    assert_eq!(r.plan.commands[0].speed, 0.0);
+
+    // (2) r_c = 110 binds: the feasible set is the 20 m disc around (600, 500) cut by the 110 m
+    // disc around the sink; the point of largest x is (610, 500): u = (10, 0).
+    let w = two_uav_world(110.0);
+    let r = Convex::new(linear_config(1e-4)).solve(&w, &state(&w, &w.scenario.start));
+    assert_eq!(r.plan.fallback, None);
+    assert_near(r.displacements[1], Vec2::new(10.0, 0.0), 1e-3, "r_c binds");
+    let next = w.scenario.start[1] + displacement(&w, &r.plan.commands[1]);
+    assert!((next - w.scenario.start[0]).norm() <= 110.0);
+
+    // (3) Energy 0.01 * 8 = 0.08 per metre > g = 0.0121: every move loses, u = 0 (hover).
+    let w = two_uav_world(160.0);
+    let r = Convex::new(linear_config(0.01)).solve(&w, &state(&w, &w.scenario.start));
+    assert_eq!(r.plan.fallback, None);
+    assert_near(r.displacements[1], Vec2::zeros(), 1e-4, "energy dominates");
+    assert_eq!(r.plan.commands[1].speed, 0.0);
+}
+
+/// With the curvature term on, near a peak the optimum is the Newton-like step of the minorant.
+/// Sink at (700, 500), UAV 1 at (790, 500), Gaussian at (800, 500), sigma 200, beta 1. UAV 1 is
+/// 10 m from the centre, inside the trust radius, so the Hessian bound is L = beta / sigma^2 =
+/// 2.5e-5 (the Gaussian's Hessian norm at its centre). 1-D problem along +x:
+/// max M (g u - L u^2 / 2) - w_E e0 u  =>  u* = (M g - w_E e0) / (M L),
+/// with g = exp(-10^2 / (2 200^2)) * 10 / 200^2.
+#[test]
+fn convex_curvature_step_near_a_peak() {
+    let w = custom(
+        &[(700.0, 500.0), (790.0, 500.0)],
+        &[(800.0, 500.0, 200.0, 1.0)],
+        "",
+    );
+    let m = 4.0;
+    let g = (-100.0f64 / (2.0 * 200.0 * 200.0)).exp() * 10.0 / (200.0 * 200.0);
+    let l = 1.0 / (200.0 * 200.0);
+    let w_e = 1e-5;
+    let expected = (m * g - w_e * 8.0) / (m * l);
+    assert!(expected > 9.0 && expected < 10.0, "{expected}");
+    let cfg = ConvexConfig {
+        w_energy: w_e,
+        w_spread: 0.0,
+        ..ConvexConfig::default()
+    };
+    let r = Convex::new(cfg).solve(&w, &state(&w, &w.scenario.start));
+    assert_eq!(r.plan.fallback, None);
+    assert_near(
+        r.displacements[1],
+        Vec2::new(expected, 0.0),
+        1e-3,
+        "curvature step",
+    );
+}
+
+/// A UAV next to a no-fly zone does not cut into it, and one inside is pushed out.
+#[test]
+fn convex_no_fly_zone_half_plane() {
+    // UAV 1 at (600, 500) pulled toward +x; a zone of radius 30 centred at (640, 500): the
+    // half-plane x <= 640 - 30 - margin(1) = 609 binds before the trust radius: u = (9, 0).
+    let w = custom(
+        &[(500.0, 500.0), (600.0, 500.0)],
+        &[(800.0, 500.0, 200.0, 1.0)],
+        ", \"no_fly_zones\": [{\"x\": 640.0, \"y\": 500.0, \"radius\": 30.0}]",
+    );
+    let r = Convex::new(linear_config(1e-4)).solve(&w, &state(&w, &w.scenario.start));
+    assert_eq!(r.plan.fallback, None);
+    assert_near(r.displacements[1], Vec2::new(9.0, 0.0), 1e-3, "zone binds");
+
+    // UAV 1 at (600, 500) inside a zone centred at (605, 500), radius 20: it must move along
+    // -x by at least min(20 + 1 - 5, T / 2 = 10) = 10 m; the gradient pulls +x, so exactly 10.
+    // (A scenario may not start inside a zone, so the state puts UAV 1 there.)
+    let w = custom(
+        &[(500.0, 500.0), (560.0, 500.0)],
+        &[(800.0, 500.0, 200.0, 1.0)],
+        ", \"no_fly_zones\": [{\"x\": 605.0, \"y\": 500.0, \"radius\": 20.0}]",
+    );
+    let inside = [Vec2::new(500.0, 500.0), Vec2::new(600.0, 500.0)];
+    let r = Convex::new(linear_config(1e-4)).solve(&w, &state(&w, &inside));
+    assert_eq!(r.plan.fallback, None);
+    assert_near(
+        r.displacements[1],
+        Vec2::new(-10.0, 0.0),
+        1e-3,
+        "pushed out",
+    );
+}
+
+/// A disconnected UAV flies back toward the swarm at full speed.
+#[test]
+fn convex_disconnected_uav_rejoins() {
+    let w = custom(
+        &[(500.0, 500.0), (500.0, 600.0), (900.0, 600.0)],
+        &[(100.0, 100.0, 100.0, 1.0)],
+        "",
+    );
+    let mut positions = w.scenario.start.clone();
+    assert_eq!(connected_count(&positions, 160.0, 0), 2);
+    let mut rejoined = None;
+    for t in 0..30 {
+        let plan = Convex::default().plan(&w, &state(&w, &positions)).unwrap();
+        assert_eq!(plan.fallback, None);
+        positions = w.step(&positions, &plan.commands, 0).positions;
+        if connected_count(&positions, 160.0, 0) == 3 {
+            rejoined = Some(t);
+            break;
+        }
+    }
+    // 400 m to UAV 1, 160 m of it covered by r_c, 20 m a period (UAV 1 itself may drift).
+    let t = rejoined.expect("UAV 2 never rejoined");
+    assert!(t <= 20, "rejoined only after {t} periods");
+}
+
+/// A random connected start: each new UAV within 0.9 r_c of an earlier one, inside the area.
+fn connected_start() -> impl Strategy<Value = Vec<Vec2>> {
+    (3usize..12, any::<u64>()).prop_map(|(n, seed)| {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut pts = vec![Vec2::new(
+            rng.random_range(100.0..900.0),
+            rng.random_range(100.0..900.0),
+        )];
+        while pts.len() < n {
+            let base = pts[rng.random_range(0..pts.len())];
+            let r = rng.random_range(0.0..0.9 * 160.0);
+            let a = rng.random_range(0.0..TAU);
+            let p = base + Vec2::new(r * a.cos(), r * a.sin());
+            if (0.0..=1000.0).contains(&p.x) && (0.0..=1000.0).contains(&p.y) {
+                pts.push(p);
+            }
+        }
+        pts
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 16, ..ProptestConfig::default() })]
+
+    #[test]
+    fn convex_random_connected_starts_stay_connected(start in connected_start()) {
+        let base = Scenario::bundled("paper-n20").unwrap();
+        let mut s = base.clone();
+        s.start = start.clone();
+        s.hub = start[0];
+        let world = World::new(s);
+        let n = start.len();
+        prop_assert_eq!(connected_count(&start, 160.0, 0), n);
+        let ep = run(&world, &Convex::default(), &start, 20);
+        prop_assert_eq!(ep.min_connected, n);
+        if !ep.fallbacks.is_empty() {
+            eprintln!("random start n={n}: fallbacks {:?}", ep.fallbacks);
+        }
+    }
+}
+
+fn check_commands(world: &World, planner: &dyn Planner, positions: &[Vec2]) {
+    let v_max = world.scenario.v_max;
+    let plan = planner.plan(world, &state(world, positions)).unwrap();
+    assert_eq!(plan.commands.len(), positions.len(), "{}", planner.name());
+    for c in &plan.commands {
+        assert!(
+            c.speed.is_finite() && (0.0..=v_max).contains(&c.speed),
+            "{} speed {}",
+            planner.name(),
+            c.speed
+        );
+        assert!(
+            c.heading.is_finite() && (0.0..TAU).contains(&c.heading),
+            "{} heading {}",
+            planner.name(),
+            c.heading
+        );
+    }
+}
+
+#[test]
+fn every_planner_gives_valid_commands() {
+    assert_eq!(BUILT_IN, &["hover", "lloyd", "convex"]);
+    assert!(by_name("nope").is_none());
+    for name in ["paper-n15", "paper-n20", "urban-nofly-n20"] {
+        let world = World::new(Scenario::bundled(name).unwrap());
+        for p in BUILT_IN {
+            let planner = by_name(p).unwrap();
+            assert_eq!(planner.name(), *p);
+            // The start, and a few periods into the planner's own closed loop.
+            let mut positions = world.scenario.start.clone();
+            for _ in 0..5 {
+                check_commands(&world, planner.as_ref(), &positions);
+                let plan = planner.plan(&world, &state(&world, &positions)).unwrap();
+                positions = world
+                    .step(&positions, &plan.commands, world.scenario.sink)
+                    .positions;
+            }
+        }
+    }
+    // Coincident UAVs and UAVs on the area's corners.
+    let world = World::new(Scenario::bundled("paper-n20").unwrap());
+    let mut positions = vec![Vec2::new(500.0, 500.0); 20];
+    positions[1] = Vec2::new(0.0, 0.0);
+    positions[2] = Vec2::new(1000.0, 1000.0);
+    for p in BUILT_IN {
+        check_commands(&world, by_name(p).unwrap().as_ref(), &positions);
+    }
+}
+
+#[test]
+fn every_planner_handles_n200() {
+    let world = World::new(Scenario::bundled("large-n200").unwrap());
+    let start = world.scenario.start.clone();
+    assert_eq!(start.len(), 200);
+    for p in BUILT_IN {
+        let planner = by_name(p).unwrap();
+        check_commands(&world, planner.as_ref(), &start);
+    }
+    let r = Convex::default().solve(&world, &state(&world, &start));
+    assert_eq!(r.plan.fallback, None, "status {:?}", r.status);
+    assert_eq!(r.tree_edges.len(), 199);
+}
+
+/// Lloyd's fixed point on a field symmetric about x = W/2 (and y = H/2): two equal Gaussians at
+/// (250, 500) and (750, 500), sigma 120. With the sink free to move, two UAVs settle at the
+/// interest-weighted centroids of the two half-planes x < 500 and x > 500, (x_c, 500) and
+/// (1000 - x_c, 500), with x_c integrated here on a 1 m grid (the planner uses 10 m cells).
+#[test]
+fn lloyd_settles_at_half_plane_centroids() {
+    let world = custom(
+        &[(200.0, 300.0), (800.0, 700.0)],
+        &[(250.0, 500.0, 120.0, 1.0), (750.0, 500.0, 120.0, 1.0)],
+        ", \"sink_moves\": true",
+    );
+    let delta = |x: f64, y: f64| {
+        let g = |cx: f64| (-((x - cx).powi(2) + (y - 500.0).powi(2)) / (2.0 * 120.0 * 120.0)).exp();
+        g(250.0) + g(750.0)
+    };
+    let (mut m, mut mx, mut my) = (0.0, 0.0, 0.0);
+    for iy in 0..1000 {
+        for ix in 0..500 {
+            let (x, y) = (ix as f64 + 0.5, iy as f64 + 0.5);
+            let d = delta(x, y);
+            m += d;
+            mx += d * x;
+            my += d * y;
+        }
+    }
+    let left = Vec2::new(mx / m, my / m);
+    let right = Vec2::new(1000.0 - left.x, left.y);
+    assert!((left.y - 500.0).abs() < 1e-6);
+    // The other Gaussian's tail pulls the left centroid east of 250.
+    assert!(left.x > 250.0 && left.x < 300.0, "{left:?}");
+
+    let mut positions = world.scenario.start.clone();
+    for _ in 0..150 {
+        let plan = Lloyd.plan(&world, &state(&world, &positions)).unwrap();
+        positions = world.step(&positions, &plan.commands, 0).positions;
+    }
+    assert_near(positions[0], left, 2.0, "left UAV");
+    assert_near(positions[1], right, 2.0, "right UAV");
+    // And it stays there: the next commands are (almost) hover.
+    let plan = Lloyd.plan(&world, &state(&world, &positions)).unwrap();
+    assert!(
+        plan.commands.iter().all(|c| c.speed < 0.5),
+        "{:?}",
+        plan.commands
+    );
+}
+
+#[test]
+fn lloyd_sink_hovers_and_massless_cells_hover() {
+    let world = World::new(Scenario::bundled("paper-n20").unwrap());
+    let plan = Lloyd
+        .plan(&world, &state(&world, &world.scenario.start))
+        .unwrap();
+    assert_eq!(plan.commands[0].speed, 0.0, "the fixed sink hovers");
+    assert!(plan.commands[1..].iter().any(|c| c.speed > 0.0));
+    // A UAV that owns no grid cell hovers.
+    let mut positions = world.scenario.start.clone();
+    positions[5] = Vec2::new(1000.0, 1000.0);
+    positions[6] = Vec2::new(1000.0, 1000.0); // coincident with 5: owns nothing (ties go to 5)
+    let plan = Lloyd.plan(&world, &state(&world, &positions)).unwrap();
+    assert_eq!(plan.commands[6].speed, 0.0);
+    let hover = Hover.plan(&world, &state(&world, &positions)).unwrap();
+    assert!(hover.commands.iter().all(|c| c.speed == 0.0));
+}
