@@ -39,6 +39,8 @@ fn connected_count(positions: &[Vec2], r_c: f64, sink: usize) -> usize {
 struct Episode {
     fallbacks: Vec<(u32, String)>,
     min_connected: usize,
+    /// Longest link between UAVs that were linked before the period, after the move (m).
+    longest_kept_link: f64,
     final_positions: Vec<Vec2>,
 }
 
@@ -50,6 +52,7 @@ fn run(world: &World, planner: &dyn Planner, start: &[Vec2], periods: u32) -> Ep
     let mut ep = Episode {
         fallbacks: vec![],
         min_connected: n,
+        longest_kept_link: 0.0,
         final_positions: vec![],
     };
     for t in 0..periods {
@@ -59,6 +62,16 @@ fn run(world: &World, planner: &dyn Planner, start: &[Vec2], periods: u32) -> Ep
             ep.fallbacks.push((t, r));
         }
         let moved = world.step(&positions, &plan.commands, sink);
+        for i in 0..n {
+            for j in i + 1..n {
+                if (positions[i] - positions[j]).norm() <= world.scenario.r_c {
+                    let d = (moved.positions[i] - moved.positions[j]).norm();
+                    if d <= world.scenario.r_c {
+                        ep.longest_kept_link = ep.longest_kept_link.max(d);
+                    }
+                }
+            }
+        }
         let a = world.assess(&moved, sink, false);
         let own = connected_count(&moved.positions, world.scenario.r_c, sink);
         assert_eq!(
@@ -88,6 +101,28 @@ fn closed_loop_stays_connected(name: &str) {
         ep.fallbacks.iter().take(5).collect::<Vec<_>>()
     );
     assert_eq!(ep.min_connected, n, "{name}: the swarm lost a UAV");
+    // Fallbacks (hover) are safe but must stay rare (measured: none on both scenarios).
+    assert!(
+        ep.fallbacks.len() <= 10,
+        "{name}: {} fallbacks",
+        ep.fallbacks.len()
+    );
+    // The connectivity cones must actually have been exercised: some kept link was stretched to
+    // r_c (without the cones the swarm would have lost UAVs, or the verifier would hover).
+    assert!(
+        ep.longest_kept_link >= 0.999 * world.scenario.r_c,
+        "{name}: longest kept link {} m; the cones never bound",
+        ep.longest_kept_link
+    );
+    // And the plan is worth having: it covers far more interest than the start (measured 0.73
+    // on paper-n20 after 200 periods; hovering at the start covers 0.03).
+    let cov = world.grid.coverage(&ep.final_positions, world.scenario.r_s);
+    eprintln!("{name}: coverage_interest {:.3}", cov.coverage_interest);
+    assert!(
+        cov.coverage_interest > 0.5,
+        "{name}: coverage {}",
+        cov.coverage_interest
+    );
     // The swarm must actually have moved out of the 10 m start ring (hovering is trivially safe).
     let spread = ep
         .final_positions
@@ -181,6 +216,7 @@ fn linear_config(w_energy: f64) -> ConvexConfig {
     ConvexConfig {
         w_energy,
         w_spread: 0.0,
+        w_coverage: 0.0,
         curvature: 0.0,
         ..ConvexConfig::default()
     }
@@ -251,6 +287,7 @@ fn convex_curvature_step_near_a_peak() {
     let cfg = ConvexConfig {
         w_energy: w_e,
         w_spread: 0.0,
+        w_coverage: 0.0,
         ..ConvexConfig::default()
     };
     let r = Convex::new(cfg).solve(&w, &state(&w, &w.scenario.start));
@@ -357,9 +394,8 @@ proptest! {
         prop_assert_eq!(connected_count(&start, 160.0, 0), n);
         let ep = run(&world, &Convex::default(), &start, 20);
         prop_assert_eq!(ep.min_connected, n);
-        if !ep.fallbacks.is_empty() {
-            eprintln!("random start n={n}: fallbacks {:?}", ep.fallbacks);
-        }
+        // Connected by the cones themselves, not by the verifier's hover fallback.
+        prop_assert!(ep.fallbacks.is_empty(), "fallbacks: {:?}", ep.fallbacks);
     }
 }
 

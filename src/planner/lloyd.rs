@@ -28,6 +28,15 @@ impl Lloyd {
     /// The interest-weighted centroid of every UAV's Voronoi cell on the metrics grid, `None` for
     /// a cell of zero mass.
     pub fn centroids(world: &World, positions: &[Vec2]) -> Vec<Option<Vec2>> {
+        Self::centroids_and_masses(world, positions)
+            .into_iter()
+            .map(|(c, _)| c)
+            .collect()
+    }
+
+    /// Each UAV's cell centroid (as [`Lloyd::centroids`]) and its mass, the sum of delta over its
+    /// grid cells (interest units; multiply by the cell area for the integral).
+    pub fn centroids_and_masses(world: &World, positions: &[Vec2]) -> Vec<(Option<Vec2>, f64)> {
         let n = positions.len();
         let grid = &world.grid;
         let owners = grid.voronoi_owners(positions);
@@ -44,7 +53,7 @@ impl Lloyd {
             }
         }
         (0..n)
-            .map(|i| (mass[i] > 0.0).then(|| moment[i] / mass[i]))
+            .map(|i| ((mass[i] > 0.0).then(|| moment[i] / mass[i]), mass[i]))
             .collect()
     }
 }
