@@ -249,11 +249,24 @@ fn convex_two_uavs_hand_optima() {
     assert_eq!(r.plan.commands[0].speed, 0.0);
 
     // (2) r_c = 110 binds: the feasible set is the 20 m disc around (600, 500) cut by the 110 m
-    // disc around the sink; the point of largest x is (610, 500): u = (10, 0).
+    // disc around the sink; the point of largest x is (610, 500): u = (10, 0). (The cone uses
+    // r_c (1 - shrink); with shrink 1e-9 here that is 1.1e-7 m less.)
     let w = two_uav_world(110.0);
-    let r = Convex::new(linear_config(1e-4)).solve(&w, &state(&w, &w.scenario.start));
+    let cfg = ConvexConfig {
+        r_c_shrink: 1e-9,
+        ..linear_config(1e-4)
+    };
+    let r = Convex::new(cfg).solve(&w, &state(&w, &w.scenario.start));
     assert_eq!(r.plan.fallback, None);
     assert_near(r.displacements[1], Vec2::new(10.0, 0.0), 1e-3, "r_c binds");
+    // With the default shrink 1e-5 the link is 110 (1 - 1e-5) = 109.9989 m: u_x = 9.9989.
+    let r = Convex::new(linear_config(1e-4)).solve(&w, &state(&w, &w.scenario.start));
+    assert_near(
+        r.displacements[1],
+        Vec2::new(10.0 - 110.0e-5, 0.0),
+        2e-4,
+        "shrunk r_c binds",
+    );
     let next = w.scenario.start[1] + displacement(&w, &r.plan.commands[1]);
     assert!((next - w.scenario.start[0]).norm() <= 110.0);
 
@@ -333,6 +346,41 @@ fn convex_no_fly_zone_half_plane() {
     );
 }
 
+/// When the solver cannot be used the plan is hover, with the reason.
+#[test]
+fn convex_falls_back_to_hover_when_infeasible_or_out_of_time() {
+    // Infeasible: UAV 1 at (659, 500), 159 m from the fixed sink, inside a zone centred at
+    // (654, 500) with radius 20; it must move out along +x by min(21 - 5, 20 / 2) = 10 m, to at
+    // least x = 669, 169 m from the sink > r_c = 160: no feasible displacement.
+    let w = custom(
+        &[(500.0, 500.0), (620.0, 500.0)],
+        &[(800.0, 500.0, 200.0, 1.0)],
+        ", \"no_fly_zones\": [{\"x\": 654.0, \"y\": 500.0, \"radius\": 20.0}]",
+    );
+    let inside = [Vec2::new(500.0, 500.0), Vec2::new(659.0, 500.0)];
+    let r = Convex::default().solve(&w, &state(&w, &inside));
+    eprintln!(
+        "infeasible: status {:?}, fallback {:?}",
+        r.status, r.plan.fallback
+    );
+    assert!(r.plan.fallback.is_some());
+    assert_ne!(r.status, Some(skycover::planner::ConvexStatus::Solved));
+    assert!(r.plan.commands.iter().all(|c| c.speed == 0.0));
+
+    // Out of time: a time limit far below one iteration on N = 200.
+    let w = World::new(Scenario::bundled("large-n200").unwrap());
+    let cfg = ConvexConfig {
+        time_limit_s: 1e-9,
+        ..ConvexConfig::default()
+    };
+    let r = Convex::new(cfg).solve(&w, &state(&w, &w.scenario.start));
+    assert_eq!(r.status, Some(skycover::planner::ConvexStatus::MaxTime));
+    let reason = r.plan.fallback.expect("a fallback");
+    assert!(reason.contains("MaxTime"), "{reason}");
+    assert!(r.plan.commands.iter().all(|c| c.speed == 0.0));
+    assert_eq!(r.plan.commands.len(), 200);
+}
+
 /// A disconnected UAV flies back toward the swarm at full speed.
 #[test]
 fn convex_disconnected_uav_rejoins() {
@@ -381,7 +429,7 @@ fn connected_start() -> impl Strategy<Value = Vec<Vec2>> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 16, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 16, failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
     fn convex_random_connected_starts_stay_connected(start in connected_start()) {

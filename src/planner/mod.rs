@@ -7,7 +7,7 @@
 pub mod convex;
 pub mod lloyd;
 
-pub use convex::{Convex, ConvexConfig, ConvexReport, TreeKind};
+pub use convex::{Convex, ConvexConfig, ConvexReport, ConvexStatus, TreeKind};
 pub use lloyd::Lloyd;
 
 use crate::api::SwarmState;
