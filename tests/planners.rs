@@ -547,8 +547,12 @@ fn lloyd_settles_at_half_plane_centroids() {
         let plan = Lloyd.plan(&world, &state(&world, &positions)).unwrap();
         positions = world.step(&positions, &plan.commands, 0).positions;
     }
-    assert_near(positions[0], left, 2.0, "left UAV");
-    assert_near(positions[1], right, 2.0, "right UAV");
+    eprintln!(
+        "lloyd: settled at {:?} and {:?}; integrated centroids {left:?}, {right:?}",
+        positions[0], positions[1]
+    );
+    assert_near(positions[0], left, 0.5, "left UAV");
+    assert_near(positions[1], right, 0.5, "right UAV");
     // And it stays there: the next commands are (almost) hover.
     let plan = Lloyd.plan(&world, &state(&world, &positions)).unwrap();
     assert!(

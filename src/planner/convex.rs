@@ -21,8 +21,10 @@
 //!   sigma_k)`, where `h(x) = sup_{y >= x} exp(-y^2/2) max(|y^2 - 1|, 1)` bounds the Hessian of one
 //!   Gaussian at distance `y sigma`. Then `g.u - L/2 |u|^2` is a lower bound on
 //!   `delta(p + u) - delta(p)`, so the planner maximises a minorant of the true gain
-//!   (majorise-minimise); without it the linear objective is bang-bang and UAVs chatter across
-//!   the peaks by a full trust radius. `P` is diagonal (clarabel reads its upper triangle).
+//!   (majorise-minimise) instead of a linear model that always prefers a full trust-radius step.
+//!   Measured effect is small (coverage_interest after 200 periods 0.731 with it, 0.691 without
+//!   on paper-n20; 0.743 and 0.749 on urban-nofly-n20): the coverage term below already
+//!   supplies curvature. `P` is diagonal (clarabel reads its upper triangle).
 //! - `s_i`, the spreading term: for every pair closer than `d_th = sqrt(3) r_s` (the hexagonal
 //!   spacing of Eq. 8), a linearised repulsion `w_S k_ij e_ij . (u_i - u_j)`, with `e_ij` the unit
 //!   vector from j to i and `k_ij = (d_th - d_ij) / d_th` in (0, 1]. It is the gradient of the
@@ -36,8 +38,10 @@
 //!   so the term is a convex upper bound on the Lloyd cost after the move (Cortes et al. 2004).
 //!   Alone it gives Lloyd's step; with the cones below it is a connectivity-constrained Lloyd
 //!   step. The paper's interest term I alone rewards sitting on peaks; this term spreads the
-//!   swarm over the interest mass (coverage_interest 0.73 versus 0.35 without it on paper-n20
-//!   after 200 periods).
+//!   swarm over the interest mass. Measured on paper-n20 after 200 periods: coverage_interest
+//!   0.731 with it and 0.345 without, at the price of the paper's interest sum I over the
+//!   episode (13.5k with it, 16.9k without) and twice the energy (65 kJ, 34 kJ). Set
+//!   `w_coverage = 0` to plan for the paper's reward.
 //! - disconnected UAVs (not reached from the sink over links `d <= r_c` at the start of the
 //!   period) get an extra pull `w_R n_i . u_i` toward the nearest connected UAV (`n_i` the unit
 //!   vector to it) as `r_i`; `w_R` is large, so they fly toward it at full speed until they rejoin.
@@ -50,7 +54,8 @@
 //!   tree toward the sink of the current radio graph (one second-order cone per edge). The tree is
 //!   the minimum spanning tree of the sink's component (Prim from the sink), which minimises the
 //!   longest tree edge and so leaves the most slack; a BFS tree is available
-//!   ([`TreeKind::Bfs`]). So a swarm connected before a period is connected after it.
+//!   ([`TreeKind::Bfs`]), but it pins the swarm (coverage_interest 0.264 against 0.731 on
+//!   paper-n20). So a swarm connected before a period is connected after it.
 //!   Disconnected UAVs are not constrained (see the pull above).
 //! - the sink: `u_sink = 0` (zero cone) unless `scenario.sink_moves`.
 //! - no-fly zones, linearised: for a zone (c, R) with `|p_i - c| <= T + R + margin`, the half-plane
@@ -63,7 +68,8 @@
 //! `Solved` is used after verification; `AlmostSolved` likewise (the shrink margin on r_c absorbs
 //! the reduced accuracy). Verification: the solution is finite, and the positions the
 //! *commands* produce (speed and heading, clamped to the area, exactly as [`World::step`] moves)
-//! keep every tree edge within r_c and the sink at rest. Anything else (`MaxTime`,
+//! keep every tree edge within r_c (a fixed sink is always commanded to hover). No-fly zones
+//! are not re-verified (a zone is a collision, not a safety invariant here). Anything else (`MaxTime`,
 //! `MaxIterations`, infeasible, numerical errors, failed verification) falls back to hover, which
 //! is always safe for connectivity, with [`Plan::fallback`] saying why.
 
@@ -310,7 +316,7 @@ impl Convex {
         let mut zero = Rows::default();
         let mut nonneg = Rows::default();
         let mut socs: Vec<Rows> = Vec::new();
-        for i in 0..n {
+        for (i, pi) in p.iter().enumerate() {
             let (ux, uy, t) = (3 * i, 3 * i + 1, 3 * i + 2);
             if !movable(i) {
                 zero.push(&[(ux, 1.0)], 0.0);
@@ -319,10 +325,10 @@ impl Convex {
             // t_i <= T.
             nonneg.push(&[(t, 1.0)], trust);
             // Area box: -u <= p and u <= W - p.
-            nonneg.push(&[(ux, -1.0)], p[i].x);
-            nonneg.push(&[(ux, 1.0)], s.area.width - p[i].x);
-            nonneg.push(&[(uy, -1.0)], p[i].y);
-            nonneg.push(&[(uy, 1.0)], s.area.height - p[i].y);
+            nonneg.push(&[(ux, -1.0)], pi.x);
+            nonneg.push(&[(ux, 1.0)], s.area.width - pi.x);
+            nonneg.push(&[(uy, -1.0)], pi.y);
+            nonneg.push(&[(uy, 1.0)], s.area.height - pi.y);
             // ||u_i|| <= t_i: s = (t, ux, uy).
             let mut cone = Rows::default();
             cone.push(&[(t, -1.0)], 0.0);
@@ -333,7 +339,7 @@ impl Convex {
             if movable(i) {
                 for z in &s.no_fly_zones {
                     let cz = Vec2::new(z.x, z.y);
-                    let d = p[i] - cz;
+                    let d = pi - cz;
                     let dist = d.norm();
                     let need = z.radius + c.no_fly_margin;
                     if dist > trust + need {
@@ -454,7 +460,8 @@ impl Convex {
             .collect();
         for &(i, j) in &tree_edges {
             let d = (next[i] - next[j]).norm();
-            if !(d <= s.r_c) {
+            // (A NaN distance fails too.)
+            if d.is_nan() || d > s.r_c {
                 report.plan = hover(format!(
                     "convex: status {:?} but link {i}-{j} would be {d:.6} m > r_c = {} m; hovering",
                     sol.status, s.r_c
