@@ -176,7 +176,10 @@ fn run(cli: Cli) -> Result<()> {
             if !(init_scale.is_finite() && init_scale > 0.0) {
                 anyhow::bail!("--init-scale must be a finite number > 0, got {init_scale}");
             }
-            let mut ddpg = DdpgConfig { final_layer_scale: init_scale, ..DdpgConfig::default() };
+            let mut ddpg = DdpgConfig {
+                final_layer_scale: init_scale,
+                ..DdpgConfig::default()
+            };
             if ou_noise {
                 ddpg.noise = NoiseConfig::ou_default();
             }
