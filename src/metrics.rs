@@ -144,6 +144,17 @@ impl CoverageGrid {
         }
     }
 
+    /// Share of the interest mass within r_s of some UAV (coverage_interest alone, without the
+    /// Lloyd cost).
+    pub fn interest_share(&self, positions: &[Vec2], r_s: f64) -> f64 {
+        if positions.is_empty() || self.total_mass <= 0.0 {
+            return 0.0;
+        }
+        let covered = self.covered_mask(positions, r_s);
+        let mass: f64 = covered.iter().zip(&self.density).filter(|(c, _)| **c).map(|(_, d)| d).sum();
+        (mass / self.total_mass).min(1.0)
+    }
+
     /// The Voronoi owner (nearest UAV) of every cell, row-major. Ties between equidistant UAVs
     /// go to one of them, deterministically.
     pub fn voronoi_owners(&self, positions: &[Vec2]) -> Vec<usize> {

@@ -4,7 +4,7 @@
 use crate::connectivity::{self, Reach};
 use crate::field::Vec2;
 use crate::metrics::{CoverageGrid, CoverageMetrics};
-use crate::reward::{spread_and_overlap, RewardTerms};
+use crate::reward::{spread_term, RewardTerms};
 use crate::scenario::Scenario;
 use crate::swarm::{self, Command, Kinematics, Moved};
 
@@ -82,24 +82,22 @@ impl World {
             .map(|p| s.no_fly_zones.iter().any(|z| z.contains(*p)))
             .collect();
         let collisions = in_no_fly_zone.iter().filter(|c| **c).count() as f64;
-        let (spread, overlap) = spread_and_overlap(&moved.positions, s.d_th());
-        let interest_connected = moved
-            .sensed
+        let connected_positions: Vec<Vec2> = moved
+            .positions
             .iter()
             .zip(&reach)
             .filter(|(_, r)| r.connected)
-            .map(|(phi, _)| phi)
-            .sum();
+            .map(|(p, _)| *p)
+            .collect();
         let terms = RewardTerms {
             interest: moved.sensed.iter().sum(),
-            spread,
-            interest_connected,
-            overlap,
+            spread: spread_term(&moved.positions, s.d_th()),
+            coverage_connected: self.grid.interest_share(&connected_positions, s.r_s),
             connected,
             energy_j: moved.energy_j.iter().sum(),
             collisions,
         };
-        let reward = terms.reward(s.reward_mode, &s.weights);
+        let reward = terms.reward(s.reward_mode, &s.weights, moved.positions.len());
         let metrics = with_metrics.then(|| {
             let g = self.grid.coverage(&moved.positions, s.r_s);
             CoverageMetrics {

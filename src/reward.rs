@@ -11,11 +11,12 @@ pub enum RewardMode {
     /// `r = w_interest I + w_spread S + w_connect C - w_energy E - w_collision K`.
     #[default]
     Paper,
-    /// A mode that does not reward breaking the swarm apart:
-    /// `r = w_interest I_c - w_spread O + w_connect C - w_energy E - w_collision K`, where
-    /// I_c counts only the interest sensed by UAVs connected to the sink (a disconnected UAV's
-    /// data never reaches it) and O = sum over ordered pairs of max(d_th - d_ij, 0) penalises
-    /// overlapping sensing discs and saturates (at zero) once neighbours are d_th apart.
+    /// A mode that rewards what users judge a plan by and never rewards breaking the swarm
+    /// apart: `r = w_interest N Q_c + w_connect C - w_energy E - w_collision K`, where Q_c is the
+    /// share of the field's interest mass within r_s of a UAV *connected to the sink* (a
+    /// disconnected UAV's data never reaches it). Q_c counts overlapping discs once, so it
+    /// rewards spreading up to where discs stop overlapping and no further; the factor N puts
+    /// full coverage on the scale of full connectivity (C = N). Eq. 8's spread term is unused.
     Coverage,
 }
 
@@ -69,16 +70,14 @@ pub struct RewardTerms {
     pub energy_j: f64,
     /// K = number of UAVs inside a no-fly zone after the move.
     pub collisions: f64,
-    /// I_c = the part of I sensed by UAVs connected to the sink (`coverage` mode).
-    pub interest_connected: f64,
-    /// O = sum over ordered pairs of max(d_th - d_ij, 0), m: overlap of sensing discs
-    /// (`coverage` mode).
-    pub overlap: f64,
+    /// Q_c = share of the field's interest mass (on the metrics grid) within r_s of a UAV
+    /// connected to the sink, in [0, 1] (`coverage` mode).
+    pub coverage_connected: f64,
 }
 
 impl RewardTerms {
-    /// The weighted reward of `mode`.
-    pub fn reward(&self, mode: RewardMode, w: &RewardWeights) -> f64 {
+    /// The weighted reward of `mode` for a swarm of `n` UAVs.
+    pub fn reward(&self, mode: RewardMode, w: &RewardWeights, n: usize) -> f64 {
         match mode {
             RewardMode::Paper => {
                 w.interest * self.interest + w.spread * self.spread + w.connect * self.connected
@@ -86,8 +85,7 @@ impl RewardTerms {
                     - w.collision * self.collisions
             }
             RewardMode::Coverage => {
-                w.interest * self.interest_connected - w.spread * self.overlap
-                    + w.connect * self.connected
+                w.interest * n as f64 * self.coverage_connected + w.connect * self.connected
                     - w.energy * self.energy_j
                     - w.collision * self.collisions
             }
@@ -95,17 +93,13 @@ impl RewardTerms {
     }
 }
 
-/// Over ordered pairs: Eq. 8's spread `sum_i sum_{j != i} max(d_ij - d_th, 0)` and the overlap
-/// `sum_i sum_{j != i} max(d_th - d_ij, 0)`, in one pass.
-pub fn spread_and_overlap(positions: &[Vec2], d_th: f64) -> (f64, f64) {
-    let (mut spread, mut overlap) = (0.0, 0.0);
+/// Eq. 8's spread term over ordered pairs: `sum_i sum_{j != i} max(d_ij - d_th, 0)`.
+pub fn spread_term(positions: &[Vec2], d_th: f64) -> f64 {
+    let mut s = 0.0;
     for (i, p) in positions.iter().enumerate() {
         for q in &positions[i + 1..] {
-            let d = (p - q).norm();
-            spread += (d - d_th).max(0.0);
-            overlap += (d_th - d).max(0.0);
+            s += ((p - q).norm() - d_th).max(0.0);
         }
     }
-    // Each unordered pair counts for (i, j) and (j, i).
-    (2.0 * spread, 2.0 * overlap)
+    2.0 * s // each unordered pair counted for (i, j) and (j, i)
 }

@@ -46,7 +46,7 @@ pub struct TrainOptions {
 }
 
 /// The CSV header of the per-episode log.
-pub const CSV_HEADER: &str = "episode,reward,interest,spread,connected,energy_j,collisions,interest_connected,overlap,coverage_interest,coverage_area,connected_fraction,lloyd_cost,final_coverage_interest,final_connected_fraction,critic_loss,actor_loss,steps_per_s";
+pub const CSV_HEADER: &str = "episode,reward,interest,spread,connected,energy_j,collisions,coverage_connected,coverage_interest,coverage_area,connected_fraction,lloyd_cost,final_coverage_interest,final_connected_fraction,critic_loss,actor_loss,steps_per_s";
 
 fn csv_row(episode: u64, s: &EpisodeSummary, critic: f64, actor: f64, sps: f64) -> String {
     let t = s.terms.unwrap_or(crate::reward::RewardTerms {
@@ -55,8 +55,7 @@ fn csv_row(episode: u64, s: &EpisodeSummary, critic: f64, actor: f64, sps: f64) 
         connected: 0.0,
         energy_j: 0.0,
         collisions: 0.0,
-        interest_connected: 0.0,
-        overlap: 0.0,
+        coverage_connected: 0.0,
     });
     let m = s.mean_metrics.expect("an episode has at least one period");
     let f = s.final_metrics.expect("an episode has at least one period");
@@ -68,15 +67,14 @@ fn csv_row(episode: u64, s: &EpisodeSummary, critic: f64, actor: f64, sps: f64) 
         }
     };
     format!(
-        "{episode},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6e},{:.6},{:.6},{},{},{:.1}",
+        "{episode},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6e},{:.6},{:.6},{},{},{:.1}",
         s.reward,
         t.interest,
         t.spread,
         t.connected,
         t.energy_j,
         t.collisions,
-        t.interest_connected,
-        t.overlap,
+        t.coverage_connected,
         m.coverage_interest,
         m.coverage_area,
         m.connected_fraction,

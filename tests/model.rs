@@ -191,20 +191,28 @@ fn three_uav_reward_worked_by_hand() {
     assert!(r.uavs[2].in_no_fly_zone && !r.uavs[2].connected && r.uavs[1].hops == Some(1));
     assert!(close(r.metrics.connected_fraction, 2.0 / 3.0, 1e-12));
 
-    // The `coverage` mode on the same period: only connected UAVs' interest counts,
-    //   I_c = phi0 + phi1 = 3.3038084;
-    // overlap O = 2 * max(d_th - d01, 0) = 2 * (138.5640646 - 90) = 97.1281292 (other pairs are
-    // farther than d_th);
-    // r = 3.3038084 - 0.001 * 97.1281292 + 2 - 0.24 - 10 = -5.0333197
-    assert!(
-        close(t.interest_connected, 3.3038084, 1e-7),
-        "I_c = {}",
-        t.interest_connected
-    );
-    assert!(close(t.overlap, 97.1281292, 1e-9), "O = {}", t.overlap);
+    // The `coverage` mode on the same period: Q_c is the share of interest mass within r_s of
+    // the connected UAVs u0 (500, 500) and u1 (590, 500); computed independently below by brute
+    // force over the grid. r = 1 * N * Q_c + 1 * 2 - 0.001 * 240 - 10 * 1 with N = 3.
+    let g = &world.grid;
+    let (nx, ny) = g.dims();
+    let (mut covered, mut total) = (0.0, 0.0);
+    for iy in 0..ny {
+        for ix in 0..nx {
+            let q = g.centre(ix, iy);
+            let d = world.scenario.field.value(q);
+            total += d;
+            if [Vec2::new(500.0, 500.0), Vec2::new(590.0, 500.0)].iter().any(|p| (p - q).norm() <= 80.0) {
+                covered += d;
+            }
+        }
+    }
+    let q_c = covered / total;
+    assert!(q_c > 0.2 && q_c < 0.9, "a 100 m Gaussian is mostly but not all within 80 m of two UAVs: {q_c}");
+    assert!(close(t.coverage_connected, q_c, 1e-12), "Q_c = {} vs {q_c}", t.coverage_connected);
     let w = skycover::reward::RewardWeights::default();
-    let rc = t.reward(skycover::reward::RewardMode::Coverage, &w);
-    assert!(close(rc, -5.0333197, 1e-7), "coverage r = {rc}");
+    let rc = t.reward(skycover::reward::RewardMode::Coverage, &w, 3);
+    assert!(close(rc, 3.0 * q_c + 2.0 - 0.24 - 10.0, 1e-12), "coverage r = {rc}");
 }
 
 #[test]

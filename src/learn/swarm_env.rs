@@ -199,8 +199,7 @@ fn add_terms(a: Option<RewardTerms>, b: &RewardTerms) -> RewardTerms {
             connected: a.connected + b.connected,
             energy_j: a.energy_j + b.energy_j,
             collisions: a.collisions + b.collisions,
-            interest_connected: a.interest_connected + b.interest_connected,
-            overlap: a.overlap + b.overlap,
+            coverage_connected: a.coverage_connected + b.coverage_connected,
         },
     }
 }
