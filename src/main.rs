@@ -75,6 +75,18 @@ enum Command {
         /// al. use U(-3e-3, 3e-3), about 0.03 here).
         #[arg(long, default_value_t = 0.03)]
         init_scale: f32,
+        /// Environment steps of uniformly random actions before the actor acts and learning
+        /// starts.
+        #[arg(long, default_value_t = 1000)]
+        warmup_steps: u64,
+        /// Adam learning rate of the actor. Adam's step does not shrink with the critic's
+        /// gradient, so with 512 hidden units a larger rate saturates the tanh outputs within an
+        /// episode, before the critic knows anything.
+        #[arg(long, default_value_t = 1e-5)]
+        actor_lr: f32,
+        /// Adam learning rate of the critic.
+        #[arg(long, default_value_t = 1e-3)]
+        critic_lr: f32,
     },
     /// Write a new random scenario (MODEL.md's paper style) to standard output.
     NewScenario {
@@ -159,6 +171,9 @@ fn run(cli: Cli) -> Result<()> {
             ou_noise,
             reward_mode,
             init_scale,
+            warmup_steps,
+            actor_lr,
+            critic_lr,
         } => {
             let mut sc = load_scenario(Some(&scenario))?;
             if let Some(mode) = reward_mode {
@@ -178,6 +193,9 @@ fn run(cli: Cli) -> Result<()> {
             }
             let mut ddpg = DdpgConfig {
                 final_layer_scale: init_scale,
+                warmup_steps,
+                actor_lr,
+                critic_lr,
                 ..DdpgConfig::default()
             };
             if ou_noise {
