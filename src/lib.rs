@@ -15,6 +15,9 @@
 //! - [`planner`]: the [`planner::Planner`] interface and the planners behind it.
 //! - [`api`]: request/response bodies shared by the CLI and the service, and their validation.
 //! - [`learn`]: DDPG (networks, replay, noise, checkpoints) and the swarm as its environment.
+//!
+//! Shells (they do I/O): [`files`], [`training`] (`skycover train`), [`batch`] (`skycover run` and
+//! `skycover merge`: batch runs, reports, sharding) and [`healthcheck`] (the container probe).
 
 pub mod api;
 pub mod connectivity;
@@ -29,5 +32,7 @@ pub mod scenario;
 pub mod swarm;
 
 // Shell-side helpers (file I/O), used by the CLI and the service only.
+pub mod batch;
 pub mod files;
+pub mod healthcheck;
 pub mod training;

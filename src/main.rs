@@ -9,6 +9,7 @@ use skycover::learn::ddpg::{DdpgConfig, NoiseConfig};
 use skycover::model::World;
 use skycover::scenario::{json_path, Scenario, StartFile, BUNDLED};
 use skycover::training;
+use skycover::{batch, healthcheck};
 use std::io::{IsTerminal, Read};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -100,6 +101,53 @@ enum Command {
         /// Free-text description.
         #[arg(long)]
         description: Option<String>,
+    },
+    /// Run closed-loop episodes of scenarios x planners; write CSV, JSON, summary.md and plots.
+    ///
+    /// Episode k uses seed SEED + k (start positions jittered by up to 5 m, sink at the hub).
+    /// With --shard I/N (or, when absent, SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT) only runs
+    /// j with j mod N == I are done and only raw results are written; combine with `merge`.
+    Run {
+        /// Scenarios: bundled names or paths.
+        #[arg(required = true)]
+        scenarios: Vec<String>,
+        /// Planners, comma-separated: ddpg, convex, lloyd, hover (ddpg: every policy file in
+        /// --policies whose N fits; ddpg:<stem> for one file).
+        #[arg(long, default_value = "ddpg,convex,lloyd,hover", value_delimiter = ',')]
+        planners: Vec<String>,
+        /// Episodes per scenario and planner.
+        #[arg(long, default_value_t = 3)]
+        episodes: u32,
+        /// Batch seed S (episode k uses S + k).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Output directory. Default: runs/batch, or runs/batch/shard-I for shard I.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Directory of DDPG policy files.
+        #[arg(long, default_value = "policies")]
+        policies: PathBuf,
+        /// Do only shard I of N (0-based): runs j with j mod N == I.
+        #[arg(long)]
+        shard: Option<batch::Shard>,
+    },
+    /// Combine the output directories of all shards of a batch into its reports.
+    Merge {
+        /// Shard output directories (each with manifest.json and results.json).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Where the merged reports go.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Exit 0 when an http:// URL answers 2xx (the container HEALTHCHECK; needs no curl).
+    Healthcheck {
+        /// The URL to GET.
+        #[arg(long, default_value = "http://127.0.0.1:8080/healthz")]
+        url: String,
+        /// Timeout (s).
+        #[arg(long, default_value_t = 3.0)]
+        timeout: f64,
     },
 }
 
@@ -217,8 +265,77 @@ fn run(cli: Cli) -> Result<()> {
             Scenario::resolve(file.clone(), &name).context("the generated scenario is invalid")?;
             println!("{}", serde_json::to_string_pretty(&file)?);
         }
+        Command::Run {
+            scenarios,
+            planners,
+            episodes,
+            seed,
+            out,
+            policies,
+            shard,
+        } => {
+            let shard = match shard {
+                Some(s) => s,
+                None => slurm_shard()?.unwrap_or(batch::Shard::ALL),
+            };
+            let out = out.unwrap_or_else(|| match shard.count {
+                1 => PathBuf::from("runs/batch"),
+                _ => PathBuf::from(format!("runs/batch/shard-{}", shard.index)),
+            });
+            let opts = batch::BatchOptions {
+                scenarios,
+                planners,
+                episodes,
+                seed,
+                out,
+                policies,
+                shard,
+                progress: std::io::stderr().is_terminal(),
+            };
+            let done = batch::run(&opts)?;
+            if done.reports {
+                eprintln!("{} runs; reports in {}", done.runs, done.out.display());
+            } else {
+                eprintln!(
+                    "shard {shard}: {} runs; raw results in {} (combine with `skycover merge`)",
+                    done.runs,
+                    done.out.display()
+                );
+            }
+        }
+        Command::Merge { dirs, out } => {
+            let done = batch::merge(&dirs, &out)?;
+            eprintln!(
+                "merged {} shards, {} runs; reports in {}",
+                dirs.len(),
+                done.runs,
+                done.out.display()
+            );
+        }
+        Command::Healthcheck { url, timeout } => {
+            if !(timeout.is_finite() && timeout > 0.0) {
+                anyhow::bail!("--timeout must be a number of seconds > 0");
+            }
+            healthcheck::check(&url, std::time::Duration::from_secs_f64(timeout))?;
+        }
     }
     Ok(())
+}
+
+/// The shard of a Slurm array task: SLURM_ARRAY_TASK_ID of SLURM_ARRAY_TASK_COUNT, when both
+/// are set. (Arrays must start at 0 with step 1, e.g. `--array=0-3`.)
+fn slurm_shard() -> Result<Option<batch::Shard>> {
+    let (Ok(id), Ok(count)) = (
+        std::env::var("SLURM_ARRAY_TASK_ID"),
+        std::env::var("SLURM_ARRAY_TASK_COUNT"),
+    ) else {
+        return Ok(None);
+    };
+    let shard: batch::Shard = format!("{id}/{count}")
+        .parse()
+        .map_err(|e| anyhow::anyhow!("SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT: {e}"))?;
+    eprintln!("shard {shard} from SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT");
+    Ok(Some(shard))
 }
 
 fn read_input(input: &str) -> Result<String> {
