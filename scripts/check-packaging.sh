@@ -8,7 +8,7 @@
 #   - docker/prometheus.yml passes `promtool check config`
 # Exit status: 1 when a check that ran failed; checks that could not run are listed, not failed.
 set -uo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/.." || exit 1
 
 failed=()
 skipped=()

@@ -564,3 +564,34 @@ fn healthcheck_passes_on_2xx_and_fails_otherwise() {
     let e = fails(&["healthcheck", "--url", "https://example.com/"]);
     assert!(e.contains("http://"), "{e}");
 }
+
+#[test]
+fn summary_cells_are_mean_and_sample_std_of_the_episode_means_in_episodes_csv() {
+    let d = tmp("summary-values");
+    batch(&d, "4", &[]);
+    let csv = read(&d.join("episodes.csv"));
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let md = read(&d.join("summary.md"));
+    // The `near` table comes first.
+    let near = &md[md.find("## near").unwrap()..md.find("## far").unwrap()];
+    for planner in ["ddpg:tiny", "hover"] {
+        let xs: Vec<f64> = rows
+            .iter()
+            .filter(|r| r[col("scenario")] == "near" && r[col("planner")] == planner)
+            .map(|r| r[col("mean_coverage_interest")].parse().unwrap())
+            .collect();
+        assert_eq!(xs.len(), 3);
+        // Written out independently: mean and the n - 1 standard deviation.
+        let m = (xs[0] + xs[1] + xs[2]) / 3.0;
+        let s = (((xs[0] - m).powi(2) + (xs[1] - m).powi(2) + (xs[2] - m).powi(2)) / 2.0).sqrt();
+        let cell = format!("| {planner} | {m:.4} ± {s:.4} |");
+        assert!(near.contains(&cell), "{cell} not in\n{near}");
+    }
+    assert_eq!(
+        skycover::batch::mean_std(&[1.0, 2.0, 3.0, 4.0]),
+        (2.5, (5.0f64 / 3.0).sqrt())
+    );
+}
