@@ -274,7 +274,7 @@ pub struct RunResult {
     pub steps: Vec<StepRecord>,
     /// Positions `[x, y]` of every UAV at the start and after each period (episode 0 only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub trajectory: Option<Vec<Vec<[f64; 2]>>>,
+    pub trajectory: Option<Trajectory>,
 }
 
 /// A run's per-episode figures: `episodes.csv` and `episodes.json`.
@@ -324,6 +324,9 @@ pub fn jittered_start(s: &Scenario, seed: u64) -> Vec<Vec2> {
     out
 }
 
+/// Positions `[x, y]` of every UAV, at the start and after each period.
+pub type Trajectory = Vec<Vec<[f64; 2]>>;
+
 /// Run one closed-loop episode of `world` with `planner` from [`jittered_start`]`(seed)`.
 /// `keep_trajectory` records every position (for the maps).
 pub fn run_episode(
@@ -331,7 +334,7 @@ pub fn run_episode(
     planner: &dyn Planner,
     seed: u64,
     keep_trajectory: bool,
-) -> Result<(Vec<StepRecord>, Option<Vec<Vec<[f64; 2]>>>), PlanError> {
+) -> Result<(Vec<StepRecord>, Option<Trajectory>), PlanError> {
     let s = &world.scenario;
     let positions = jittered_start(s, seed);
     let sensed = positions.iter().map(|p| world.sensed_at(*p)).collect();
