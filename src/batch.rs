@@ -34,7 +34,7 @@ use crate::files::{load_scenario, write_atomic};
 use crate::metrics::CoverageMetrics;
 use crate::model::World;
 use crate::planner::ddpg::DdpgPolicy;
-use crate::planner::{sanitize, Hover, PlanError, Planner};
+use crate::planner::{sanitize, PlanError, Planner};
 use crate::reward::RewardTerms;
 use crate::scenario::{Scenario, ScenarioFile};
 use anyhow::{bail, Context, Result};
@@ -60,14 +60,7 @@ pub const FORMAT_VERSION: u32 = 1;
 /// The planners built into this binary, by name (everything but `ddpg`, which needs a policy
 /// file). `None` for a name this build does not have.
 pub fn builtin_planner(name: &str) -> Option<Arc<dyn Planner>> {
-    match name {
-        "hover" => Some(Arc::new(Hover)),
-        // ---- Planners merged from other branches: one match arm each. ----
-        // "lloyd" => Some(Arc::new(crate::planner::lloyd::Lloyd::default())),
-        // "convex" => Some(Arc::new(crate::planner::convex::Convex::default())),
-        // ------------------------------------------------------------------
-        _ => None,
-    }
+    crate::planner::by_name(name).map(Arc::from)
 }
 
 /// One shard of a batch: `index` in `0..count`.
@@ -151,10 +144,8 @@ pub struct Values {
     pub energy_j: f64,
     /// K.
     pub collisions: f64,
-    /// I_c.
-    pub interest_connected: f64,
-    /// O (m).
-    pub overlap: f64,
+    /// Q_c: interest share covered by connected UAVs.
+    pub coverage_connected: f64,
     /// Share of interest mass sensed.
     pub coverage_interest: f64,
     /// Share of cells sensed.
@@ -166,15 +157,14 @@ pub struct Values {
 }
 
 /// Column names of [`Values::as_array`], in order.
-pub const VALUE_NAMES: [&str; 12] = [
+pub const VALUE_NAMES: [&str; 11] = [
     "reward",
     "interest",
     "spread",
     "connected",
     "energy_j",
     "collisions",
-    "interest_connected",
-    "overlap",
+    "coverage_connected",
     "coverage_interest",
     "coverage_area",
     "connected_fraction",
@@ -191,8 +181,7 @@ impl Values {
             connected: t.connected,
             energy_j: t.energy_j,
             collisions: t.collisions,
-            interest_connected: t.interest_connected,
-            overlap: t.overlap,
+            coverage_connected: t.coverage_connected,
             coverage_interest: m.coverage_interest,
             coverage_area: m.coverage_area,
             connected_fraction: m.connected_fraction,
@@ -201,7 +190,7 @@ impl Values {
     }
 
     /// The values in [`VALUE_NAMES`] order.
-    pub fn as_array(&self) -> [f64; 12] {
+    pub fn as_array(&self) -> [f64; 11] {
         [
             self.reward,
             self.interest,
@@ -209,8 +198,7 @@ impl Values {
             self.connected,
             self.energy_j,
             self.collisions,
-            self.interest_connected,
-            self.overlap,
+            self.coverage_connected,
             self.coverage_interest,
             self.coverage_area,
             self.connected_fraction,
@@ -218,7 +206,7 @@ impl Values {
         ]
     }
 
-    fn from_array(a: [f64; 12]) -> Values {
+    fn from_array(a: [f64; 11]) -> Values {
         Values {
             reward: a[0],
             interest: a[1],
@@ -226,12 +214,11 @@ impl Values {
             connected: a[3],
             energy_j: a[4],
             collisions: a[5],
-            interest_connected: a[6],
-            overlap: a[7],
-            coverage_interest: a[8],
-            coverage_area: a[9],
-            connected_fraction: a[10],
-            lloyd_cost: a[11],
+            coverage_connected: a[6],
+            coverage_interest: a[7],
+            coverage_area: a[8],
+            connected_fraction: a[9],
+            lloyd_cost: a[10],
         }
     }
 
@@ -387,7 +374,7 @@ pub fn run_episode(
 
 /// Mean of the values of a run's periods, in period order.
 pub fn mean_values<'a>(values: impl IntoIterator<Item = &'a Values>) -> Values {
-    let mut sum = [0.0; 12];
+    let mut sum = [0.0; VALUE_NAMES.len()];
     let mut n = 0usize;
     for v in values {
         for (s, x) in sum.iter_mut().zip(v.as_array()) {

@@ -151,7 +151,12 @@ impl CoverageGrid {
             return 0.0;
         }
         let covered = self.covered_mask(positions, r_s);
-        let mass: f64 = covered.iter().zip(&self.density).filter(|(c, _)| **c).map(|(_, d)| d).sum();
+        let mass: f64 = covered
+            .iter()
+            .zip(&self.density)
+            .filter(|(c, _)| **c)
+            .map(|(_, d)| d)
+            .sum();
         (mass / self.total_mass).min(1.0)
     }
 

@@ -202,17 +202,30 @@ fn three_uav_reward_worked_by_hand() {
             let q = g.centre(ix, iy);
             let d = world.scenario.field.value(q);
             total += d;
-            if [Vec2::new(500.0, 500.0), Vec2::new(590.0, 500.0)].iter().any(|p| (p - q).norm() <= 80.0) {
+            if [Vec2::new(500.0, 500.0), Vec2::new(590.0, 500.0)]
+                .iter()
+                .any(|p| (p - q).norm() <= 80.0)
+            {
                 covered += d;
             }
         }
     }
     let q_c = covered / total;
-    assert!(q_c > 0.2 && q_c < 0.9, "a 100 m Gaussian is mostly but not all within 80 m of two UAVs: {q_c}");
-    assert!(close(t.coverage_connected, q_c, 1e-12), "Q_c = {} vs {q_c}", t.coverage_connected);
+    assert!(
+        q_c > 0.2 && q_c < 0.9,
+        "a 100 m Gaussian is mostly but not all within 80 m of two UAVs: {q_c}"
+    );
+    assert!(
+        close(t.coverage_connected, q_c, 1e-12),
+        "Q_c = {} vs {q_c}",
+        t.coverage_connected
+    );
     let w = skycover::reward::RewardWeights::default();
     let rc = t.reward(skycover::reward::RewardMode::Coverage, &w, 3);
-    assert!(close(rc, 3.0 * q_c + 2.0 - 0.24 - 10.0, 1e-12), "coverage r = {rc}");
+    assert!(
+        close(rc, 3.0 * q_c + 2.0 - 0.24 - 10.0, 1e-12),
+        "coverage r = {rc}"
+    );
 }
 
 #[test]
