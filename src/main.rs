@@ -88,6 +88,9 @@ enum Command {
         /// Adam learning rate of the critic.
         #[arg(long, default_value_t = 1e-3)]
         critic_lr: f32,
+        /// Train without the connectivity shield (the policy's commands fly unchecked).
+        #[arg(long)]
+        no_shield: bool,
     },
     /// Write a new random scenario (MODEL.md's paper style) to standard output.
     NewScenario {
@@ -222,6 +225,7 @@ fn run(cli: Cli) -> Result<()> {
             warmup_steps,
             actor_lr,
             critic_lr,
+            no_shield,
         } => {
             let mut sc = load_scenario(Some(&scenario))?;
             if let Some(mode) = reward_mode {
@@ -258,6 +262,7 @@ fn run(cli: Cli) -> Result<()> {
                 reward_scale,
                 resume,
                 progress: std::io::stderr().is_terminal(),
+                shield: !no_shield,
                 ddpg,
             };
             let report = training::train(sc, &opts)?;

@@ -12,7 +12,7 @@ use crate::learn::checkpoint::{decode_state, encode_policy, encode_state};
 use crate::learn::ddpg::{Ddpg, DdpgConfig, Env};
 use crate::learn::swarm_env::{EpisodeSummary, SwarmEnv};
 use crate::model::World;
-use crate::planner::ddpg::{ENCODING, ENCODING_KEY};
+use crate::planner::ddpg::{ENCODING, ENCODING_KEY, SHIELD_KEY};
 use crate::scenario::Scenario;
 use anyhow::{bail, Context, Result};
 use rand::SeedableRng;
@@ -41,6 +41,8 @@ pub struct TrainOptions {
     pub resume: bool,
     /// Draw a progress bar.
     pub progress: bool,
+    /// Train (and later fly) through the connectivity shield.
+    pub shield: bool,
     /// DDPG hyper-parameters (the seed is overwritten by `seed`).
     pub ddpg: DdpgConfig,
 }
@@ -142,8 +144,12 @@ pub struct EpisodeEval {
     pub energy_j: f64,
 }
 
-fn eval_episode(world: &Arc<World>, act: &mut dyn FnMut(&[f32]) -> Vec<f32>) -> EpisodeEval {
-    let mut env = SwarmEnv::new(Arc::clone(world), 1.0);
+fn eval_episode(
+    world: &Arc<World>,
+    shield: bool,
+    act: &mut dyn FnMut(&[f32]) -> Vec<f32>,
+) -> EpisodeEval {
+    let mut env = SwarmEnv::with_shield(Arc::clone(world), 1.0, shield);
     let mut obs = env.reset(&mut ChaCha8Rng::seed_from_u64(0));
     loop {
         let st = env.step(&act(&obs));
@@ -167,10 +173,14 @@ fn eval_episode(world: &Arc<World>, act: &mut dyn FnMut(&[f32]) -> Vec<f32>) -> 
 }
 
 /// The deterministic policy and hovering, one episode each.
-pub fn evaluate_policy(world: &Arc<World>, agent: &Ddpg) -> (EpisodeEval, EpisodeEval) {
+pub fn evaluate_policy(
+    world: &Arc<World>,
+    agent: &Ddpg,
+    shield: bool,
+) -> (EpisodeEval, EpisodeEval) {
     let n = world.scenario.n();
-    let policy = eval_episode(world, &mut |obs| agent.act(obs));
-    let hover = eval_episode(world, &mut |_| vec![0.0; 2 * n]);
+    let policy = eval_episode(world, shield, &mut |obs| agent.act(obs));
+    let hover = eval_episode(world, false, &mut |_| vec![0.0; 2 * n]);
     (policy, hover)
 }
 
@@ -232,7 +242,7 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
     let world = Arc::new(World::new(scenario));
     let s = &world.scenario;
     let scenario_json = serde_json::to_string(&s.to_file())?;
-    let mut env = SwarmEnv::new(Arc::clone(&world), opts.reward_scale);
+    let mut env = SwarmEnv::with_shield(Arc::clone(&world), opts.reward_scale, opts.shield);
     let ckpt_path = opts.run_dir.join("checkpoint.safetensors");
     let csv_path = opts.run_dir.join("episodes.csv");
     let plot_path = opts.run_dir.join("reward.svg");
@@ -250,14 +260,14 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
         let same = |k: &str, v: String| meta.get(k) == Some(&v);
         if !same("train.seed", opts.seed.to_string())
             || !same("train.reward_scale", opts.reward_scale.to_string())
+            || !same("train.shield", opts.shield.to_string())
         {
             bail!(
-                "{} was made with seed {} and reward scale {}; resume with the same options",
+                "{} was made with seed {}, reward scale {} and shield {}; resume with the same options",
                 ckpt_path.display(),
                 meta.get("train.seed").map(String::as_str).unwrap_or("?"),
-                meta.get("train.reward_scale")
-                    .map(String::as_str)
-                    .unwrap_or("?")
+                meta.get("train.reward_scale").map(String::as_str).unwrap_or("?"),
+                meta.get("train.shield").map(String::as_str).unwrap_or("?")
             );
         }
         let rows: Vec<String> = meta
@@ -314,6 +324,7 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
         meta.insert("train.scenario".into(), scenario_json.clone());
         meta.insert("train.seed".into(), opts.seed.to_string());
         meta.insert("train.reward_scale".into(), opts.reward_scale.to_string());
+        meta.insert("train.shield".into(), opts.shield.to_string());
         meta.insert("train.csv".into(), rows.join("\n"));
         write_atomic(&ckpt_path, &encode_state(agent, &meta)?)?;
         let mut csv = String::from(CSV_HEADER);
@@ -327,7 +338,11 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
             &plot_path,
             reward_plot_svg(&s.name, &rewards_of(rows)).as_bytes(),
         )?;
-        let meta = policy_metadata(&world, env, agent.episodes(), opts.seed);
+        let mut meta = policy_metadata(&world, env, agent.episodes(), opts.seed);
+        meta.insert(
+            SHIELD_KEY.into(),
+            if opts.shield { "connectivity" } else { "none" }.into(),
+        );
         write_atomic(&opts.out, &encode_policy(agent, &meta)?)?;
         Ok(())
     };
@@ -382,7 +397,7 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
     let rewards = rewards_of(&rows);
     let initial = mean(&rewards[..rewards.len().min(10)]);
     let final_ = mean(&rewards[rewards.len().saturating_sub(50)..]);
-    let (policy, hover) = evaluate_policy(&world, &agent);
+    let (policy, hover) = evaluate_policy(&world, &agent, opts.shield);
     let report = TrainReport {
         scenario: s.name.clone(),
         n: s.n(),

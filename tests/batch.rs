@@ -58,6 +58,8 @@ fn fixture() -> &'static Path {
             reward_scale: 0.01,
             resume: false,
             progress: false,
+            shield: true,
+            shield: true,
             ddpg,
         };
         train(Scenario::from_json(NEAR, "near.json").unwrap(), &opts).unwrap();

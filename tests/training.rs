@@ -38,6 +38,7 @@ fn opts(dir: &Path, episodes: u64, resume: bool) -> TrainOptions {
         reward_scale: 0.01,
         resume,
         progress: false,
+        shield: true,
         ddpg: small_ddpg(),
     }
 }

@@ -132,6 +132,8 @@ pub struct SwarmEnv {
     norm: Normalisation,
     /// Multiplies the reward the learner sees (the logged reward is unscaled).
     reward_scale: f64,
+    /// Fly the actions through the connectivity shield ([`crate::planner::shield`]).
+    shield: bool,
     positions: Vec<Vec2>,
     sensed: Vec<f64>,
     t: u32,
@@ -142,11 +144,18 @@ impl SwarmEnv {
     /// An environment on `world`; the learner sees rewards multiplied by `reward_scale` (the
     /// paper reward's per-period size is tens to hundreds, too large for a critic's targets).
     pub fn new(world: Arc<World>, reward_scale: f64) -> Self {
+        Self::with_shield(world, reward_scale, false)
+    }
+
+    /// As [`SwarmEnv::new`], with the connectivity shield applied to every action when `shield`
+    /// (it becomes part of the environment's dynamics, so the policy learns inside the safe set).
+    pub fn with_shield(world: Arc<World>, reward_scale: f64, shield: bool) -> Self {
         let norm = Normalisation::of(&world);
         let mut env = SwarmEnv {
             world,
             norm,
             reward_scale,
+            shield,
             positions: Vec::new(),
             sensed: Vec::new(),
             t: 0,
@@ -235,7 +244,10 @@ impl Env for SwarmEnv {
     fn step(&mut self, action: &[f32]) -> Step {
         let world = Arc::clone(&self.world);
         let s = &world.scenario;
-        let commands = decode_action(action, s.v_max);
+        let mut commands = decode_action(action, s.v_max);
+        if self.shield {
+            commands = crate::planner::shield::shield(&world, &self.positions, &commands, s.sink).0;
+        }
         let moved = world.step(&self.positions, &commands, s.sink);
         let a = world.assess(&moved, s.sink, true);
         self.positions = moved.positions;

@@ -22,8 +22,13 @@ pub struct DdpgPolicy {
     actor: Mlp,
     n: usize,
     norm: Normalisation,
+    shield: bool,
     metadata: BTreeMap<String, String>,
 }
+
+/// Policy-file metadata key saying whether the policy was trained (and is flown) through the
+/// connectivity shield: `connectivity` or `none`.
+pub const SHIELD_KEY: &str = "shield";
 
 impl DdpgPolicy {
     /// Load a policy from the bytes of a policy file; `name` is how clients select it.
@@ -53,11 +58,21 @@ impl DdpgPolicy {
             ));
         }
         let norm = Normalisation::from_metadata(&metadata)?;
+        let shield = match metadata.get(SHIELD_KEY).map(String::as_str) {
+            Some("connectivity") => true,
+            Some("none") | None => false,
+            Some(other) => {
+                return Err(format!(
+                    "policy metadata {SHIELD_KEY} = {other:?}: expected connectivity or none"
+                ))
+            }
+        };
         Ok(DdpgPolicy {
             name: name.to_string(),
             actor,
             n,
             norm,
+            shield,
             metadata,
         })
     }
@@ -70,6 +85,11 @@ impl DdpgPolicy {
     /// The policy file's metadata (scenario, episodes, seed, reward mode, ...).
     pub fn metadata(&self) -> &BTreeMap<String, String> {
         &self.metadata
+    }
+
+    /// Whether plans go through the connectivity shield.
+    pub fn shielded(&self) -> bool {
+        self.shield
     }
 
     /// The policy's actor network.
@@ -106,6 +126,9 @@ impl Planner for DdpgPolicy {
             .collect();
         if !world.scenario.sink_moves {
             commands[state.sink] = crate::swarm::Command::HOVER;
+        }
+        if self.shield {
+            commands = super::shield::shield(world, &state.positions, &commands, state.sink).0;
         }
         Ok(Plan {
             commands,

@@ -1,0 +1,111 @@
+//! A connectivity shield: scales down the commands that would cut UAVs off from the sink, so a
+//! UAV connected before a period is connected after it. The `ddpg` planner flies its policy
+//! through it (a learned policy has no hard guarantee of its own), and training can apply it as
+//! part of the environment so the policy learns inside the safe set.
+//!
+//! The check is exact for the model (it steps the swarm and runs Dijkstra); the repair is a
+//! heuristic that always terminates safely:
+//! 1. if every UAV connected before stays connected, the commands pass unchanged;
+//! 2. otherwise, for up to [`PER_UAV_ROUNDS`] rounds, halve the speed of every UAV that lost its
+//!    path and of its radio neighbours before the move (a relay flying away cuts others off);
+//! 3. otherwise scale every speed by 1/2, 1/4, ... and finally hover, which changes nothing and
+//!    so loses no UAV.
+
+use crate::connectivity::{radio_graph, reach};
+use crate::field::Vec2;
+use crate::model::World;
+use crate::swarm::Command;
+use petgraph::visit::EdgeRef;
+
+/// Rounds of per-UAV halving before the shield scales the whole swarm.
+pub const PER_UAV_ROUNDS: usize = 6;
+
+/// What the shield did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ShieldReport {
+    /// UAVs whose speed was reduced.
+    pub slowed: usize,
+    /// Whether the swarm-wide scaling (step 3) was needed.
+    pub global: bool,
+}
+
+/// UAVs connected before the move that would lose their path after it.
+fn lost(
+    world: &World,
+    positions: &[Vec2],
+    before: &[bool],
+    commands: &[Command],
+    sink: usize,
+) -> Vec<usize> {
+    let moved = world.step(positions, commands, sink);
+    let after = reach(&moved.positions, world.scenario.r_c, sink);
+    (0..positions.len())
+        .filter(|&i| before[i] && !after[i].connected)
+        .collect()
+}
+
+/// Commands that keep every connected UAV connected, as close to `commands` as the repair finds.
+pub fn shield(
+    world: &World,
+    positions: &[Vec2],
+    commands: &[Command],
+    sink: usize,
+) -> (Vec<Command>, ShieldReport) {
+    let r_c = world.scenario.r_c;
+    let before: Vec<bool> = reach(positions, r_c, sink)
+        .iter()
+        .map(|r| r.connected)
+        .collect();
+    let mut out = commands.to_vec();
+    let mut report = ShieldReport::default();
+    let mut lost_now = lost(world, positions, &before, &out, sink);
+    if lost_now.is_empty() {
+        return (out, report);
+    }
+    let graph = radio_graph(positions, r_c);
+    let mut slowed = vec![false; out.len()];
+    for _ in 0..PER_UAV_ROUNDS {
+        let mut targets = lost_now.clone();
+        for &i in &lost_now {
+            targets.extend(graph.edges(petgraph::graph::NodeIndex::new(i)).map(|e| {
+                if e.source().index() == i {
+                    e.target().index()
+                } else {
+                    e.source().index()
+                }
+            }));
+        }
+        for i in targets {
+            out[i].speed *= 0.5;
+            slowed[i] = true;
+        }
+        lost_now = lost(world, positions, &before, &out, sink);
+        if lost_now.is_empty() {
+            report.slowed = slowed.iter().filter(|s| **s).count();
+            return (out, report);
+        }
+    }
+    report.global = true;
+    let mut scale = 0.5;
+    for _ in 0..8 {
+        let trial: Vec<Command> = out
+            .iter()
+            .map(|c| Command {
+                speed: c.speed * scale,
+                ..*c
+            })
+            .collect();
+        if lost(world, positions, &before, &trial, sink).is_empty() {
+            report.slowed = trial
+                .iter()
+                .zip(commands)
+                .filter(|(t, c)| t.speed < c.speed)
+                .count();
+            return (trial, report);
+        }
+        scale *= 0.5;
+    }
+    // Hovering moves nobody, so nobody is lost.
+    report.slowed = commands.iter().filter(|c| c.speed > 0.0).count();
+    (vec![Command::HOVER; out.len()], report)
+}
