@@ -59,7 +59,6 @@ fn fixture() -> &'static Path {
             resume: false,
             progress: false,
             shield: true,
-            shield: true,
             ddpg,
         };
         train(Scenario::from_json(NEAR, "near.json").unwrap(), &opts).unwrap();
