@@ -1,5 +1,6 @@
 //! Request and response bodies shared by the CLI (`skycover evaluate`) and the HTTP service
-//! (`POST /v1/evaluate`), and their validation. Defined once, here.
+//! (`POST /v1/evaluate`), and their validation. Defined once, here; the plan bodies
+//! (`POST /v1/plan`) live beside them in `api/plan.rs`.
 
 use crate::field::Vec2;
 use crate::metrics::CoverageMetrics;
@@ -10,6 +11,12 @@ use crate::swarm::Command;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::f64::consts::TAU;
+
+mod plan;
+pub use plan::{
+    evaluate_response_is_finite, non_finite_error, plan_swarm, prepare_inline, PlanMetrics,
+    PlanRequest, PlanResponse, Planned, ScenarioSpec, ServiceEvaluateRequest, MAX_INLINE_WORK,
+};
 
 /// Longest UAV id accepted.
 pub const MAX_ID_LEN: usize = 64;

@@ -14,6 +14,7 @@
 //! - [`model`]: a scenario prepared for stepping ([`model::World`]).
 //! - [`planner`]: the [`planner::Planner`] interface and the planners behind it.
 //! - [`api`]: request/response bodies shared by the CLI and the service, and their validation.
+//! - [`server`]: the HTTP service (`skycover serve`), a shell that does I/O.
 
 pub mod api;
 pub mod connectivity;
@@ -28,3 +29,4 @@ pub mod swarm;
 
 // Shell-side helpers (file I/O), used by the CLI and the service only.
 pub mod files;
+pub mod server;

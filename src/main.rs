@@ -27,6 +27,21 @@ enum Command {
         #[arg(long, short)]
         input: String,
     },
+    /// Serve the planner HTTP API (see api/openapi.yaml) until SIGTERM or Ctrl-C.
+    Serve {
+        /// Address to listen on.
+        #[arg(long, default_value = "127.0.0.1:8080")]
+        addr: std::net::SocketAddr,
+        /// Also serve every `*.json` scenario in this directory.
+        #[arg(long)]
+        scenarios: Option<std::path::PathBuf>,
+        /// Load DDPG policies from this directory.
+        #[arg(long)]
+        policies: Option<std::path::PathBuf>,
+        /// Requests handled at once; more are shed with 503.
+        #[arg(long, default_value_t = 64)]
+        max_in_flight: usize,
+    },
     /// Print a scenario with every default filled in (bundled name or path).
     Scenario {
         /// Bundled name or path; `--list` to see the bundled names.
@@ -80,6 +95,20 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
+        Command::Serve {
+            addr,
+            scenarios,
+            policies,
+            max_in_flight,
+        } => skycover::server::serve(skycover::server::ServeOptions {
+            addr,
+            scenarios,
+            policies,
+            config: skycover::server::ServerConfig {
+                max_in_flight,
+                ..Default::default()
+            },
+        })?,
         Command::Evaluate { scenario, input } => {
             let world = World::new(load_scenario(scenario.as_deref())?);
             let text = read_input(&input)?;

@@ -35,6 +35,17 @@ pub trait Planner: Send + Sync {
 
     /// Commands for the next control period.
     fn plan(&self, world: &World, state: &SwarmState) -> Result<Plan, PlanError>;
+
+    /// One line on what the planner does, for listings (`GET /v1/planners`). Default: empty.
+    fn description(&self) -> String {
+        String::new()
+    }
+
+    /// The one swarm size N this planner accepts (a policy trained for a fixed N), or `None`
+    /// when it plans for any size. Default: `None`.
+    fn swarm_size(&self) -> Option<usize> {
+        None
+    }
 }
 
 /// Every UAV hovers: the baseline that spends nothing.
@@ -44,6 +55,10 @@ pub struct Hover;
 impl Planner for Hover {
     fn name(&self) -> &str {
         "hover"
+    }
+
+    fn description(&self) -> String {
+        "every UAV hovers: the baseline that spends no energy".into()
     }
 
     fn plan(&self, _world: &World, state: &SwarmState) -> Result<Plan, PlanError> {

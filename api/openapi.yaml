@@ -1,0 +1,500 @@
+openapi: 3.1.0
+info:
+  title: skycover planner service
+  version: 0.1.0
+  description: |
+    Coverage planning for UAV swarms over a Gaussian-RBF interest field (units and conventions:
+    MODEL.md — metres, seconds, headings in radians counter-clockwise from east).
+    Every error body is `{"error": {"code", "message", "field"?}}`. Requests beyond the
+    service's in-flight limit are shed with 503 `overloaded` and a `Retry-After` header;
+    requests that run past the request timeout get 503 `timeout`.
+servers:
+  - url: http://127.0.0.1:8080
+paths:
+  /v1/plan:
+    post:
+      operationId: plan
+      summary: Commands for the next control period, and how the predicted positions score.
+      description: |
+        One command per UAV in request order, finite, speed in [0, v_max], heading in
+        [0, 2 pi). With `swarm_id`, the call is recorded in that swarm's history.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: { $ref: '#/components/schemas/PlanRequest' }
+      responses:
+        '200':
+          description: The plan.
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/PlanResponse' }
+        '400': { $ref: '#/components/responses/BadRequest' }
+        '405': { $ref: '#/components/responses/MethodNotAllowed' }
+        '413': { $ref: '#/components/responses/TooLarge' }
+        '415': { $ref: '#/components/responses/UnsupportedMediaType' }
+        '422': { $ref: '#/components/responses/Unprocessable' }
+        '500': { $ref: '#/components/responses/Internal' }
+        '503': { $ref: '#/components/responses/Unavailable' }
+  /v1/evaluate:
+    post:
+      operationId: evaluate
+      summary: Apply one control period to a swarm; positions, reward terms and metrics after it.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: { $ref: '#/components/schemas/EvaluateRequest' }
+      responses:
+        '200':
+          description: The swarm after the period.
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/EvaluateResponse' }
+        '400': { $ref: '#/components/responses/BadRequest' }
+        '405': { $ref: '#/components/responses/MethodNotAllowed' }
+        '413': { $ref: '#/components/responses/TooLarge' }
+        '415': { $ref: '#/components/responses/UnsupportedMediaType' }
+        '422': { $ref: '#/components/responses/Unprocessable' }
+        '500': { $ref: '#/components/responses/Internal' }
+        '503': { $ref: '#/components/responses/Unavailable' }
+  /v1/scenarios:
+    get:
+      operationId: listScenarios
+      summary: The loaded scenarios.
+      responses:
+        '200':
+          description: Names, N and descriptions.
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/ScenarioList' }
+        '405': { $ref: '#/components/responses/MethodNotAllowed' }
+        '500': { $ref: '#/components/responses/Internal' }
+        '503': { $ref: '#/components/responses/Unavailable' }
+  /v1/scenarios/{name}:
+    get:
+      operationId: getScenario
+      summary: One scenario with every default filled in (a valid scenario file).
+      parameters:
+        - { name: name, in: path, required: true, schema: { type: string } }
+      responses:
+        '200':
+          description: The resolved scenario.
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/ScenarioFile' }
+        '404': { $ref: '#/components/responses/NotFound' }
+        '405': { $ref: '#/components/responses/MethodNotAllowed' }
+        '500': { $ref: '#/components/responses/Internal' }
+        '503': { $ref: '#/components/responses/Unavailable' }
+  /v1/planners:
+    get:
+      operationId: listPlanners
+      summary: The loaded planners; each fixed-N policy with its N.
+      responses:
+        '200':
+          description: Planners by name.
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/PlannerList' }
+        '405': { $ref: '#/components/responses/MethodNotAllowed' }
+        '500': { $ref: '#/components/responses/Internal' }
+        '503': { $ref: '#/components/responses/Unavailable' }
+  /v1/swarms:
+    get:
+      operationId: listSwarms
+      summary: The swarms with recorded plan calls, most recently used first.
+      responses:
+        '200':
+          description: Swarms and their last call.
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/SwarmList' }
+        '405': { $ref: '#/components/responses/MethodNotAllowed' }
+        '500': { $ref: '#/components/responses/Internal' }
+        '503': { $ref: '#/components/responses/Unavailable' }
+  /v1/swarms/{id}/metrics:
+    get:
+      operationId: swarmMetrics
+      summary: A swarm's recent plan calls (bounded ring), last positions and commands.
+      parameters:
+        - { name: id, in: path, required: true, schema: { type: string } }
+      responses:
+        '200':
+          description: The swarm's history.
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/SwarmMetrics' }
+        '404': { $ref: '#/components/responses/NotFound' }
+        '405': { $ref: '#/components/responses/MethodNotAllowed' }
+        '500': { $ref: '#/components/responses/Internal' }
+        '503': { $ref: '#/components/responses/Unavailable' }
+  /metrics:
+    get:
+      operationId: metrics
+      summary: Prometheus metrics (text exposition format 0.0.4).
+      description: |
+        Request counts and latency histograms by method, matched route and status; planning
+        time and fallbacks by planner; requests in flight; per-swarm gauges for the 32 most
+        recently used swarms only.
+      responses:
+        '200':
+          description: Metrics.
+          content:
+            text/plain:
+              schema: { type: string }
+        '405': { $ref: '#/components/responses/MethodNotAllowed' }
+        '500': { $ref: '#/components/responses/Internal' }
+        '503': { $ref: '#/components/responses/Unavailable' }
+  /healthz:
+    get:
+      operationId: healthz
+      summary: The process is alive.
+      responses:
+        '200':
+          description: Alive.
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/Health' }
+        '405': { $ref: '#/components/responses/MethodNotAllowed' }
+        '500': { $ref: '#/components/responses/Internal' }
+        '503': { $ref: '#/components/responses/Unavailable' }
+  /readyz:
+    get:
+      operationId: readyz
+      summary: Scenarios and policies are loaded (503 `not_ready` until then).
+      responses:
+        '200':
+          description: Ready.
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/Health' }
+        '405': { $ref: '#/components/responses/MethodNotAllowed' }
+        '500': { $ref: '#/components/responses/Internal' }
+        '503': { $ref: '#/components/responses/Unavailable' }
+  /openapi.yaml:
+    get:
+      operationId: openapi
+      summary: This document.
+      responses:
+        '200':
+          description: The OpenAPI document.
+          content:
+            application/yaml:
+              schema: { type: string }
+        '405': { $ref: '#/components/responses/MethodNotAllowed' }
+        '500': { $ref: '#/components/responses/Internal' }
+        '503': { $ref: '#/components/responses/Unavailable' }
+components:
+  responses:
+    BadRequest:
+      description: Malformed JSON (syntax, trailing characters, numbers out of range such as 1e400).
+      content:
+        application/json:
+          schema: { $ref: '#/components/schemas/ErrorBody' }
+    NotFound:
+      description: No such resource, scenario or swarm.
+      content:
+        application/json:
+          schema: { $ref: '#/components/schemas/ErrorBody' }
+    MethodNotAllowed:
+      description: The path exists but not with this method.
+      content:
+        application/json:
+          schema: { $ref: '#/components/schemas/ErrorBody' }
+    TooLarge:
+      description: The body exceeds the limit (2 MiB by default).
+      content:
+        application/json:
+          schema: { $ref: '#/components/schemas/ErrorBody' }
+    UnsupportedMediaType:
+      description: The body is not sent as application/json.
+      content:
+        application/json:
+          schema: { $ref: '#/components/schemas/ErrorBody' }
+    Unprocessable:
+      description: |
+        Well-formed JSON that cannot be served: wrong types, missing or unknown fields,
+        out-of-area or negative values, duplicate or missing ids, an empty or oversized swarm, a
+        swarm size a policy was not trained for (`swarm_size`), an unknown scenario or planner.
+      content:
+        application/json:
+          schema: { $ref: '#/components/schemas/ErrorBody' }
+    Internal:
+      description: A bug on the server side (a panic is caught and reported like this).
+      content:
+        application/json:
+          schema: { $ref: '#/components/schemas/ErrorBody' }
+    Unavailable:
+      description: Overloaded (`overloaded`), timed out (`timeout`) or still loading (`not_ready`).
+      headers:
+        Retry-After:
+          description: Seconds to wait before retrying (on `overloaded` and `timeout`).
+          schema: { type: integer }
+      content:
+        application/json:
+          schema: { $ref: '#/components/schemas/ErrorBody' }
+  schemas:
+    ErrorBody:
+      type: object
+      additionalProperties: false
+      required: [error]
+      properties:
+        error:
+          type: object
+          additionalProperties: false
+          required: [code, message]
+          properties:
+            code: { type: string, description: "Machine-readable kind, e.g. malformed_json, invalid_body, invalid_value, duplicate_id, missing_id, unknown_id, swarm_size, unknown_scenario, unknown_planner, body_too_large, unsupported_media_type, not_found, method_not_allowed, overloaded, timeout, not_ready, internal." }
+            message: { type: string, description: What was wrong and what was expected. }
+            field: { type: string, description: JSON path of the offending field (uavs[3].x). }
+    UavState:
+      type: object
+      additionalProperties: false
+      required: [id, x, y]
+      properties:
+        id: { type: string, minLength: 1, maxLength: 64 }
+        x: { type: number, description: East (m), inside the area. }
+        y: { type: number, description: North (m), inside the area. }
+        sensed: { type: number, minimum: 0, description: "phi over the last period (Eq. 7); a hover's when absent." }
+    UavCommand:
+      type: object
+      additionalProperties: false
+      required: [id, speed, heading]
+      properties:
+        id: { type: string }
+        speed: { type: number, minimum: 0, description: Speed (m/s) in [0, v_max]. }
+        heading: { type: number, minimum: 0, maximum: 6.283185307179586, description: Heading (rad) counter-clockwise from east. }
+    ScenarioFile:
+      type: object
+      description: A scenario file (see `skycover scenario NAME`); only `field` and the swarm size are required.
+      additionalProperties: false
+      properties:
+        name: { type: string }
+        description: { type: string }
+        area:
+          type: object
+          properties: { width: { type: number }, height: { type: number } }
+        uav_count: { type: integer, minimum: 0 }
+        sink: { type: integer, minimum: 0 }
+        sink_moves: { type: boolean }
+        hub:
+          type: object
+          properties: { x: { type: number }, y: { type: number } }
+        start: { type: object }
+        r_s: { type: number }
+        r_c: { type: number }
+        e0: { type: number }
+        tau: { type: number }
+        v_max: { type: number }
+        f: { type: number }
+        episode_length: { type: integer }
+        field:
+          type: array
+          items:
+            type: object
+            properties:
+              x: { type: number }
+              y: { type: number }
+              sigma: { type: number }
+              beta: { type: number }
+        no_fly_zones:
+          type: array
+          items:
+            type: object
+            properties:
+              x: { type: number }
+              y: { type: number }
+              radius: { type: number }
+        reward: { type: object }
+        metrics: { type: object }
+        seed: { type: integer, minimum: 0 }
+    PlanRequest:
+      type: object
+      additionalProperties: false
+      required: [scenario, planner, uavs]
+      properties:
+        swarm_id: { type: string, minLength: 1, maxLength: 64, description: Records the call in this swarm's history. }
+        scenario:
+          description: A loaded scenario's name, or an inline scenario object.
+          oneOf:
+            - { type: string }
+            - { $ref: '#/components/schemas/ScenarioFile' }
+        planner: { type: string, description: "A loaded planner's name (hover, lloyd, convex, ddpg...)." }
+        uavs:
+          type: array
+          minItems: 1
+          maxItems: 1000
+          items: { $ref: '#/components/schemas/UavState' }
+        sink: { type: string, description: "Id of the sink UAV; default: the scenario's sink index." }
+    RewardTerms:
+      type: object
+      additionalProperties: false
+      required: [interest, spread, connected, energy_j, collisions]
+      properties:
+        interest: { type: number }
+        spread: { type: number }
+        connected: { type: number }
+        energy_j: { type: number }
+        collisions: { type: number }
+    CoverageMetrics:
+      type: object
+      additionalProperties: false
+      required: [coverage_interest, coverage_area, connected_fraction, lloyd_cost, energy_j, collisions]
+      properties:
+        coverage_interest: { type: number, minimum: 0, maximum: 1 }
+        coverage_area: { type: number, minimum: 0, maximum: 1 }
+        connected_fraction: { type: number, minimum: 0, maximum: 1 }
+        lloyd_cost: { type: number, minimum: 0 }
+        energy_j: { type: number, minimum: 0 }
+        collisions: { type: number, minimum: 0 }
+    PlanMetrics:
+      type: object
+      additionalProperties: false
+      required: [scenario, terms, reward_mode, reward, coverage]
+      properties:
+        scenario: { type: string }
+        terms: { $ref: '#/components/schemas/RewardTerms' }
+        reward_mode: { type: string }
+        reward: { type: number }
+        coverage: { $ref: '#/components/schemas/CoverageMetrics' }
+    PlanResponse:
+      type: object
+      additionalProperties: false
+      required: [commands, planner, metrics, elapsed_ms]
+      properties:
+        commands:
+          type: array
+          items: { $ref: '#/components/schemas/UavCommand' }
+        planner: { type: string }
+        fallback: { type: string, description: Why the planner fell back to a safe plan. }
+        metrics: { $ref: '#/components/schemas/PlanMetrics' }
+        elapsed_ms: { type: number, minimum: 0 }
+    EvaluateRequest:
+      type: object
+      additionalProperties: false
+      required: [uavs]
+      properties:
+        scenario: { type: string, description: "A loaded scenario's name; default paper-n20." }
+        uavs:
+          type: array
+          minItems: 1
+          maxItems: 1000
+          items: { $ref: '#/components/schemas/UavState' }
+        commands:
+          type: array
+          items: { $ref: '#/components/schemas/UavCommand' }
+        sink: { type: string }
+    UavOutcome:
+      type: object
+      additionalProperties: false
+      required: [id, x, y, sensed, connected, hops, path_m, in_no_fly_zone]
+      properties:
+        id: { type: string }
+        x: { type: number }
+        y: { type: number }
+        sensed: { type: number, minimum: 0 }
+        connected: { type: boolean }
+        hops: { type: [integer, 'null'], minimum: 0 }
+        path_m: { type: [number, 'null'], minimum: 0 }
+        in_no_fly_zone: { type: boolean }
+    EvaluateResponse:
+      type: object
+      additionalProperties: false
+      required: [scenario, uavs, terms, reward_mode, reward, metrics]
+      properties:
+        scenario: { type: string }
+        uavs:
+          type: array
+          items: { $ref: '#/components/schemas/UavOutcome' }
+        terms: { $ref: '#/components/schemas/RewardTerms' }
+        reward_mode: { type: string }
+        reward: { type: number }
+        metrics: { $ref: '#/components/schemas/CoverageMetrics' }
+    ScenarioSummary:
+      type: object
+      additionalProperties: false
+      required: [name, n, description]
+      properties:
+        name: { type: string }
+        n: { type: integer, minimum: 0 }
+        description: { type: string }
+    ScenarioList:
+      type: object
+      additionalProperties: false
+      required: [default, scenarios]
+      properties:
+        default: { type: string }
+        scenarios:
+          type: array
+          items: { $ref: '#/components/schemas/ScenarioSummary' }
+    PlannerInfo:
+      type: object
+      additionalProperties: false
+      required: [name, description]
+      properties:
+        name: { type: string }
+        description: { type: string }
+        n: { type: integer, minimum: 1, description: The one swarm size a policy accepts. }
+    PlannerList:
+      type: object
+      additionalProperties: false
+      required: [planners]
+      properties:
+        planners:
+          type: array
+          items: { $ref: '#/components/schemas/PlannerInfo' }
+    SwarmRecord:
+      type: object
+      additionalProperties: false
+      required: [time_ms, planner, coverage_interest, connected_fraction, energy_j, reward]
+      properties:
+        time_ms: { type: integer, minimum: 0, description: Unix time (ms). }
+        planner: { type: string }
+        coverage_interest: { type: number }
+        connected_fraction: { type: number }
+        energy_j: { type: number }
+        reward: { type: number }
+    SwarmSummary:
+      type: object
+      additionalProperties: false
+      required: [swarm_id, scenario, calls, last]
+      properties:
+        swarm_id: { type: string }
+        scenario: { type: string }
+        calls: { type: integer, minimum: 1 }
+        last: { $ref: '#/components/schemas/SwarmRecord' }
+    SwarmList:
+      type: object
+      additionalProperties: false
+      required: [swarms, max_swarms, history_len, evicted]
+      properties:
+        swarms:
+          type: array
+          items: { $ref: '#/components/schemas/SwarmSummary' }
+        max_swarms: { type: integer, minimum: 1 }
+        history_len: { type: integer, minimum: 1 }
+        evicted: { type: integer, minimum: 0 }
+    SwarmMetrics:
+      type: object
+      additionalProperties: false
+      required: [swarm_id, scenario, calls, history, last_positions, last_commands]
+      properties:
+        swarm_id: { type: string }
+        scenario: { type: string }
+        calls: { type: integer, minimum: 1 }
+        history:
+          type: array
+          items: { $ref: '#/components/schemas/SwarmRecord' }
+        last_positions:
+          type: array
+          items: { $ref: '#/components/schemas/UavState' }
+        last_commands:
+          type: array
+          items: { $ref: '#/components/schemas/UavCommand' }
+    Health:
+      type: object
+      additionalProperties: false
+      required: [status]
+      properties:
+        status: { type: string, enum: [ok, ready] }

@@ -1,0 +1,420 @@
+//! The route handlers: parse, look up, run the library off the async threads, answer.
+
+use super::error::{ApiError, ApiJson};
+use super::state::{AppState, Catalog};
+use super::swarms::SwarmRecord;
+use super::telemetry;
+use crate::api::{
+    evaluate, evaluate_response_is_finite, non_finite_error, plan_swarm, prepare_inline,
+    EvaluateResponse, PlanRequest, PlanResponse, RequestError, ScenarioSpec,
+    ServiceEvaluateRequest, UavCommand, UavState, MAX_ID_LEN,
+};
+use crate::model::World;
+use crate::scenario::ScenarioFile;
+use axum::extract::{Path, State};
+use axum::http::{header, StatusCode};
+use axum::response::{IntoResponse, Response};
+use axum::Json;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+use std::time::{SystemTime, UNIX_EPOCH};
+
+type Shared = State<Arc<AppState>>;
+
+/// `GET /healthz` and `GET /readyz` body.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Health {
+    /// `ok` (alive) or `ready`.
+    pub status: String,
+}
+
+/// One entry of `GET /v1/scenarios`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ScenarioSummary {
+    /// The name requests use.
+    pub name: String,
+    /// Number of UAVs N.
+    pub n: usize,
+    /// Free-text description.
+    pub description: String,
+}
+
+/// `GET /v1/scenarios` body.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ScenarioList {
+    /// The scenario used when `POST /v1/evaluate` names none.
+    pub default: String,
+    /// Every loaded scenario, by name.
+    pub scenarios: Vec<ScenarioSummary>,
+}
+
+/// One entry of `GET /v1/planners`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlannerInfo {
+    /// The name requests use.
+    pub name: String,
+    /// What it does.
+    pub description: String,
+    /// The one swarm size it accepts (a policy), absent when any size is accepted.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub n: Option<usize>,
+}
+
+/// `GET /v1/planners` body.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlannerList {
+    /// Every loaded planner, by name.
+    pub planners: Vec<PlannerInfo>,
+}
+
+/// One entry of `GET /v1/swarms`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SwarmSummary {
+    /// The client's swarm id.
+    pub swarm_id: String,
+    /// Scenario of the last call.
+    pub scenario: String,
+    /// Calls recorded.
+    pub calls: u64,
+    /// The last call.
+    pub last: SwarmRecord,
+}
+
+/// `GET /v1/swarms` body.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SwarmList {
+    /// Swarms held, most recently used first.
+    pub swarms: Vec<SwarmSummary>,
+    /// Most swarms held; beyond it the least recently used is evicted.
+    pub max_swarms: usize,
+    /// Calls kept per swarm.
+    pub history_len: usize,
+    /// Swarms evicted so far.
+    pub evicted: u64,
+}
+
+/// `GET /v1/swarms/{id}/metrics` body.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SwarmMetrics {
+    /// The client's swarm id.
+    pub swarm_id: String,
+    /// Scenario of the last call.
+    pub scenario: String,
+    /// Calls recorded (the history keeps the last `history_len`).
+    pub calls: u64,
+    /// The most recent calls, oldest first.
+    pub history: Vec<SwarmRecord>,
+    /// The positions reported in the last call.
+    pub last_positions: Vec<UavState>,
+    /// The commands returned by the last call.
+    pub last_commands: Vec<UavCommand>,
+}
+
+fn catalog(st: &AppState) -> Result<Arc<Catalog>, ApiError> {
+    st.catalog().cloned().ok_or_else(|| {
+        ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "not_ready",
+            "the service is still loading its scenarios and policies",
+        )
+    })
+}
+
+fn unknown_scenario(cat: &Catalog, name: &str, field: Option<&str>) -> ApiError {
+    let msg = format!(
+        "unknown scenario {name:?}; known scenarios: {}",
+        cat.scenario_names().join(", ")
+    );
+    match field {
+        Some(f) => RequestError::at("unknown_scenario", f, msg).into(),
+        None => ApiError::new(StatusCode::NOT_FOUND, "unknown_scenario", msg),
+    }
+}
+
+fn named_world(cat: &Catalog, name: &str, field: &str) -> Result<Arc<World>, ApiError> {
+    cat.scenarios
+        .get(name)
+        .cloned()
+        .ok_or_else(|| unknown_scenario(cat, name, Some(field)))
+}
+
+/// Run `f` on a blocking thread, holding one planning permit. A panic inside is resumed on
+/// this task so the panic layer answers a JSON 500.
+async fn blocking<T: Send + 'static>(
+    st: &AppState,
+    f: impl FnOnce() -> T + Send + 'static,
+) -> Result<T, ApiError> {
+    let permit = st
+        .planning
+        .clone()
+        .acquire_owned()
+        .await
+        .map_err(|_| ApiError::internal("the planning pool is closed"))?;
+    match tokio::task::spawn_blocking(move || {
+        let _permit = permit;
+        f()
+    })
+    .await
+    {
+        Ok(v) => Ok(v),
+        Err(e) if e.is_panic() => std::panic::resume_unwind(e.into_panic()),
+        Err(_) => Err(ApiError::internal("a planning task was cancelled")),
+    }
+}
+
+fn now_ms() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_millis() as u64)
+        .unwrap_or(0)
+}
+
+fn check_swarm_id(id: &str) -> Result<(), ApiError> {
+    if id.is_empty() || id.chars().count() > MAX_ID_LEN || id.chars().any(|c| c.is_control()) {
+        return Err(RequestError::at(
+            "invalid_value",
+            "swarm_id",
+            format!("a swarm_id must be 1-{MAX_ID_LEN} printable characters, got {id:?}"),
+        )
+        .into());
+    }
+    Ok(())
+}
+
+/// `POST /v1/plan`.
+pub async fn plan(
+    State(st): Shared,
+    ApiJson(req): ApiJson<PlanRequest>,
+) -> Result<Json<PlanResponse>, ApiError> {
+    let cat = catalog(&st)?;
+    if let Some(id) = &req.swarm_id {
+        check_swarm_id(id)?;
+    }
+    let entry = cat.planners.get(&req.planner).ok_or_else(|| {
+        ApiError::from(RequestError::at(
+            "unknown_planner",
+            "planner",
+            format!(
+                "unknown planner {:?}; loaded planners: {}",
+                req.planner,
+                cat.planners.names().join(", ")
+            ),
+        ))
+    })?;
+    if let Some(n) = entry.n {
+        if n != req.uavs.len() {
+            return Err(RequestError::at(
+                "swarm_size",
+                "uavs",
+                format!(
+                    "planner {:?} plans for exactly N = {n} UAVs; the request lists {}",
+                    req.planner,
+                    req.uavs.len()
+                ),
+            )
+            .into());
+        }
+    }
+    let named = match &req.scenario {
+        ScenarioSpec::Name(n) => Some(named_world(&cat, n, "scenario")?),
+        ScenarioSpec::Inline(_) => None,
+    };
+    let planner = entry.planner.clone();
+    let PlanRequest {
+        swarm_id,
+        scenario,
+        planner: planner_name,
+        uavs,
+        sink,
+    } = req;
+    let (planned, uavs) = blocking(&st, move || {
+        let world = match (named, scenario) {
+            (Some(w), _) => w,
+            (None, ScenarioSpec::Inline(v)) => Arc::new(prepare_inline(v, uavs.len())?),
+            (None, ScenarioSpec::Name(_)) => unreachable!("named scenarios are looked up first"),
+        };
+        let p = plan_swarm(&world, planner.as_ref(), &uavs, sink.as_deref())?;
+        Ok::<_, RequestError>((p, uavs))
+    })
+    .await?
+    .map_err(ApiError::from)?;
+    let resp = planned.response;
+    telemetry::record_plan(&planner_name, planned.planning_s, resp.fallback.is_some());
+    if let Some(id) = swarm_id {
+        let c = &resp.metrics.coverage;
+        let record = SwarmRecord {
+            time_ms: now_ms(),
+            planner: resp.planner.clone(),
+            coverage_interest: c.coverage_interest,
+            connected_fraction: c.connected_fraction,
+            energy_j: c.energy_j,
+            reward: resp.metrics.reward,
+        };
+        st.swarms.lock().unwrap_or_else(|p| p.into_inner()).record(
+            &id,
+            &resp.metrics.scenario,
+            record,
+            uavs,
+            resp.commands.clone(),
+        );
+    }
+    Ok(Json(resp))
+}
+
+/// `POST /v1/evaluate`.
+pub async fn evaluate_route(
+    State(st): Shared,
+    ApiJson(req): ApiJson<ServiceEvaluateRequest>,
+) -> Result<Json<EvaluateResponse>, ApiError> {
+    let cat = catalog(&st)?;
+    let (name, body) = req.into_parts();
+    let world = named_world(
+        &cat,
+        name.as_deref().unwrap_or(&cat.default_scenario),
+        "scenario",
+    )?;
+    let resp = blocking(&st, move || evaluate(&world, &body)).await??;
+    if !evaluate_response_is_finite(&resp) {
+        return Err(non_finite_error().into());
+    }
+    Ok(Json(resp))
+}
+
+/// `GET /v1/scenarios`.
+pub async fn scenarios(State(st): Shared) -> Result<Json<ScenarioList>, ApiError> {
+    let cat = catalog(&st)?;
+    Ok(Json(ScenarioList {
+        default: cat.default_scenario.clone(),
+        scenarios: cat
+            .scenarios
+            .values()
+            .map(|w| ScenarioSummary {
+                name: w.scenario.name.clone(),
+                n: w.scenario.n(),
+                description: w.scenario.description.clone(),
+            })
+            .collect(),
+    }))
+}
+
+/// `GET /v1/scenarios/{name}`: the resolved scenario file.
+pub async fn scenario(
+    State(st): Shared,
+    Path(name): Path<String>,
+) -> Result<Json<ScenarioFile>, ApiError> {
+    let cat = catalog(&st)?;
+    let w = cat
+        .scenarios
+        .get(&name)
+        .ok_or_else(|| unknown_scenario(&cat, &name, None))?;
+    Ok(Json(w.scenario.to_file()))
+}
+
+/// `GET /v1/planners`.
+pub async fn planners(State(st): Shared) -> Result<Json<PlannerList>, ApiError> {
+    let cat = catalog(&st)?;
+    Ok(Json(PlannerList {
+        planners: cat
+            .planners
+            .iter()
+            .map(|(name, e)| PlannerInfo {
+                name: name.to_string(),
+                description: e.description.clone(),
+                n: e.n,
+            })
+            .collect(),
+    }))
+}
+
+/// `GET /v1/swarms`.
+pub async fn swarms(State(st): Shared) -> Json<SwarmList> {
+    let store = st.swarms.lock().unwrap_or_else(|p| p.into_inner());
+    Json(SwarmList {
+        swarms: store
+            .recent(usize::MAX)
+            .into_iter()
+            .filter_map(|(id, e)| {
+                Some(SwarmSummary {
+                    swarm_id: id.to_string(),
+                    scenario: e.scenario.clone(),
+                    calls: e.calls,
+                    last: e.history.back()?.clone(),
+                })
+            })
+            .collect(),
+        max_swarms: store.max_swarms(),
+        history_len: store.history_len(),
+        evicted: store.evicted(),
+    })
+}
+
+/// `GET /v1/swarms/{id}/metrics`.
+pub async fn swarm_metrics(
+    State(st): Shared,
+    Path(id): Path<String>,
+) -> Result<Json<SwarmMetrics>, ApiError> {
+    let store = st.swarms.lock().unwrap_or_else(|p| p.into_inner());
+    let e = store.get(&id).ok_or_else(|| {
+        ApiError::new(
+            StatusCode::NOT_FOUND,
+            "unknown_swarm",
+            format!("no plan call has been recorded for swarm_id {id:?} (or it was evicted)"),
+        )
+    })?;
+    Ok(Json(SwarmMetrics {
+        swarm_id: id.clone(),
+        scenario: e.scenario.clone(),
+        calls: e.calls,
+        history: e.history.iter().cloned().collect(),
+        last_positions: e.last_positions.clone(),
+        last_commands: e.last_commands.clone(),
+    }))
+}
+
+/// `GET /metrics`: Prometheus text format.
+pub async fn metrics(State(st): Shared) -> Response {
+    let text = {
+        let store = st.swarms.lock().unwrap_or_else(|p| p.into_inner());
+        telemetry::render(&store, st.config.gauge_swarms)
+    };
+    (
+        [(
+            header::CONTENT_TYPE,
+            "text/plain; version=0.0.4; charset=utf-8",
+        )],
+        text,
+    )
+        .into_response()
+}
+
+/// `GET /healthz`: the process is alive.
+pub async fn healthz() -> Json<Health> {
+    Json(Health {
+        status: "ok".into(),
+    })
+}
+
+/// `GET /readyz`: scenarios and policies are loaded.
+pub async fn readyz(State(st): Shared) -> Result<Json<Health>, ApiError> {
+    catalog(&st)?;
+    Ok(Json(Health {
+        status: "ready".into(),
+    }))
+}
+
+/// The OpenAPI document this service implements.
+pub const OPENAPI_YAML: &str = include_str!("../../api/openapi.yaml");
+
+/// `GET /openapi.yaml`.
+pub async fn openapi() -> Response {
+    ([(header::CONTENT_TYPE, "application/yaml")], OPENAPI_YAML).into_response()
+}
+
+/// Fallback: JSON 404.
+pub async fn not_found(method: axum::http::Method, uri: axum::http::Uri) -> ApiError {
+    ApiError::new(
+        StatusCode::NOT_FOUND,
+        "not_found",
+        format!("no such resource: {method} {}", uri.path()),
+    )
+}

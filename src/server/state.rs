@@ -1,0 +1,202 @@
+//! What the service holds: its configuration, the loaded scenarios and planners (the
+//! [`Catalog`]), the swarm histories, and the bound on planning threads.
+
+use super::registry::PlannerRegistry;
+use super::swarms::SwarmStore;
+use crate::model::World;
+use crate::planner::Planner;
+use crate::scenario::{Scenario, BUNDLED, DEFAULT_SCENARIO};
+use anyhow::{bail, Context, Result};
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::{Arc, Mutex, OnceLock};
+use std::time::Duration;
+use tokio::sync::Semaphore;
+
+/// Limits and sizes of the service. `Default` gives the documented defaults.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ServerConfig {
+    /// Largest request body (bytes). Default 2 MiB; larger bodies get 413.
+    pub body_limit: usize,
+    /// Longest a request may take end to end. Default 10 s; then 503 `timeout`.
+    pub request_timeout: Duration,
+    /// Longest a client may take to send a request's headers. Default 10 s; then the
+    /// connection is closed.
+    pub header_read_timeout: Duration,
+    /// Requests handled at once; beyond it requests are shed with 503 `overloaded` and
+    /// `Retry-After` rather than queued. Default 64.
+    pub max_in_flight: usize,
+    /// Planner and evaluation jobs run at once on blocking threads (the rest wait, bounded by
+    /// `max_in_flight`). Default: the number of cores, at least 2.
+    pub planning_threads: usize,
+    /// Plan calls kept per swarm. Default 512.
+    pub swarm_history: usize,
+    /// Swarms kept (least recently used evicted). Default 1024.
+    pub max_swarms: usize,
+    /// Most recent swarms that get per-swarm gauges in `/metrics`. Default 32.
+    pub gauge_swarms: usize,
+    /// How long graceful shutdown waits for requests in flight. Default 30 s.
+    pub shutdown_grace: Duration,
+}
+
+impl Default for ServerConfig {
+    fn default() -> Self {
+        ServerConfig {
+            body_limit: 2 * 1024 * 1024,
+            request_timeout: Duration::from_secs(10),
+            header_read_timeout: Duration::from_secs(10),
+            max_in_flight: 64,
+            planning_threads: std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(2)
+                .max(2),
+            swarm_history: 512,
+            max_swarms: 1024,
+            gauge_swarms: 32,
+            shutdown_grace: Duration::from_secs(30),
+        }
+    }
+}
+
+/// The scenarios (prepared once) and planners a service offers.
+#[derive(Debug)]
+pub struct Catalog {
+    /// Prepared scenarios by name.
+    pub scenarios: BTreeMap<String, Arc<World>>,
+    /// The scenario used when a request names none (`paper-n20` when present).
+    pub default_scenario: String,
+    /// The planners.
+    pub planners: PlannerRegistry,
+}
+
+impl Catalog {
+    /// A catalog of these scenarios (names must be distinct) and planners.
+    pub fn new(scenarios: Vec<Scenario>, planners: PlannerRegistry) -> Result<Catalog> {
+        let mut map = BTreeMap::new();
+        for s in scenarios {
+            let name = s.name.clone();
+            if map.insert(name.clone(), Arc::new(World::new(s))).is_some() {
+                bail!("two scenarios are named {name:?}");
+            }
+        }
+        let default_scenario = if map.contains_key(DEFAULT_SCENARIO) {
+            DEFAULT_SCENARIO.to_string()
+        } else {
+            map.keys().next().cloned().context("no scenario loaded")?
+        };
+        Ok(Catalog {
+            scenarios: map,
+            default_scenario,
+            planners,
+        })
+    }
+
+    /// The scenario names, in order.
+    pub fn scenario_names(&self) -> Vec<&str> {
+        self.scenarios.keys().map(String::as_str).collect()
+    }
+}
+
+/// Every `*.json` in `dir`, in name order, each validated (errors name the file and field).
+pub fn load_scenario_dir(dir: &Path) -> Result<Vec<Scenario>> {
+    let entries = std::fs::read_dir(dir)
+        .with_context(|| format!("cannot read scenario directory {}", dir.display()))?;
+    let mut paths: Vec<_> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "json") && p.is_file())
+        .collect();
+    paths.sort();
+    paths
+        .iter()
+        .map(|p| {
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("cannot read scenario file {}", p.display()))?;
+            Ok(Scenario::from_json(&text, &p.display().to_string())?)
+        })
+        .collect()
+}
+
+/// Load the DDPG policies in `dir` as planners, each a fixed-N planner listed with its N.
+///
+/// Policies are registered by the ddpg module when present: this build has no policy format, so
+/// the list is empty. The directory must exist and be readable.
+pub fn load_policies(dir: &Path) -> Result<Vec<Arc<dyn Planner>>> {
+    std::fs::read_dir(dir)
+        .with_context(|| format!("cannot read policy directory {}", dir.display()))?;
+    Ok(Vec::new())
+}
+
+/// The bundled scenarios, those in `scenarios_dir`, the built-in planners and the policies in
+/// `policies_dir`.
+pub fn load_catalog(scenarios_dir: Option<&Path>, policies_dir: Option<&Path>) -> Result<Catalog> {
+    let mut scenarios: Vec<Scenario> = BUNDLED
+        .iter()
+        .map(|(n, _)| Scenario::bundled(n).expect("bundled"))
+        .collect();
+    if let Some(dir) = scenarios_dir {
+        for s in load_scenario_dir(dir)? {
+            if scenarios.iter().any(|b| b.name == s.name) {
+                bail!(
+                    "scenario {:?} in {} has the name of one already loaded; rename it",
+                    s.name,
+                    dir.display()
+                );
+            }
+            scenarios.push(s);
+        }
+    }
+    let mut planners = PlannerRegistry::builtin();
+    if let Some(dir) = policies_dir {
+        for p in load_policies(dir)? {
+            planners.add(p)?;
+        }
+    }
+    Catalog::new(scenarios, planners)
+}
+
+/// The service's shared state.
+#[derive(Debug)]
+pub struct AppState {
+    /// Limits and sizes.
+    pub config: ServerConfig,
+    catalog: OnceLock<Arc<Catalog>>,
+    /// The swarms' histories.
+    pub swarms: Mutex<SwarmStore>,
+    /// Permits for planning jobs on blocking threads.
+    pub planning: Arc<Semaphore>,
+}
+
+impl AppState {
+    /// A state still loading: `/readyz` answers 503 and the API `not_ready` until
+    /// [`AppState::set_catalog`].
+    pub fn new(config: ServerConfig) -> Arc<AppState> {
+        Arc::new(AppState {
+            swarms: Mutex::new(SwarmStore::new(config.max_swarms, config.swarm_history)),
+            planning: Arc::new(Semaphore::new(config.planning_threads.max(1))),
+            catalog: OnceLock::new(),
+            config,
+        })
+    }
+
+    /// A ready state.
+    pub fn with_catalog(config: ServerConfig, catalog: Catalog) -> Arc<AppState> {
+        let s = Self::new(config);
+        s.set_catalog(catalog);
+        s
+    }
+
+    /// Finish loading (only the first call has an effect).
+    pub fn set_catalog(&self, catalog: Catalog) {
+        let _ = self.catalog.set(Arc::new(catalog));
+    }
+
+    /// The catalog, once loaded.
+    pub fn catalog(&self) -> Option<&Arc<Catalog>> {
+        self.catalog.get()
+    }
+
+    /// Whether scenarios and policies are loaded.
+    pub fn is_ready(&self) -> bool {
+        self.catalog.get().is_some()
+    }
+}

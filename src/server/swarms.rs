@@ -1,0 +1,147 @@
+//! Recent plan calls of each client swarm, bounded in memory: a ring of the last
+//! `history_len` calls per swarm, and at most `max_swarms` swarms, the least recently used
+//! evicted first.
+
+use crate::api::{UavCommand, UavState};
+use serde::{Deserialize, Serialize};
+use std::collections::{HashMap, VecDeque};
+
+/// One plan call, as a dashboard plots it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SwarmRecord {
+    /// When the call was answered (Unix time, ms).
+    pub time_ms: u64,
+    /// The planner used.
+    pub planner: String,
+    /// Coverage of the interest mass by the predicted positions (0-1).
+    pub coverage_interest: f64,
+    /// Share of UAVs connected to the sink after the move (0-1).
+    pub connected_fraction: f64,
+    /// Energy of the planned period (J).
+    pub energy_j: f64,
+    /// Weighted reward of the predicted positions.
+    pub reward: f64,
+}
+
+/// What is kept about one swarm.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SwarmEntry {
+    /// The scenario of the last call.
+    pub scenario: String,
+    /// The most recent calls, oldest first.
+    pub history: VecDeque<SwarmRecord>,
+    /// The positions reported in the last call.
+    pub last_positions: Vec<UavState>,
+    /// The commands returned by the last call.
+    pub last_commands: Vec<UavCommand>,
+    /// Calls recorded since the swarm was first seen (or last evicted).
+    pub calls: u64,
+    touched: u64,
+}
+
+/// The swarms' histories.
+#[derive(Debug, Clone)]
+pub struct SwarmStore {
+    swarms: HashMap<String, SwarmEntry>,
+    max_swarms: usize,
+    history_len: usize,
+    clock: u64,
+    evicted: u64,
+}
+
+impl SwarmStore {
+    /// An empty store for at most `max_swarms` swarms (at least 1) of `history_len` calls each
+    /// (at least 1).
+    pub fn new(max_swarms: usize, history_len: usize) -> Self {
+        SwarmStore {
+            swarms: HashMap::new(),
+            max_swarms: max_swarms.max(1),
+            history_len: history_len.max(1),
+            clock: 0,
+            evicted: 0,
+        }
+    }
+
+    /// Record a call; evicts the least recently used swarm when a new one would exceed the cap.
+    pub fn record(
+        &mut self,
+        swarm_id: &str,
+        scenario: &str,
+        record: SwarmRecord,
+        positions: Vec<UavState>,
+        commands: Vec<UavCommand>,
+    ) {
+        self.clock += 1;
+        if !self.swarms.contains_key(swarm_id) && self.swarms.len() >= self.max_swarms {
+            if let Some(oldest) = self
+                .swarms
+                .iter()
+                .min_by_key(|(_, e)| e.touched)
+                .map(|(k, _)| k.clone())
+            {
+                self.swarms.remove(&oldest);
+                self.evicted += 1;
+            }
+        }
+        let history_len = self.history_len;
+        let e = self
+            .swarms
+            .entry(swarm_id.to_string())
+            .or_insert_with(|| SwarmEntry {
+                scenario: String::new(),
+                history: VecDeque::with_capacity(history_len.min(64)),
+                last_positions: Vec::new(),
+                last_commands: Vec::new(),
+                calls: 0,
+                touched: 0,
+            });
+        if e.history.len() >= history_len {
+            e.history.pop_front();
+        }
+        e.history.push_back(record);
+        e.scenario = scenario.to_string();
+        e.last_positions = positions;
+        e.last_commands = commands;
+        e.calls += 1;
+        e.touched = self.clock;
+    }
+
+    /// One swarm.
+    pub fn get(&self, swarm_id: &str) -> Option<&SwarmEntry> {
+        self.swarms.get(swarm_id)
+    }
+
+    /// The `k` most recently used swarms, most recent first.
+    pub fn recent(&self, k: usize) -> Vec<(&str, &SwarmEntry)> {
+        let mut v: Vec<(&str, &SwarmEntry)> =
+            self.swarms.iter().map(|(k, e)| (k.as_str(), e)).collect();
+        v.sort_by(|a, b| b.1.touched.cmp(&a.1.touched));
+        v.truncate(k);
+        v
+    }
+
+    /// Number of swarms held.
+    pub fn len(&self) -> usize {
+        self.swarms.len()
+    }
+
+    /// Whether no swarm is held.
+    pub fn is_empty(&self) -> bool {
+        self.swarms.is_empty()
+    }
+
+    /// The cap on swarms.
+    pub fn max_swarms(&self) -> usize {
+        self.max_swarms
+    }
+
+    /// The cap on calls kept per swarm.
+    pub fn history_len(&self) -> usize {
+        self.history_len
+    }
+
+    /// Swarms evicted so far.
+    pub fn evicted(&self) -> u64 {
+        self.evicted
+    }
+}

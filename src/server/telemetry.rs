@@ -1,0 +1,202 @@
+//! Prometheus metrics: one process-wide recorder, a request middleware, and the per-swarm gauges
+//! rendered from the swarm store at scrape time.
+//!
+//! Metric families (all names prefixed `skycover_`):
+//! - `http_requests_total{method,path,status}` and `http_request_duration_seconds{...}`
+//!   (histogram): `path` is the matched route template (`/v1/swarms/{id}/metrics`), or
+//!   `unmatched`; `method` is one of the standard methods or `other`. Bounded cardinality.
+//! - `http_requests_in_flight`: requests being handled.
+//! - `planning_duration_seconds{planner}` (histogram): time inside `Planner::plan`.
+//! - `plan_fallbacks_total{planner}`: plans that fell back to a safe command.
+//! - `swarms_tracked`, `swarms_evicted_total`: the swarm store.
+//! - `swarm_coverage_interest`, `swarm_connected_fraction`, `swarm_energy_joules`,
+//!   `swarm_reward` `{swarm_id}`: the last call of each of the `gauge_swarms` most recently
+//!   used swarms only (default 32), so client-invented ids cannot grow the label set.
+
+use super::swarms::SwarmStore;
+use axum::extract::{MatchedPath, Request};
+use axum::http::Method;
+use axum::middleware::Next;
+use axum::response::Response;
+use metrics_exporter_prometheus::{Matcher, PrometheusBuilder, PrometheusHandle};
+use std::fmt::Write;
+use std::sync::OnceLock;
+use std::time::Instant;
+
+/// Histogram buckets for every `*_seconds` metric (s).
+pub const SECONDS_BUCKETS: &[f64] = &[
+    0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0,
+];
+
+/// The process-wide Prometheus handle, installing the recorder on first use. When another
+/// recorder is already installed, the handle still renders (an empty registry).
+pub fn prometheus() -> &'static PrometheusHandle {
+    static HANDLE: OnceLock<PrometheusHandle> = OnceLock::new();
+    HANDLE.get_or_init(|| {
+        let builder = PrometheusBuilder::new()
+            .set_buckets_for_metric(Matcher::Suffix("_seconds".into()), SECONDS_BUCKETS)
+            .expect("the bucket list is not empty");
+        let recorder = builder.build_recorder();
+        let handle = recorder.handle();
+        if metrics::set_global_recorder(recorder).is_ok() {
+            describe();
+        }
+        handle
+    })
+}
+
+fn describe() {
+    metrics::describe_counter!(
+        "skycover_http_requests_total",
+        "HTTP requests answered, by method, matched route and status."
+    );
+    metrics::describe_histogram!(
+        "skycover_http_request_duration_seconds",
+        metrics::Unit::Seconds,
+        "HTTP request latency, by method, matched route and status."
+    );
+    metrics::describe_gauge!(
+        "skycover_http_requests_in_flight",
+        "HTTP requests being handled now."
+    );
+    metrics::describe_histogram!(
+        "skycover_planning_duration_seconds",
+        metrics::Unit::Seconds,
+        "Time spent inside a planner, by planner."
+    );
+    metrics::describe_counter!(
+        "skycover_plan_fallbacks_total",
+        "Plans where the planner fell back to a safe command, by planner."
+    );
+}
+
+fn method_label(m: &Method) -> &'static str {
+    match *m {
+        Method::GET => "GET",
+        Method::POST => "POST",
+        Method::PUT => "PUT",
+        Method::DELETE => "DELETE",
+        Method::HEAD => "HEAD",
+        Method::OPTIONS => "OPTIONS",
+        Method::PATCH => "PATCH",
+        Method::TRACE => "TRACE",
+        Method::CONNECT => "CONNECT",
+        _ => "other",
+    }
+}
+
+struct InFlight;
+
+impl InFlight {
+    fn enter() -> Self {
+        metrics::gauge!("skycover_http_requests_in_flight").increment(1.0);
+        InFlight
+    }
+}
+
+impl Drop for InFlight {
+    fn drop(&mut self) {
+        metrics::gauge!("skycover_http_requests_in_flight").decrement(1.0);
+    }
+}
+
+/// Middleware: count and time every request by method, matched route and status.
+pub async fn track(req: Request, next: Next) -> Response {
+    let _in_flight = InFlight::enter();
+    let start = Instant::now();
+    let method = method_label(req.method());
+    let path = req
+        .extensions()
+        .get::<MatchedPath>()
+        .map(|p| p.as_str().to_string())
+        .unwrap_or_else(|| "unmatched".to_string());
+    let resp = next.run(req).await;
+    let labels = [
+        ("method", method.to_string()),
+        ("path", path),
+        ("status", resp.status().as_u16().to_string()),
+    ];
+    metrics::counter!("skycover_http_requests_total", &labels).increment(1);
+    metrics::histogram!("skycover_http_request_duration_seconds", &labels)
+        .record(start.elapsed().as_secs_f64());
+    resp
+}
+
+/// Record one plan's planning time and fallback.
+pub fn record_plan(planner: &str, planning_s: f64, fell_back: bool) {
+    let labels = [("planner", planner.to_string())];
+    metrics::histogram!("skycover_planning_duration_seconds", &labels).record(planning_s);
+    let fallbacks = metrics::counter!("skycover_plan_fallbacks_total", &labels);
+    // Registered at zero so the series exists before the first fallback.
+    fallbacks.increment(u64::from(fell_back));
+}
+
+/// A Prometheus label value, escaped.
+fn escape_label(v: &str) -> String {
+    let mut s = String::with_capacity(v.len());
+    for c in v.chars() {
+        match c {
+            '\\' => s.push_str("\\\\"),
+            '"' => s.push_str("\\\""),
+            '\n' => s.push_str("\\n"),
+            c => s.push(c),
+        }
+    }
+    s
+}
+
+/// The exposition text: the recorder's metrics followed by the swarm store's.
+pub fn render(store: &SwarmStore, gauge_swarms: usize) -> String {
+    let handle = prometheus();
+    handle.run_upkeep();
+    let mut out = handle.render();
+    if !out.is_empty() && !out.ends_with('\n') {
+        out.push('\n');
+    }
+    let _ = writeln!(
+        out,
+        "# HELP skycover_swarms_tracked Swarms whose history the service holds."
+    );
+    let _ = writeln!(out, "# TYPE skycover_swarms_tracked gauge");
+    let _ = writeln!(out, "skycover_swarms_tracked {}", store.len());
+    let _ = writeln!(out, "# HELP skycover_swarms_evicted_total Swarms evicted from the history (least recently used first).");
+    let _ = writeln!(out, "# TYPE skycover_swarms_evicted_total counter");
+    let _ = writeln!(out, "skycover_swarms_evicted_total {}", store.evicted());
+    let recent = store.recent(gauge_swarms);
+    type Get = fn(&super::swarms::SwarmRecord) -> f64;
+    let families: [(&str, &str, Get); 4] = [
+        (
+            "skycover_swarm_coverage_interest",
+            "Coverage of the interest mass after the last plan (most recent swarms only).",
+            |r| r.coverage_interest,
+        ),
+        (
+            "skycover_swarm_connected_fraction",
+            "Share of UAVs connected to the sink after the last plan (most recent swarms only).",
+            |r| r.connected_fraction,
+        ),
+        (
+            "skycover_swarm_energy_joules",
+            "Energy of the last planned period in joules (most recent swarms only).",
+            |r| r.energy_j,
+        ),
+        (
+            "skycover_swarm_reward",
+            "Reward of the last plan (most recent swarms only).",
+            |r| r.reward,
+        ),
+    ];
+    for (name, help, get) in families {
+        let _ = writeln!(out, "# HELP {name} {help}");
+        let _ = writeln!(out, "# TYPE {name} gauge");
+        for (id, e) in &recent {
+            if let Some(last) = e.history.back() {
+                let v = get(last);
+                if v.is_finite() {
+                    let _ = writeln!(out, "{name}{{swarm_id=\"{}\"}} {v}", escape_label(id));
+                }
+            }
+        }
+    }
+    out
+}
