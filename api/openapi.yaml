@@ -246,16 +246,16 @@ components:
           required: [code, message]
           properties:
             code: { type: string, description: "Machine-readable kind, e.g. malformed_json, invalid_body, invalid_value, duplicate_id, missing_id, unknown_id, swarm_size, unknown_scenario, unknown_planner, body_too_large, unsupported_media_type, not_found, method_not_allowed, overloaded, timeout, not_ready, internal." }
-            message: { type: string, description: What was wrong and what was expected. }
-            field: { type: string, description: JSON path of the offending field (uavs[3].x). }
+            message: { type: string, description: "What was wrong and what was expected." }
+            field: { type: string, description: "JSON path of the offending field (uavs[3].x)." }
     UavState:
       type: object
       additionalProperties: false
       required: [id, x, y]
       properties:
         id: { type: string, minLength: 1, maxLength: 64 }
-        x: { type: number, description: East (m), inside the area. }
-        y: { type: number, description: North (m), inside the area. }
+        x: { type: number, description: "East (m), inside the area." }
+        y: { type: number, description: "North (m), inside the area." }
         sensed: { type: number, minimum: 0, description: "phi over the last period (Eq. 7); a hover's when absent." }
     UavCommand:
       type: object
@@ -263,8 +263,8 @@ components:
       required: [id, speed, heading]
       properties:
         id: { type: string }
-        speed: { type: number, minimum: 0, description: Speed (m/s) in [0, v_max]. }
-        heading: { type: number, minimum: 0, maximum: 6.283185307179586, description: Heading (rad) counter-clockwise from east. }
+        speed: { type: number, minimum: 0, description: "Speed (m/s) in [0, v_max]." }
+        heading: { type: number, minimum: 0, maximum: 6.283185307179586, description: "Heading (rad) counter-clockwise from east." }
     ScenarioFile:
       type: object
       description: A scenario file (see `skycover scenario NAME`); only `field` and the swarm size are required.
@@ -314,7 +314,7 @@ components:
       additionalProperties: false
       required: [scenario, planner, uavs]
       properties:
-        swarm_id: { type: string, minLength: 1, maxLength: 64, description: Records the call in this swarm's history. }
+        swarm_id: { type: string, minLength: 1, maxLength: 64, description: "Records the call in this swarm's history." }
         scenario:
           description: A loaded scenario's name, or an inline scenario object.
           oneOf:
@@ -367,7 +367,7 @@ components:
           type: array
           items: { $ref: '#/components/schemas/UavCommand' }
         planner: { type: string }
-        fallback: { type: string, description: Why the planner fell back to a safe plan. }
+        fallback: { type: string, description: "Why the planner fell back to a safe plan." }
         metrics: { $ref: '#/components/schemas/PlanMetrics' }
         elapsed_ms: { type: number, minimum: 0 }
     EvaluateRequest:
@@ -435,7 +435,7 @@ components:
       properties:
         name: { type: string }
         description: { type: string }
-        n: { type: integer, minimum: 1, description: The one swarm size a policy accepts. }
+        n: { type: integer, minimum: 1, description: "The one swarm size a policy accepts." }
     PlannerList:
       type: object
       additionalProperties: false
@@ -449,7 +449,7 @@ components:
       additionalProperties: false
       required: [time_ms, planner, coverage_interest, connected_fraction, energy_j, reward]
       properties:
-        time_ms: { type: integer, minimum: 0, description: Unix time (ms). }
+        time_ms: { type: integer, minimum: 0, description: "Unix time (ms)." }
         planner: { type: string }
         coverage_interest: { type: number }
         connected_fraction: { type: number }

@@ -160,6 +160,8 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for ApiJson<T> {
 
 /// Parse a JSON body into `T`, with the errors of [`ApiJson`].
 pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
+    // Syntax first, so a broken document is always a 400 whatever its shape.
+    serde_json::from_slice::<serde::de::IgnoredAny>(bytes).map_err(|e| json_error(e, None))?;
     let de = &mut serde_json::Deserializer::from_slice(bytes);
     let value: Result<T, _> = serde_path_to_error::deserialize(&mut *de);
     let value = value.map_err(|e| {
