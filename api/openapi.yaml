@@ -181,7 +181,7 @@ paths:
           description: The OpenAPI document.
           content:
             application/yaml:
-              schema: { type: string }
+              schema: { type: object }
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
         '500': { $ref: '#/components/responses/Internal' }
         '503': { $ref: '#/components/responses/Unavailable' }
@@ -254,15 +254,15 @@ components:
       required: [id, x, y]
       properties:
         id: { type: string, minLength: 1, maxLength: 64 }
-        x: { type: number, description: "East (m), inside the area." }
-        y: { type: number, description: "North (m), inside the area." }
+        x: { type: number, minimum: 0, description: "East (m), inside the area [0, width]." }
+        y: { type: number, minimum: 0, description: "North (m), inside the area [0, height]." }
         sensed: { type: number, minimum: 0, description: "phi over the last period (Eq. 7); a hover's when absent." }
     UavCommand:
       type: object
       additionalProperties: false
       required: [id, speed, heading]
       properties:
-        id: { type: string }
+        id: { type: string, minLength: 1, maxLength: 64 }
         speed: { type: number, minimum: 0, description: "Speed (m/s) in [0, v_max]." }
         heading: { type: number, minimum: 0, maximum: 6.283185307179586, description: "Heading (rad) counter-clockwise from east." }
     ScenarioFile:
