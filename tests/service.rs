@@ -998,6 +998,10 @@ async fn overload_is_shed_with_503_not_queued() {
             tokio::spawn(async move { post(&app, "/v1/plan", &body).await })
         })
         .collect();
+    // While the API is saturated, probes and scrapes still answer.
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    assert_eq!(get(&app, "/healthz").await.status, StatusCode::OK);
+    assert_eq!(get(&app, "/metrics").await.status, StatusCode::OK);
     let mut ok = 0;
     let mut shed = 0;
     for t in tasks {

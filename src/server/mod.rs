@@ -7,10 +7,10 @@
 //!   requests in flight (bounded by [`ServerConfig::shutdown_grace`]).
 //! - [`serve`] is the CLI's entry: bind, print the address, load, run until SIGTERM or Ctrl-C.
 //!
-//! Layers, outermost first: request metrics; load shedding (503 `overloaded` with
-//! `Retry-After` once [`ServerConfig::max_in_flight`] requests are in flight, instead of
-//! queueing); JSON error rewriting; body limit; request timeout (503 `timeout`); panic catching
-//! (JSON 500). Connections get a header-read timeout for slow clients. Planners run on blocking
+//! Layers, outermost first: request metrics; JSON error rewriting; body limit; request timeout
+//! (503 `timeout`); panic catching (JSON 500); and on the `/v1` routes only, load shedding (503
+//! `overloaded` with `Retry-After` once [`ServerConfig::max_in_flight`] API requests are in
+//! flight, instead of queueing), so health probes and metric scrapes still answer under load. Connections get a header-read timeout for slow clients. Planners run on blocking
 //! threads, at most [`ServerConfig::planning_threads`] at once.
 
 pub mod error;
@@ -64,7 +64,9 @@ async fn overloaded(_e: BoxError) -> axum::response::Response {
 pub fn app(state: Arc<AppState>) -> Router {
     telemetry::prometheus();
     let cfg = state.config.clone();
-    Router::new()
+    // The API routes shed load; the operational ones (health, readiness, metrics, the
+    // document) stay answerable under overload so probes and scrapes still work.
+    let api = Router::new()
         .route("/v1/plan", post(handlers::plan))
         .route("/v1/evaluate", post(handlers::evaluate_route))
         .route("/v1/scenarios", get(handlers::scenarios))
@@ -72,10 +74,20 @@ pub fn app(state: Arc<AppState>) -> Router {
         .route("/v1/planners", get(handlers::planners))
         .route("/v1/swarms", get(handlers::swarms))
         .route("/v1/swarms/{id}/metrics", get(handlers::swarm_metrics))
+        .layer(
+            ServiceBuilder::new()
+                .layer(HandleErrorLayer::new(overloaded))
+                .load_shed()
+                .layer(tower::limit::GlobalConcurrencyLimitLayer::new(
+                    cfg.max_in_flight.max(1),
+                )),
+        );
+    Router::new()
         .route("/metrics", get(handlers::metrics))
         .route("/healthz", get(handlers::healthz))
         .route("/readyz", get(handlers::readyz))
         .route("/openapi.yaml", get(handlers::openapi))
+        .merge(api)
         .fallback(handlers::not_found)
         .with_state(state)
         .layer(CatchPanicLayer::custom(error::panic_response))
@@ -85,14 +97,6 @@ pub fn app(state: Arc<AppState>) -> Router {
         ))
         .layer(DefaultBodyLimit::max(cfg.body_limit))
         .layer(middleware::from_fn(error::json_errors))
-        .layer(
-            ServiceBuilder::new()
-                .layer(HandleErrorLayer::new(overloaded))
-                .load_shed()
-                .layer(tower::limit::GlobalConcurrencyLimitLayer::new(
-                    cfg.max_in_flight.max(1),
-                )),
-        )
         .layer(middleware::from_fn(telemetry::track))
 }
 
