@@ -2,6 +2,7 @@
 //! every shell shares: validate the swarm, plan, force the commands into range, judge the
 //! predicted positions with [`super::outcome`].
 
+#![warn(missing_docs)]
 use super::{
     outcome, EvaluateRequest, EvaluateResponse, RequestError, SwarmState, UavCommand, UavState,
 };

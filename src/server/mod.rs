@@ -13,6 +13,7 @@
 //! flight, instead of queueing), so health probes and metric scrapes still answer under load. Connections get a header-read timeout for slow clients. Planners run on blocking
 //! threads, at most [`ServerConfig::planning_threads`] at once.
 
+#![warn(missing_docs)]
 pub mod error;
 pub mod handlers;
 pub mod registry;

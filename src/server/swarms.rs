@@ -115,7 +115,7 @@ impl SwarmStore {
     pub fn recent(&self, k: usize) -> Vec<(&str, &SwarmEntry)> {
         let mut v: Vec<(&str, &SwarmEntry)> =
             self.swarms.iter().map(|(k, e)| (k.as_str(), e)).collect();
-        v.sort_by(|a, b| b.1.touched.cmp(&a.1.touched));
+        v.sort_by_key(|(_, e)| std::cmp::Reverse(e.touched));
         v.truncate(k);
         v
     }
