@@ -1,20 +1,22 @@
 #!/usr/bin/env bash
 # Load benchmark of POST /v1/plan at fixed request rates, with latency correction (oha).
 #
-#   [RATES="200 1000"] [DURATION=10s] [SATURATE_RATE=20000] scripts/load-bench.sh
+#   [RATES_N20="200 1000"] [RATES_N200="10 25"] [DURATION=10s] [SATURATE_RATE=5000] \
+#     scripts/load-bench.sh
 #
 # Starts `skycover serve` on a free 127.0.0.1 port (loopback only), builds each request body from
 # a scenario's start positions (`skycover scenario NAME`), and for every loaded planner that can
 # plan the swarm prints throughput, p50 and p99 latency and the status codes at N = 20
-# (paper-n20) and N = 200 (large-n200), at each rate in RATES. Then one run far past saturation
+# (paper-n20) and N = 200 (large-n200), at each rate in RATES_N20 / RATES_N200. Then one run far past saturation
 # against a server with a small in-flight limit, to show that excess load is shed with 503
 # instead of queueing (p99 of the answered requests stays bounded). Needs oha
 # (`cargo install oha`). Every run is bounded by DURATION.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-RATES="${RATES:-200 1000}"
+RATES_N20="${RATES_N20:-200 1000}"
+RATES_N200="${RATES_N200:-10 25}"
 DURATION="${DURATION:-10s}"
-SATURATE_RATE="${SATURATE_RATE:-20000}"
+SATURATE_RATE="${SATURATE_RATE:-5000}"
 SATURATE_IN_FLIGHT="${SATURATE_IN_FLIGHT:-8}"
 command -v oha >/dev/null || { echo "oha missing: cargo install oha" >&2; exit 2; }
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$PWD/target}"
@@ -78,13 +80,13 @@ PLANNERS="$(curl -fsS "http://127.0.0.1:$PORT/v1/planners")"
 echo "machine: $(nproc) cores; server and oha share them. duration $DURATION per run."
 printf '%-42s %s\n' "planner scenario(N) @ offered rate" "throughput, latency (corrected), status counts"
 for scenario in paper-n20 large-n200; do
-  n=$([ "$scenario" = paper-n20 ] && echo 20 || echo 200)
+  if [ "$scenario" = paper-n20 ]; then n=20; rates="$RATES_N20"; else n=200; rates="$RATES_N200"; fi
   for planner in $(echo "$PLANNERS" | python3 -c "
 import json, sys
 for p in json.load(sys.stdin)['planners']:
     if p.get('n') in (None, $n): print(p['name'])"); do
     f="$(body "$scenario" "$planner")"
-    for rate in $RATES; do
+    for rate in $rates; do
       run_oha "$planner $scenario(N=$n) @ $rate/s" "$rate" "$f" 64
     done
   done
