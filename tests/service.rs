@@ -52,6 +52,26 @@ impl Planner for FixedN {
     }
 }
 
+/// A policy that checks N itself (registered without a fixed n): its PlanError reaches the client.
+struct SelfChecking;
+impl Planner for SelfChecking {
+    fn name(&self) -> &str {
+        "selfcheck5"
+    }
+    fn plan(&self, _w: &World, s: &SwarmState) -> Result<Plan, PlanError> {
+        if s.ids.len() != 5 {
+            return Err(PlanError {
+                code: "swarm_size",
+                message: format!("trained for N = 5, got {}", s.ids.len()),
+            });
+        }
+        Ok(Plan {
+            commands: vec![Command::HOVER; 5],
+            fallback: None,
+        })
+    }
+}
+
 /// Returns out-of-range and non-finite commands: the service must sanitize them.
 struct Wild;
 impl Planner for Wild {
@@ -132,6 +152,7 @@ fn test_catalog(slow: Duration) -> Catalog {
     let mut r: PlannerRegistry = c.planners.clone();
     r.add(Arc::new(FixedN(3))).unwrap();
     r.add(Arc::new(Wild)).unwrap();
+    r.add(Arc::new(SelfChecking)).unwrap();
     r.add(Arc::new(Short)).unwrap();
     r.add(Arc::new(Panicky)).unwrap();
     r.add(Arc::new(Slow(slow))).unwrap();
