@@ -16,8 +16,9 @@
 //! - [`api`]: request/response bodies shared by the CLI and the service, and their validation.
 //! - [`learn`]: DDPG (networks, replay, noise, checkpoints) and the swarm as its environment.
 //!
-//! Shells (they do I/O): [`files`], [`training`] (`skycover train`), [`batch`] (`skycover run` and
-//! `skycover merge`: batch runs, reports, sharding) and [`healthcheck`] (the container probe).
+//! Shells (they do I/O): [`server`] (`skycover serve`, the HTTP service), [`files`], [`training`]
+//! (`skycover train`), [`batch`] (`skycover run` and `skycover merge`: batch runs, reports,
+//! sharding) and [`healthcheck`] (the container probe).
 
 pub mod api;
 pub mod connectivity;
@@ -35,4 +36,5 @@ pub mod swarm;
 pub mod batch;
 pub mod files;
 pub mod healthcheck;
+pub mod server;
 pub mod training;

@@ -15,6 +15,19 @@ pub const ENCODING_KEY: &str = "encoding";
 /// See [`ENCODING_KEY`].
 pub const ENCODING: &str = "swarm-v1: per UAV (x/W*2-1, y/H*2-1, phi/phi_scale*2-1); action per UAV (ax, ay) velocity in the unit square";
 
+/// The trained policies compiled into the binary: (file stem, safetensors bytes). Reproduced by
+/// `scripts/train-bundled-policies.sh`.
+pub const BUNDLED_POLICIES: &[(&str, &[u8])] = &[
+    (
+        "paper-n15",
+        include_bytes!("../../policies/paper-n15.safetensors"),
+    ),
+    (
+        "paper-n20",
+        include_bytes!("../../policies/paper-n20.safetensors"),
+    ),
+];
+
 /// A loaded DDPG policy.
 #[derive(Debug, Clone)]
 pub struct DdpgPolicy {
@@ -103,6 +116,33 @@ impl Planner for DdpgPolicy {
         &self.name
     }
 
+    fn description(&self) -> String {
+        format!(
+            "DDPG policy trained on {} ({} episodes, {} reward{})",
+            self.metadata
+                .get("scenario")
+                .map(String::as_str)
+                .unwrap_or("?"),
+            self.metadata
+                .get("episodes")
+                .map(String::as_str)
+                .unwrap_or("?"),
+            self.metadata
+                .get("reward_mode")
+                .map(String::as_str)
+                .unwrap_or("?"),
+            if self.shield {
+                ", flown through the connectivity shield"
+            } else {
+                ""
+            }
+        )
+    }
+
+    fn swarm_size(&self) -> Option<usize> {
+        Some(self.n)
+    }
+
     fn plan(&self, world: &World, state: &SwarmState) -> Result<Plan, PlanError> {
         if state.ids.len() != self.n {
             return Err(PlanError {
@@ -134,5 +174,70 @@ impl Planner for DdpgPolicy {
             commands,
             fallback: None,
         })
+    }
+}
+
+/// The planner `ddpg`: picks, per request, the loaded policy trained on the request's scenario,
+/// else the one trained for the request's number of UAVs.
+#[derive(Debug, Clone)]
+pub struct DdpgSelector {
+    policies: Vec<DdpgPolicy>,
+}
+
+impl DdpgSelector {
+    /// A selector over `policies` (in priority order for equal N).
+    pub fn new(policies: Vec<DdpgPolicy>) -> Self {
+        DdpgSelector { policies }
+    }
+
+    /// The policy a request would be planned with.
+    pub fn choose(&self, scenario: &str, n: usize) -> Result<&DdpgPolicy, PlanError> {
+        let by_scenario = self
+            .policies
+            .iter()
+            .find(|p| p.n == n && p.metadata.get("scenario").map(String::as_str) == Some(scenario));
+        by_scenario
+            .or_else(|| self.policies.iter().find(|p| p.n == n))
+            .ok_or_else(|| {
+                let sizes: Vec<String> = self
+                    .policies
+                    .iter()
+                    .map(|p| format!("{} (N = {})", p.name, p.n))
+                    .collect();
+                PlanError {
+                    code: "swarm_size",
+                    message: format!(
+                        "no DDPG policy is trained for N = {n} UAVs; loaded: {}",
+                        if sizes.is_empty() {
+                            "none".to_string()
+                        } else {
+                            sizes.join(", ")
+                        }
+                    ),
+                }
+            })
+    }
+}
+
+impl Planner for DdpgSelector {
+    fn name(&self) -> &str {
+        "ddpg"
+    }
+
+    fn description(&self) -> String {
+        let names: Vec<String> = self
+            .policies
+            .iter()
+            .map(|p| format!("{} (N = {})", p.name, p.n))
+            .collect();
+        format!(
+            "the loaded DDPG policy for the request's scenario or swarm size: {}",
+            names.join(", ")
+        )
+    }
+
+    fn plan(&self, world: &World, state: &SwarmState) -> Result<Plan, PlanError> {
+        self.choose(&world.scenario.name, state.ids.len())?
+            .plan(world, state)
     }
 }
