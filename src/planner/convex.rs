@@ -485,6 +485,10 @@ impl Planner for Convex {
         "convex"
     }
 
+    fn description(&self) -> String {
+        "receding-horizon second-order cone program (clarabel): interest, coverage and spreading against energy, connectivity kept by cones on a spanning tree; hovers when a solve fails".into()
+    }
+
     fn plan(&self, world: &World, state: &SwarmState) -> Result<Plan, PlanError> {
         Ok(self.solve(world, state).plan)
     }

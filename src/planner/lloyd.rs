@@ -63,6 +63,10 @@ impl Planner for Lloyd {
         "lloyd"
     }
 
+    fn description(&self) -> String {
+        "Lloyd / centroidal-Voronoi coverage weighted by the interest field (Cortes et al. 2004); ignores connectivity".into()
+    }
+
     fn plan(&self, world: &World, state: &SwarmState) -> Result<Plan, PlanError> {
         let s = &world.scenario;
         let centroids = Lloyd::centroids(world, &state.positions);
