@@ -129,6 +129,70 @@ paths:
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
         '500': { $ref: '#/components/responses/Internal' }
         '503': { $ref: '#/components/responses/Unavailable' }
+  /v1/swarms/{id}/state:
+    get:
+      operationId: swarmState
+      summary: What a live map of a swarm draws - last positions and commands, connectivity, radio links.
+      description: |
+        The positions reported in the swarm's last plan call, the commands returned, whether
+        each UAV reaches the sink over radio links (d_ij <= r_c) at those positions, the links
+        themselves (at most 4096; `links_truncated` says when some were dropped), and the
+        scenario's radii, area, sink and no-fly zones.
+      parameters:
+        - { name: id, in: path, required: true, schema: { type: string } }
+      responses:
+        '200':
+          description: The swarm's last state.
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/SwarmStateView' }
+        '404': { $ref: '#/components/responses/NotFound' }
+        '405': { $ref: '#/components/responses/MethodNotAllowed' }
+        '500': { $ref: '#/components/responses/Internal' }
+        '503': { $ref: '#/components/responses/Unavailable' }
+  /v1/scenarios/{name}/field:
+    get:
+      operationId: scenarioField
+      summary: The interest field on a coarse grid (for heat maps).
+      description: |
+        delta (Eq. 1) at the centres of a grid of at most `cells` cells along the longer side
+        of the area (the other side in proportion), row-major with y outer, row 0 at the
+        southern edge.
+      parameters:
+        - { name: name, in: path, required: true, schema: { type: string } }
+        - name: cells
+          in: query
+          required: false
+          description: Cells along the longer side, 1-200 (default 50); others get 422 `invalid_value`.
+          schema: { type: integer, minimum: 1, maximum: 200, default: 50 }
+      responses:
+        '200':
+          description: The field grid.
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/FieldGrid' }
+        '404': { $ref: '#/components/responses/NotFound' }
+        '405': { $ref: '#/components/responses/MethodNotAllowed' }
+        '422': { $ref: '#/components/responses/Unprocessable' }
+        '500': { $ref: '#/components/responses/Internal' }
+        '503': { $ref: '#/components/responses/Unavailable' }
+  /:
+    get:
+      operationId: dashboard
+      summary: The live dashboard (HTML; its script and style are inlined, no external requests).
+      description: |
+        Lists the swarms and draws the selected one (default the most recent; `#swarm=ID` in the
+        URL selects one) over the scenario's field, with charts of its recent plan calls,
+        refreshing every second. It reads only the JSON endpoints above.
+      responses:
+        '200':
+          description: The page.
+          content:
+            text/html:
+              schema: { type: string }
+        '405': { $ref: '#/components/responses/MethodNotAllowed' }
+        '500': { $ref: '#/components/responses/Internal' }
+        '503': { $ref: '#/components/responses/Unavailable' }
   /metrics:
     get:
       operationId: metrics
@@ -497,6 +561,80 @@ components:
         last_commands:
           type: array
           items: { $ref: '#/components/schemas/UavCommand' }
+    Area:
+      type: object
+      additionalProperties: false
+      required: [width, height]
+      properties:
+        width: { type: number, minimum: 0 }
+        height: { type: number, minimum: 0 }
+    NoFlyZone:
+      type: object
+      additionalProperties: false
+      required: [x, y, radius]
+      properties:
+        x: { type: number }
+        y: { type: number }
+        radius: { type: number, minimum: 0 }
+    SwarmStateView:
+      type: object
+      additionalProperties: false
+      required: [swarm_id, scenario, calls, last, area, r_s, r_c, sink, positions, commands, connected, links, links_truncated, no_fly_zones]
+      properties:
+        swarm_id: { type: string }
+        scenario: { type: string }
+        calls: { type: integer, minimum: 1 }
+        last: { $ref: '#/components/schemas/SwarmRecord' }
+        area: { $ref: '#/components/schemas/Area' }
+        r_s: { type: number, minimum: 0, description: "Sensing radius (m)." }
+        r_c: { type: number, minimum: 0, description: "Radio range (m)." }
+        sink: { type: integer, minimum: 0, description: "Index of the sink in `positions`." }
+        positions:
+          type: array
+          items: { $ref: '#/components/schemas/UavState' }
+        commands:
+          type: array
+          items: { $ref: '#/components/schemas/UavCommand' }
+        connected:
+          type: array
+          description: Per UAV of `positions`, whether it reaches the sink over radio links.
+          items: { type: boolean }
+        links:
+          type: array
+          description: Radio links as index pairs [i, j] into `positions`, i < j.
+          items:
+            type: array
+            minItems: 2
+            maxItems: 2
+            items: { type: integer, minimum: 0 }
+        links_truncated: { type: boolean }
+        no_fly_zones:
+          type: array
+          items: { $ref: '#/components/schemas/NoFlyZone' }
+    FieldGrid:
+      type: object
+      additionalProperties: false
+      required: [scenario, area, nx, ny, cell_w, cell_h, max, values, no_fly_zones, hub]
+      properties:
+        scenario: { type: string }
+        area: { $ref: '#/components/schemas/Area' }
+        nx: { type: integer, minimum: 1, maximum: 200 }
+        ny: { type: integer, minimum: 1, maximum: 200 }
+        cell_w: { type: number, minimum: 0 }
+        cell_h: { type: number, minimum: 0 }
+        max: { type: number, minimum: 0, description: "Largest value in `values`." }
+        values:
+          type: array
+          description: delta at each cell centre, nx * ny values, row-major with y outer (row 0 south).
+          items: { type: number, minimum: 0 }
+        no_fly_zones:
+          type: array
+          items: { $ref: '#/components/schemas/NoFlyZone' }
+        hub:
+          type: object
+          additionalProperties: false
+          required: [x, y]
+          properties: { x: { type: number }, y: { type: number } }
     Health:
       type: object
       additionalProperties: false

@@ -45,6 +45,19 @@ enum Command {
         /// Requests handled at once; more are shed with 503.
         #[arg(long, default_value_t = 64)]
         max_in_flight: usize,
+        /// Fly a demo swarm (swarm_id `demo`) in the background so the dashboard at `/` shows a
+        /// swarm moving.
+        #[arg(long)]
+        demo: bool,
+        /// The demo's planner.
+        #[arg(long, default_value = "convex", requires = "demo")]
+        demo_planner: String,
+        /// The demo's scenario.
+        #[arg(long, default_value = "paper-n20", requires = "demo")]
+        demo_scenario: String,
+        /// Wall time between the demo's plan calls (ms).
+        #[arg(long, default_value_t = 500, requires = "demo")]
+        demo_period_ms: u64,
     },
     /// Print a scenario with every default filled in (bundled name or path).
     Scenario {
@@ -204,10 +217,19 @@ fn run(cli: Cli) -> Result<()> {
             scenarios,
             policies,
             max_in_flight,
+            demo,
+            demo_planner,
+            demo_scenario,
+            demo_period_ms,
         } => skycover::server::serve(skycover::server::ServeOptions {
             addr,
             scenarios,
             policies,
+            demo: demo.then(|| skycover::server::demo::DemoOptions {
+                planner: demo_planner,
+                scenario: demo_scenario,
+                period: std::time::Duration::from_millis(demo_period_ms),
+            }),
             config: skycover::server::ServerConfig {
                 max_in_flight,
                 ..Default::default()

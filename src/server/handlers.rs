@@ -2,16 +2,18 @@
 
 use super::error::{ApiError, ApiJson};
 use super::state::{AppState, Catalog};
-use super::swarms::SwarmRecord;
+use super::swarms::{SwarmRecord, SwarmView, MAX_LINKS, MAX_ZONES};
 use super::telemetry;
 use crate::api::{
     evaluate, evaluate_response_is_finite, non_finite_error, plan_swarm, prepare_inline,
     EvaluateResponse, PlanRequest, PlanResponse, RequestError, ScenarioSpec,
-    ServiceEvaluateRequest, UavCommand, UavState, MAX_ID_LEN,
+    ServiceEvaluateRequest, SwarmState, UavCommand, UavState, MAX_ID_LEN,
 };
+use crate::connectivity;
 use crate::model::World;
+use crate::scenario::NoFlyZone;
 use crate::scenario::ScenarioFile;
-use axum::extract::{Path, State};
+use axum::extract::{Path, Query, State};
 use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
@@ -186,7 +188,13 @@ pub async fn plan(
     State(st): Shared,
     ApiJson(req): ApiJson<PlanRequest>,
 ) -> Result<Json<PlanResponse>, ApiError> {
-    let cat = catalog(&st)?;
+    plan_request(&st, req).await.map(Json)
+}
+
+/// The body of `POST /v1/plan` (also what `serve --demo` calls each period): validate, plan on
+/// a blocking thread, record the call under its `swarm_id`.
+pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanResponse, ApiError> {
+    let cat = catalog(st)?;
     if let Some(id) = &req.swarm_id {
         check_swarm_id(id)?;
     }
@@ -227,20 +235,22 @@ pub async fn plan(
         uavs,
         sink,
     } = req;
-    let (planned, uavs) = blocking(&st, move || {
+    let record_view = swarm_id.is_some();
+    let (planned, uavs, view) = blocking(st, move || {
         let world = match (named, scenario) {
             (Some(w), _) => w,
             (None, ScenarioSpec::Inline(v)) => Arc::new(prepare_inline(v, uavs.len())?),
             (None, ScenarioSpec::Name(_)) => unreachable!("named scenarios are looked up first"),
         };
         let p = plan_swarm(&world, planner.as_ref(), &uavs, sink.as_deref())?;
-        Ok::<_, RequestError>((p, uavs))
+        let view = record_view.then(|| swarm_view(&world, &p.state));
+        Ok::<_, RequestError>((p, uavs, view))
     })
     .await?
     .map_err(ApiError::from)?;
     let resp = planned.response;
     telemetry::record_plan(&planner_name, planned.planning_s, resp.fallback.is_some());
-    if let Some(id) = swarm_id {
+    if let (Some(id), Some(view)) = (swarm_id, view) {
         let c = &resp.metrics.coverage;
         let record = SwarmRecord {
             time_ms: now_ms(),
@@ -250,15 +260,42 @@ pub async fn plan(
             energy_j: c.energy_j,
             reward: resp.metrics.reward,
         };
-        st.swarms.lock().unwrap_or_else(|p| p.into_inner()).record(
-            &id,
-            &resp.metrics.scenario,
-            record,
-            uavs,
-            resp.commands.clone(),
-        );
+        st.swarms
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .record_with_view(
+                &id,
+                &resp.metrics.scenario,
+                record,
+                uavs,
+                resp.commands.clone(),
+                view,
+            );
     }
-    Ok(Json(resp))
+    Ok(resp)
+}
+
+/// The map data of a validated swarm: radii, area, sink, and the connectivity of its positions.
+fn swarm_view(world: &World, state: &SwarmState) -> SwarmView {
+    let sc = &world.scenario;
+    let reach = connectivity::reach(&state.positions, sc.r_c, state.sink);
+    let mut links = connectivity::links(&state.positions, sc.r_c);
+    let links_truncated = links.len() > MAX_LINKS;
+    links.truncate(MAX_LINKS);
+    SwarmView {
+        r_s: sc.r_s,
+        r_c: sc.r_c,
+        width: sc.area.width,
+        height: sc.area.height,
+        sink: state.sink,
+        connected: reach.iter().map(|r| r.connected).collect(),
+        links: links
+            .into_iter()
+            .map(|(a, b)| (a as u32, b as u32))
+            .collect(),
+        links_truncated,
+        no_fly_zones: sc.no_fly_zones.iter().take(MAX_ZONES).copied().collect(),
+    }
 }
 
 /// `POST /v1/evaluate`.
@@ -354,13 +391,7 @@ pub async fn swarm_metrics(
     Path(id): Path<String>,
 ) -> Result<Json<SwarmMetrics>, ApiError> {
     let store = st.swarms.lock().unwrap_or_else(|p| p.into_inner());
-    let e = store.get(&id).ok_or_else(|| {
-        ApiError::new(
-            StatusCode::NOT_FOUND,
-            "unknown_swarm",
-            format!("no plan call has been recorded for swarm_id {id:?} (or it was evicted)"),
-        )
-    })?;
+    let e = store.get(&id).ok_or_else(|| unknown_swarm(&id))?;
     Ok(Json(SwarmMetrics {
         swarm_id: id.clone(),
         scenario: e.scenario.clone(),
@@ -369,6 +400,227 @@ pub async fn swarm_metrics(
         last_positions: e.last_positions.clone(),
         last_commands: e.last_commands.clone(),
     }))
+}
+
+/// Area extent in `GET /v1/swarms/{id}/state`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AreaView {
+    /// Extent east (m).
+    pub width: f64,
+    /// Extent north (m).
+    pub height: f64,
+}
+
+/// `GET /v1/swarms/{id}/state` body: what a live map of the swarm draws.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SwarmStateView {
+    /// The client's swarm id.
+    pub swarm_id: String,
+    /// Scenario of the last call.
+    pub scenario: String,
+    /// Calls recorded.
+    pub calls: u64,
+    /// The last call's record.
+    pub last: SwarmRecord,
+    /// The area.
+    pub area: AreaView,
+    /// Sensing radius r_s (m).
+    pub r_s: f64,
+    /// Radio range r_c (m).
+    pub r_c: f64,
+    /// Index of the sink in `positions`.
+    pub sink: usize,
+    /// The positions reported in the last call.
+    pub positions: Vec<UavState>,
+    /// The commands returned by the last call.
+    pub commands: Vec<UavCommand>,
+    /// Per UAV of `positions`: whether it reaches the sink over radio links.
+    pub connected: Vec<bool>,
+    /// Radio links between `positions` (pairs of indices i < j, d_ij <= r_c).
+    pub links: Vec<[u32; 2]>,
+    /// Whether links were dropped to bound memory.
+    pub links_truncated: bool,
+    /// The scenario's no-fly zones.
+    pub no_fly_zones: Vec<NoFlyZone>,
+}
+
+fn unknown_swarm(id: &str) -> ApiError {
+    ApiError::new(
+        StatusCode::NOT_FOUND,
+        "unknown_swarm",
+        format!("no plan call has been recorded for swarm_id {id:?} (or it was evicted)"),
+    )
+}
+
+/// `GET /v1/swarms/{id}/state`.
+pub async fn swarm_state(
+    State(st): Shared,
+    Path(id): Path<String>,
+) -> Result<Json<SwarmStateView>, ApiError> {
+    let store = st.swarms.lock().unwrap_or_else(|p| p.into_inner());
+    let e = store.get(&id).ok_or_else(|| unknown_swarm(&id))?;
+    let last = e
+        .history
+        .back()
+        .cloned()
+        .ok_or_else(|| unknown_swarm(&id))?;
+    let v = &e.view;
+    let n = e.last_positions.len();
+    let mut connected = v.connected.clone();
+    connected.resize(n, false);
+    Ok(Json(SwarmStateView {
+        swarm_id: id.clone(),
+        scenario: e.scenario.clone(),
+        calls: e.calls,
+        last,
+        area: AreaView {
+            width: v.width,
+            height: v.height,
+        },
+        r_s: v.r_s,
+        r_c: v.r_c,
+        sink: v.sink.min(n.saturating_sub(1)),
+        positions: e.last_positions.clone(),
+        commands: e.last_commands.clone(),
+        connected,
+        links: v.links.iter().map(|&(a, b)| [a, b]).collect(),
+        links_truncated: v.links_truncated,
+        no_fly_zones: v.no_fly_zones.clone(),
+    }))
+}
+
+/// Default and largest side of the coarse field grid.
+pub const FIELD_CELLS_DEFAULT: usize = 50;
+/// Largest `cells` of `GET /v1/scenarios/{name}/field`.
+pub const FIELD_CELLS_MAX: usize = 200;
+
+/// Query of `GET /v1/scenarios/{name}/field`.
+#[derive(Debug, Clone, Deserialize)]
+pub struct FieldQuery {
+    /// At most this many cells along the longer side (1-200, default 50).
+    pub cells: Option<String>,
+}
+
+/// `GET /v1/scenarios/{name}/field` body: the interest field on a coarse grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FieldGrid {
+    /// The scenario.
+    pub scenario: String,
+    /// The area.
+    pub area: AreaView,
+    /// Cells along x (east).
+    pub nx: usize,
+    /// Cells along y (north).
+    pub ny: usize,
+    /// Cell width (m).
+    pub cell_w: f64,
+    /// Cell height (m).
+    pub cell_h: f64,
+    /// Largest value in `values` (0 when the field is zero).
+    pub max: f64,
+    /// delta at each cell centre, row-major with y outer (row 0 is the southern edge).
+    pub values: Vec<f64>,
+    /// The scenario's no-fly zones.
+    pub no_fly_zones: Vec<NoFlyZone>,
+    /// The hub (where the sink holds).
+    pub hub: crate::scenario::Point,
+}
+
+/// `GET /v1/scenarios/{name}/field?cells=N`.
+pub async fn scenario_field(
+    State(st): Shared,
+    Path(name): Path<String>,
+    Query(q): Query<FieldQuery>,
+) -> Result<Json<FieldGrid>, ApiError> {
+    let cells = match q.cells.as_deref() {
+        None => FIELD_CELLS_DEFAULT,
+        Some(t) => match t.trim().parse::<usize>() {
+            Ok(c) if (1..=FIELD_CELLS_MAX).contains(&c) => c,
+            _ => {
+                return Err(RequestError::at(
+                    "invalid_value",
+                    "cells",
+                    format!(
+                        "cells must be an integer in 1-{FIELD_CELLS_MAX} (default {FIELD_CELLS_DEFAULT}), got {t:?}"
+                    ),
+                )
+                .into())
+            }
+        },
+    };
+    let cat = catalog(&st)?;
+    let w = cat
+        .scenarios
+        .get(&name)
+        .cloned()
+        .ok_or_else(|| unknown_scenario(&cat, &name, None))?;
+    let grid = blocking(&st, move || field_grid(&w, cells)).await?;
+    if !(grid.max.is_finite() && grid.values.iter().all(|v| v.is_finite())) {
+        return Err(non_finite_error().into());
+    }
+    Ok(Json(grid))
+}
+
+/// The field of `world` on a grid of at most `cells` cells along the longer side.
+pub fn field_grid(world: &World, cells: usize) -> FieldGrid {
+    let sc = &world.scenario;
+    let (w, h) = (sc.area.width, sc.area.height);
+    let cells = cells.max(1) as f64;
+    let (nx, ny) = if w >= h {
+        (cells, (cells * h / w).round().clamp(1.0, cells))
+    } else {
+        ((cells * w / h).round().clamp(1.0, cells), cells)
+    };
+    let (nx, ny) = (nx as usize, ny as usize);
+    let (cw, ch) = (w / nx as f64, h / ny as f64);
+    let mut values = Vec::with_capacity(nx * ny);
+    for iy in 0..ny {
+        for ix in 0..nx {
+            let p = crate::field::Vec2::new((ix as f64 + 0.5) * cw, (iy as f64 + 0.5) * ch);
+            values.push(sc.field.value(p));
+        }
+    }
+    let max = values.iter().cloned().fold(0.0_f64, f64::max);
+    FieldGrid {
+        scenario: sc.name.clone(),
+        area: AreaView {
+            width: w,
+            height: h,
+        },
+        nx,
+        ny,
+        cell_w: cw,
+        cell_h: ch,
+        max,
+        values,
+        no_fly_zones: sc.no_fly_zones.clone(),
+        hub: crate::scenario::Point {
+            x: sc.hub.x,
+            y: sc.hub.y,
+        },
+    }
+}
+
+/// The dashboard page (`GET /`), its script and style, embedded at build time.
+pub const DASHBOARD_HTML: &str = include_str!("../../web/index.html");
+/// The dashboard's script.
+pub const DASHBOARD_JS: &str = include_str!("../../web/dashboard.js");
+/// The dashboard's style.
+pub const DASHBOARD_CSS: &str = include_str!("../../web/dashboard.css");
+
+/// `GET /`: the live dashboard (HTML with its script and style inlined; no external requests).
+pub async fn dashboard() -> Response {
+    let page = DASHBOARD_HTML
+        .replace("/*DASHBOARD_CSS*/", DASHBOARD_CSS)
+        .replace("/*DASHBOARD_JS*/", DASHBOARD_JS);
+    (
+        [
+            (header::CONTENT_TYPE, "text/html; charset=utf-8"),
+            (header::CACHE_CONTROL, "no-cache"),
+        ],
+        page,
+    )
+        .into_response()
 }
 
 /// `GET /metrics`: Prometheus text format.

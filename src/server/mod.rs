@@ -14,6 +14,7 @@
 //! threads, at most [`ServerConfig::planning_threads`] at once.
 
 #![warn(missing_docs)]
+pub mod demo;
 pub mod error;
 pub mod handlers;
 pub mod registry;
@@ -51,6 +52,9 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("GET", "/v1/planners"),
     ("GET", "/v1/swarms"),
     ("GET", "/v1/swarms/{id}/metrics"),
+    ("GET", "/v1/swarms/{id}/state"),
+    ("GET", "/v1/scenarios/{name}/field"),
+    ("GET", "/"),
     ("GET", "/metrics"),
     ("GET", "/healthz"),
     ("GET", "/readyz"),
@@ -75,6 +79,8 @@ pub fn app(state: Arc<AppState>) -> Router {
         .route("/v1/planners", get(handlers::planners))
         .route("/v1/swarms", get(handlers::swarms))
         .route("/v1/swarms/{id}/metrics", get(handlers::swarm_metrics))
+        .route("/v1/swarms/{id}/state", get(handlers::swarm_state))
+        .route("/v1/scenarios/{name}/field", get(handlers::scenario_field))
         .layer(
             ServiceBuilder::new()
                 .layer(HandleErrorLayer::new(overloaded))
@@ -84,6 +90,7 @@ pub fn app(state: Arc<AppState>) -> Router {
                 )),
         );
     Router::new()
+        .route("/", get(handlers::dashboard))
         .route("/metrics", get(handlers::metrics))
         .route("/healthz", get(handlers::healthz))
         .route("/readyz", get(handlers::readyz))
@@ -176,6 +183,8 @@ pub struct ServeOptions {
     pub policies: Option<PathBuf>,
     /// Limits.
     pub config: ServerConfig,
+    /// Fly a demo swarm in the background (`--demo`).
+    pub demo: Option<demo::DemoOptions>,
 }
 
 /// `skycover serve`: build a runtime with a bounded blocking pool, bind, print the address,
@@ -214,7 +223,31 @@ pub fn serve(opts: ServeOptions) -> anyhow::Result<()> {
             catalog.planners.names().join(", ")
         );
         state.set_catalog(catalog);
-        server.await.context("the server task failed")??;
+        println!("dashboard: http://{local}/");
+        let demo_task = match opts.demo.clone() {
+            Some(d) => {
+                if let Err(e) = demo::check(&state, &d) {
+                    server.abort();
+                    return Err(e);
+                }
+                println!(
+                    "demo: swarm_id {:?} flies {} with planner {} every {} ms (dashboard: http://{local}/#swarm={})",
+                    demo::DEMO_SWARM,
+                    d.scenario,
+                    d.planner,
+                    d.period.as_millis(),
+                    demo::DEMO_SWARM
+                );
+                Some(tokio::spawn(demo::run(state.clone(), d)))
+            }
+            None => None,
+        };
+        let served = server.await;
+        if let Some(t) = demo_task {
+            t.abort();
+            let _ = t.await;
+        }
+        served.context("the server task failed")??;
         println!("skycover: shut down");
         Ok(())
     })

@@ -23,6 +23,37 @@ pub struct SwarmRecord {
     pub reward: f64,
 }
 
+/// Most radio links kept per swarm (a dense swarm of N UAVs has up to N (N - 1) / 2; the rest
+/// are dropped and [`SwarmView::links_truncated`] says so).
+pub const MAX_LINKS: usize = 4096;
+
+/// What a map of the swarm needs from the last call: the scenario's radii and area, the sink,
+/// and the connectivity of the reported positions.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SwarmView {
+    /// Sensing radius r_s (m).
+    pub r_s: f64,
+    /// Radio range r_c (m).
+    pub r_c: f64,
+    /// Area width (m).
+    pub width: f64,
+    /// Area height (m).
+    pub height: f64,
+    /// Index of the sink in `last_positions`.
+    pub sink: usize,
+    /// Per UAV (in `last_positions` order): whether it reaches the sink over radio links.
+    pub connected: Vec<bool>,
+    /// Radio links (i < j, indices into `last_positions`), at most [`MAX_LINKS`].
+    pub links: Vec<(u32, u32)>,
+    /// Whether links beyond [`MAX_LINKS`] were dropped.
+    pub links_truncated: bool,
+    /// The scenario's no-fly zones, at most [`MAX_ZONES`].
+    pub no_fly_zones: Vec<crate::scenario::NoFlyZone>,
+}
+
+/// Most no-fly zones kept per swarm.
+pub const MAX_ZONES: usize = 256;
+
 /// What is kept about one swarm.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SwarmEntry {
@@ -34,6 +65,8 @@ pub struct SwarmEntry {
     pub last_positions: Vec<UavState>,
     /// The commands returned by the last call.
     pub last_commands: Vec<UavCommand>,
+    /// Map data of the last call (default when recorded without it).
+    pub view: SwarmView,
     /// Calls recorded since the swarm was first seen (or last evicted).
     pub calls: u64,
     touched: u64,
@@ -71,6 +104,33 @@ impl SwarmStore {
         positions: Vec<UavState>,
         commands: Vec<UavCommand>,
     ) {
+        self.record_with_view(
+            swarm_id,
+            scenario,
+            record,
+            positions,
+            commands,
+            SwarmView::default(),
+        )
+    }
+
+    /// [`SwarmStore::record`] with the map data of the call (links beyond [`MAX_LINKS`] are
+    /// dropped here, so memory stays bounded).
+    pub fn record_with_view(
+        &mut self,
+        swarm_id: &str,
+        scenario: &str,
+        record: SwarmRecord,
+        positions: Vec<UavState>,
+        commands: Vec<UavCommand>,
+        mut view: SwarmView,
+    ) {
+        if view.links.len() > MAX_LINKS {
+            view.links.truncate(MAX_LINKS);
+            view.links.shrink_to_fit();
+            view.links_truncated = true;
+        }
+        view.no_fly_zones.truncate(MAX_ZONES);
         self.clock += 1;
         if !self.swarms.contains_key(swarm_id) && self.swarms.len() >= self.max_swarms {
             if let Some(oldest) = self
@@ -92,6 +152,7 @@ impl SwarmStore {
                 history: VecDeque::with_capacity(history_len.min(64)),
                 last_positions: Vec::new(),
                 last_commands: Vec::new(),
+                view: SwarmView::default(),
                 calls: 0,
                 touched: 0,
             });
@@ -102,6 +163,7 @@ impl SwarmStore {
         e.scenario = scenario.to_string();
         e.last_positions = positions;
         e.last_commands = commands;
+        e.view = view;
         e.calls += 1;
         e.touched = self.clock;
     }
