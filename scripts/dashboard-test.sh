@@ -1,0 +1,130 @@
+#!/usr/bin/env bash
+# Check the dashboard in a real headless browser.
+#
+# Needs: bash, curl, Chromium at /usr/bin/chromium (CI: `apt-get install -y chromium`), and a
+# Rust toolchain. Installs nothing itself.
+#
+# Builds the release binary, starts `skycover serve --demo` on a free local port, waits for
+# /readyz and for the demo swarm to have a few plan calls, then runs Chromium headless against
+# `/`: once with --dump-dom, asserting on the status the page's script writes into
+# <body data-rendered="swarm=demo uavs=N links=L disconnected=D cells=C charts=4 points=P">
+# (N UAVs drawn, the field heat map drew its cells, 4 charts with more than one point each),
+# and once with --screenshot, saved to target/dashboard.png. The server is stopped on exit.
+#
+# Environment: CARGO_TARGET_DIR (default ./target), CHROMIUM (default /usr/bin/chromium),
+# DEMO_SCENARIO (default paper-n20, N = 20), DEMO_PLANNER (default convex).
+set -euo pipefail
+
+cd "$(dirname "$0")/.."
+CHROMIUM=${CHROMIUM:-/usr/bin/chromium}
+TARGET=${CARGO_TARGET_DIR:-target}
+SCENARIO=${DEMO_SCENARIO:-paper-n20}
+PLANNER=${DEMO_PLANNER:-convex}
+SHOT="$TARGET/dashboard.png"
+
+fail() {
+	echo "dashboard-test: FAIL: $*" >&2
+	exit 1
+}
+
+[ -x "$CHROMIUM" ] || fail "Chromium not found at $CHROMIUM; install it first (Debian/Ubuntu: apt-get install -y chromium) or set CHROMIUM=/path/to/chromium"
+command -v curl >/dev/null || fail "curl is needed"
+
+echo "dashboard-test: building"
+cargo build --release --quiet
+BIN="$TARGET/release/skycover"
+[ -x "$BIN" ] || fail "no binary at $BIN"
+
+# A free port: bind port 0 and read what the kernel gave (python3 when present, else a scan).
+free_port() {
+	if command -v python3 >/dev/null; then
+		python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1]); s.close()'
+		return
+	fi
+	local p
+	for p in $(seq 18080 18180); do
+		if ! (exec 3<>"/dev/tcp/127.0.0.1/$p") 2>/dev/null; then
+			echo "$p"
+			return
+		fi
+	done
+	fail "no free port in 18080-18180"
+}
+
+PORT=$(free_port)
+URL="http://127.0.0.1:$PORT"
+WORK=$(mktemp -d)
+LOG="$WORK/server.log"
+SERVER_PID=""
+cleanup() {
+	if [ -n "$SERVER_PID" ] && kill -0 "$SERVER_PID" 2>/dev/null; then
+		kill "$SERVER_PID" 2>/dev/null || true
+		wait "$SERVER_PID" 2>/dev/null || true
+	fi
+	rm -rf "$WORK"
+}
+trap cleanup EXIT
+
+"$BIN" serve --demo --demo-scenario "$SCENARIO" --demo-planner "$PLANNER" --addr "127.0.0.1:$PORT" >"$LOG" 2>&1 &
+SERVER_PID=$!
+
+echo "dashboard-test: waiting for $URL/readyz"
+for _ in $(seq 1 150); do
+	curl -fsS "$URL/readyz" >/dev/null 2>&1 && break
+	kill -0 "$SERVER_PID" 2>/dev/null || {
+		cat "$LOG" >&2
+		fail "the server exited"
+	}
+	sleep 0.2
+done
+curl -fsS "$URL/readyz" >/dev/null || {
+	cat "$LOG" >&2
+	fail "not ready after 30 s"
+}
+grep -q "dashboard: $URL/" "$LOG" || fail "the server did not print the dashboard URL"
+
+# The demo must have flown a few periods so the charts have points to draw.
+N=$(curl -fsS "$URL/v1/scenarios" | grep -o "\"name\":\"$SCENARIO\",\"n\":[0-9]*" | grep -o '[0-9]*$') ||
+	fail "scenario $SCENARIO not listed"
+for _ in $(seq 1 100); do
+	CALLS=$(curl -fsS "$URL/v1/swarms/demo/metrics" 2>/dev/null | grep -o '"calls":[0-9]*' | head -1 | grep -o '[0-9]*$' || true)
+	[ "${CALLS:-0}" -ge 3 ] && break
+	sleep 0.3
+done
+[ "${CALLS:-0}" -ge 3 ] || {
+	cat "$LOG" >&2
+	fail "the demo swarm has ${CALLS:-0} plan calls after 30 s"
+}
+echo "dashboard-test: demo swarm has $CALLS calls (N = $N)"
+
+chromium_run() {
+	# No network beyond the local server; a fresh profile each run.
+	timeout 120 "$CHROMIUM" --headless --no-sandbox --disable-gpu --disable-quic --no-first-run \
+		--disable-background-networking --disable-component-update --disable-sync \
+		--user-data-dir="$(mktemp -d "$WORK/profile.XXXX")" --virtual-time-budget=8000 "$@" 2>>"$WORK/chromium.log"
+}
+
+chromium_run --dump-dom "$URL/#swarm=demo" >"$WORK/dom.html" || {
+	tail -20 "$WORK/chromium.log" >&2
+	fail "chromium --dump-dom failed"
+}
+STATUS=$(grep -o '<body[^>]*data-rendered="[^"]*"' "$WORK/dom.html" | head -1 | sed 's/.*data-rendered="//; s/"$//')
+echo "dashboard-test: data-rendered=\"$STATUS\""
+[ -n "$STATUS" ] && [ "$STATUS" != pending ] || fail "the page did not report a drawing (data-rendered=\"$STATUS\")"
+field() { echo "$STATUS" | tr ' ' '\n' | sed -n "s/^$1=//p"; }
+[ "$(field swarm)" = demo ] || fail "the page drew swarm '$(field swarm)', not demo"
+[ "$(field uavs)" = "$N" ] || fail "the map drew $(field uavs) UAVs, expected N = $N"
+[ "$(field links)" -ge 1 ] || fail "the map drew no radio links"
+[ "$(field cells)" -ge 100 ] || fail "the field heat map drew $(field cells) cells"
+[ "$(field charts)" = 4 ] || fail "$(field charts) of 4 charts drew data"
+[ "$(field points)" -gt 1 ] || fail "the charts have $(field points) points, expected > 1"
+
+mkdir -p "$(dirname "$SHOT")"
+rm -f "$SHOT"
+chromium_run --screenshot="$SHOT" --window-size=1280,900 "$URL/#swarm=demo" >/dev/null || {
+	tail -20 "$WORK/chromium.log" >&2
+	fail "chromium --screenshot failed"
+}
+[ -s "$SHOT" ] || fail "no screenshot at $SHOT"
+echo "dashboard-test: screenshot $SHOT"
+echo "dashboard-test: OK"
