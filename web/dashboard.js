@@ -75,6 +75,10 @@
     function X(x) { return pad + x * s; }
     function Y(y) { return pad + (H - y) * s; } // north up
     ctx.clearRect(0, 0, cv.width, cv.height);
+    ctx.save();
+    ctx.beginPath();
+    ctx.rect(X(0), Y(H), W * s, H * s);
+    ctx.clip(); // discs and zones that reach past the area edge are cut at it
     ctx.fillStyle = '#30123b';
     ctx.fillRect(X(0), Y(H), W * s, H * s);
     var cells = 0;
@@ -173,6 +177,7 @@
       }
       drawn++;
     });
+    ctx.restore();
     ctx.lineWidth = 1;
     ctx.strokeStyle = '#000';
     ctx.strokeRect(X(0), Y(H), W * s, H * s);
@@ -214,7 +219,7 @@
     ctx.fillText(fmt(hi, spec.fmt), l - 4, py(hi) + 4);
     ctx.fillText(fmt(lo, spec.fmt), l - 4, py(lo) + 4);
     ctx.textAlign = 'left';
-    ctx.fillText('-' + ((t1 - t0) / 1000).toFixed(0) + ' s', l, h - 5);
+    ctx.fillText(t1 > t0 ? '-' + ((t1 - t0) / 1000).toFixed(0) + ' s' : 'now', l, h - 5);
     ctx.textAlign = 'right';
     ctx.fillText('now: ' + fmt(pts[pts.length - 1][spec.key], spec.fmt), w - r, h - 5);
     ctx.textAlign = 'left';
