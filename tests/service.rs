@@ -388,14 +388,24 @@ async fn planners_are_listed_with_fixed_n() {
         .collect();
     assert_eq!(
         names,
-        ["convex", "ddpg", "ddpg:paper-n15", "ddpg:paper-n20", "hover", "lloyd"],
+        [
+            "convex",
+            "ddpg",
+            "ddpg:paper-n15",
+            "ddpg:paper-n20",
+            "hover",
+            "lloyd"
+        ],
         "{names:?}"
     );
     let listed = v["planners"].as_array().unwrap();
     let n_of = |name: &str| listed.iter().find(|p| p["name"] == name).unwrap()["n"].clone();
     assert_eq!(n_of("ddpg:paper-n15"), 15);
     assert_eq!(n_of("ddpg:paper-n20"), 20);
-    assert!(n_of("ddpg").is_null(), "the selector takes any N it has a policy for");
+    assert!(
+        n_of("ddpg").is_null(),
+        "the selector takes any N it has a policy for"
+    );
 }
 
 #[tokio::test]
@@ -877,7 +887,13 @@ async fn malformed_requests_get_json_4xx_naming_the_problem() {
         "swarm_size",
         "N = 7",
     );
-    assert!(e["message"].as_str().unwrap().contains("ddpg:paper-n15 (N = 15)"), "{e}");
+    assert!(
+        e["message"]
+            .as_str()
+            .unwrap()
+            .contains("ddpg:paper-n15 (N = 15)"),
+        "{e}"
+    );
     assert_error(
         &post(&app, "/v1/plan", &plan_body("ddpg:paper-n15", seven)).await,
         StatusCode::UNPROCESSABLE_ENTITY,
