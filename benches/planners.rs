@@ -52,7 +52,21 @@ fn main() {
         let world = World::new(Scenario::bundled(name).expect("bundled"));
         let s = &world.scenario;
         let convex = Convex::default();
-        for planner in ["hover", "lloyd", "convex"] {
+        // The bundled DDPG policy of this scenario, when there is one (policies exist for N = 15
+        // and N = 20 only), flown through its connectivity shield as the service flies it.
+        let ddpg = skycover::planner::ddpg::BUNDLED_POLICIES
+            .iter()
+            .find(|(stem, _)| *stem == name)
+            .map(|(stem, bytes)| {
+                skycover::planner::ddpg::DdpgPolicy::from_bytes(stem, bytes)
+                    .expect("bundled policy")
+            });
+        let planners: &[&str] = if ddpg.is_some() {
+            &["hover", "lloyd", "convex", "ddpg"]
+        } else {
+            &["hover", "lloyd", "convex"]
+        };
+        for &planner in planners {
             let mut positions = s.start.clone();
             let mut times = Vec::with_capacity(periods);
             let mut statuses: BTreeMap<String, usize> = BTreeMap::new();
@@ -65,6 +79,11 @@ fn main() {
                 let plan: Plan = match planner {
                     "hover" => Hover.plan(&world, &st).unwrap(),
                     "lloyd" => Lloyd.plan(&world, &st).unwrap(),
+                    "ddpg" => ddpg
+                        .as_ref()
+                        .expect("listed only when loaded")
+                        .plan(&world, &st)
+                        .unwrap(),
                     _ => {
                         let r = convex.solve(&world, &st);
                         let key = r
