@@ -425,72 +425,26 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
 
 /// An SVG line plot of episode rewards and their 10-episode moving average.
 pub fn reward_plot_svg(title: &str, rewards: &[f64]) -> String {
-    use plotters::prelude::*;
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (900, 500)).into_drawing_area();
-        let _ = root.fill(&WHITE);
-        let n = rewards.len().max(2) as f64;
-        let (lo, hi) = rewards
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
-                (a.min(*r), b.max(*r))
-            });
-        let (lo, hi) = if lo.is_finite() && hi > lo {
-            (lo, hi)
-        } else {
-            (lo.min(0.0) - 1.0, hi.max(0.0) + 1.0)
-        };
-        let pad = 0.05 * (hi - lo);
-        let chart = ChartBuilder::on(&root)
-            .caption(format!("{title}: episode reward"), ("sans-serif", 20))
-            .margin(15)
-            .x_label_area_size(40)
-            .y_label_area_size(70)
-            .build_cartesian_2d(1f64..n, (lo - pad)..(hi + pad));
-        if let Ok(mut chart) = chart {
-            let _ = chart
-                .configure_mesh()
-                .x_desc("episode")
-                .y_desc("reward")
-                .draw();
-            let raw: Vec<(f64, f64)> = rewards
-                .iter()
-                .enumerate()
-                .map(|(i, r)| (i as f64 + 1.0, *r))
-                .collect();
-            let _ = chart
-                .draw_series(LineSeries::new(
-                    raw,
-                    RGBColor(150, 170, 220).stroke_width(1),
-                ))
-                .map(|s| {
-                    s.label("episode").legend(|(x, y)| {
-                        PathElement::new([(x, y), (x + 20, y)], RGBColor(150, 170, 220))
-                    })
-                });
-            let ma: Vec<(f64, f64)> = (0..rewards.len())
-                .map(|i| {
-                    let w = &rewards[i.saturating_sub(9)..=i];
-                    (i as f64 + 1.0, w.iter().sum::<f64>() / w.len() as f64)
-                })
-                .collect();
-            let _ = chart
-                .draw_series(LineSeries::new(ma, RGBColor(200, 40, 40).stroke_width(2)))
-                .map(|s| {
-                    s.label("10-episode mean").legend(|(x, y)| {
-                        PathElement::new([(x, y), (x + 20, y)], RGBColor(200, 40, 40))
-                    })
-                });
-            let _ = chart
-                .configure_series_labels()
-                .border_style(BLACK)
-                .background_style(WHITE)
-                .draw();
-        }
-        let _ = root.present();
-    }
-    svg
+    let raw: Vec<(f64, f64)> = rewards
+        .iter()
+        .enumerate()
+        .map(|(i, r)| (i as f64 + 1.0, *r))
+        .collect();
+    let ma: Vec<(f64, f64)> = (0..rewards.len())
+        .map(|i| {
+            let w = &rewards[i.saturating_sub(9)..=i];
+            (i as f64 + 1.0, w.iter().sum::<f64>() / w.len() as f64)
+        })
+        .collect();
+    crate::batch::plot::line_chart_svg(
+        &format!("{title}: episode reward"),
+        "episode",
+        "reward",
+        &[
+            ("episode".to_string(), raw),
+            ("10-episode mean".to_string(), ma),
+        ],
+    )
 }
 
 /// Default run directory of a policy file: `<out without extension>.train`.

@@ -56,9 +56,25 @@ pub fn metric_over_time_svg(
         .iter()
         .map(|p| (p.clone(), mean_series(runs, p, metric)))
         .collect();
+    line_chart_svg(
+        &format!("{scenario}: {metric} (mean over episodes)"),
+        "period",
+        metric,
+        &series,
+    )
+}
+
+/// A line chart, one line per named series, coloured from [`PALETTE`] in order, with a legend.
+/// Shared by the batch plots and the training reward curve.
+pub fn line_chart_svg(
+    title: &str,
+    x_desc: &str,
+    y_desc: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+) -> String {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     let mut t_max: f64 = 1.0;
-    for (_, s) in &series {
+    for (_, s) in series {
         for (t, v) in s {
             lo = lo.min(*v);
             hi = hi.max(*v);
@@ -78,20 +94,13 @@ pub fn metric_over_time_svg(
         let root = SVGBackend::with_string(&mut svg, (900, 500)).into_drawing_area();
         let _ = root.fill(&WHITE);
         let chart = ChartBuilder::on(&root)
-            .caption(
-                format!("{scenario}: {metric} (mean over episodes)"),
-                ("sans-serif", 20),
-            )
+            .caption(title, ("sans-serif", 20))
             .margin(15)
             .x_label_area_size(40)
             .y_label_area_size(90)
             .build_cartesian_2d(1f64..t_max.max(2.0), (lo - pad)..(hi + pad));
         if let Ok(mut chart) = chart {
-            let _ = chart
-                .configure_mesh()
-                .x_desc("period")
-                .y_desc(metric)
-                .draw();
+            let _ = chart.configure_mesh().x_desc(x_desc).y_desc(y_desc).draw();
             for (i, (name, s)) in series.iter().enumerate() {
                 let c = PALETTE[i % PALETTE.len()];
                 let _ = chart
