@@ -279,7 +279,17 @@ async fn field_grid_is_coarse_bounded_and_exact_at_cell_centres() {
         assert_eq!(nx.max(ny), n);
         assert_eq!(v["values"].as_array().unwrap().len() as u64, nx * ny);
     }
-    for bad in ["201", "0", "-1", "abc", "1e3", "100000000000000000000000"] {
+    // A repeated `cells` (schemathesis sent `cells=null&cells=null`) is a bad value like any other.
+    for bad in [
+        "201",
+        "0",
+        "-1",
+        "abc",
+        "1e3",
+        "100000000000000000000000",
+        "5&cells=6",
+        "null&cells=null",
+    ] {
         let r = get(&app, &format!("/v1/scenarios/paper-n20/field?cells={bad}")).await;
         let e = assert_error(&r, StatusCode::UNPROCESSABLE_ENTITY, "invalid_value");
         assert_eq!(e["field"], "cells");

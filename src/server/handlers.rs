@@ -13,7 +13,7 @@ use crate::connectivity;
 use crate::model::World;
 use crate::scenario::NoFlyZone;
 use crate::scenario::ScenarioFile;
-use axum::extract::{Path, Query, State};
+use axum::extract::{Path, RawQuery, State};
 use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
@@ -494,13 +494,6 @@ pub const FIELD_CELLS_DEFAULT: usize = 50;
 /// Largest `cells` of `GET /v1/scenarios/{name}/field`.
 pub const FIELD_CELLS_MAX: usize = 200;
 
-/// Query of `GET /v1/scenarios/{name}/field`.
-#[derive(Debug, Clone, Deserialize)]
-pub struct FieldQuery {
-    /// At most this many cells along the longer side (1-200, default 50).
-    pub cells: Option<String>,
-}
-
 /// `GET /v1/scenarios/{name}/field` body: the interest field on a coarse grid.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FieldGrid {
@@ -530,9 +523,27 @@ pub struct FieldGrid {
 pub async fn scenario_field(
     State(st): Shared,
     Path(name): Path<String>,
-    Query(q): Query<FieldQuery>,
+    RawQuery(query): RawQuery,
 ) -> Result<Json<FieldGrid>, ApiError> {
-    let cells = match q.cells.as_deref() {
+    // Parsed by hand so a repeated `cells` is the same 422 as any other bad value (axum's
+    // `Query` would answer a 400 of its own). Other parameters are ignored.
+    let values: Vec<&str> = query
+        .as_deref()
+        .unwrap_or("")
+        .split('&')
+        .filter_map(|kv| kv.split_once('=').or(Some((kv, ""))))
+        .filter(|(k, _)| *k == "cells")
+        .map(|(_, v)| v)
+        .collect();
+    if values.len() > 1 {
+        return Err(RequestError::at(
+            "invalid_value",
+            "cells",
+            format!("cells is given {} times; give it once", values.len()),
+        )
+        .into());
+    }
+    let cells = match values.first().copied() {
         None => FIELD_CELLS_DEFAULT,
         Some(t) => match t.trim().parse::<usize>() {
             Ok(c) if (1..=FIELD_CELLS_MAX).contains(&c) => c,
