@@ -696,17 +696,9 @@ pub fn parse_planner_list(list: &[String]) -> Result<Vec<String>> {
     Ok(out)
 }
 
-/// The `*.safetensors` files of a directory, sorted by name.
+/// The policy files of `dir`; an unreadable directory has none (the batch notes the skip).
 fn policy_files(dir: &Path) -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = match std::fs::read_dir(dir) {
-        Ok(rd) => rd
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.extension().is_some_and(|e| e == "safetensors") && p.is_file())
-            .collect(),
-        Err(_) => Vec::new(),
-    };
-    v.sort();
-    v
+    crate::files::policy_paths(dir).unwrap_or_default()
 }
 
 type Resolved = (Vec<(PlannerEntry, Arc<dyn Planner>)>, Vec<String>);

@@ -30,6 +30,18 @@ pub fn load_scenario(spec: Option<&str>) -> Result<Scenario> {
     Ok(Scenario::from_json(&text, spec)?)
 }
 
+/// The `*.safetensors` files directly in `dir`, in name order (policy directories).
+pub fn policy_paths(dir: &Path) -> Result<Vec<std::path::PathBuf>> {
+    let entries = fs::read_dir(dir)
+        .with_context(|| format!("cannot read policy directory {}", dir.display()))?;
+    let mut paths: Vec<_> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "safetensors") && p.is_file())
+        .collect();
+    paths.sort();
+    Ok(paths)
+}
+
 /// Write `bytes` to `path` so that a crash at any moment leaves either the old file or the new
 /// one, never a torn or zero-filled file: temp file beside it, fsync, rename, fsync the directory.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {

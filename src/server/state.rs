@@ -120,13 +120,7 @@ pub fn load_scenario_dir(dir: &Path) -> Result<Vec<Scenario>> {
 /// The DDPG policies in `dir` (every `*.safetensors`, in name order) as planners named
 /// `ddpg:<file stem>`, each listed with its N. A file that is not a policy is an error naming it.
 pub fn load_policies(dir: &Path) -> Result<Vec<DdpgPolicy>> {
-    let entries = std::fs::read_dir(dir)
-        .with_context(|| format!("cannot read policy directory {}", dir.display()))?;
-    let mut paths: Vec<_> = entries
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "safetensors") && p.is_file())
-        .collect();
-    paths.sort();
+    let paths = crate::files::policy_paths(dir)?;
     paths
         .iter()
         .map(|p| {
