@@ -4,9 +4,10 @@
 //! swarm store keeps the map data bounded, and the `serve --demo` loop records a moving swarm.
 //! (The page itself is checked in a real browser by scripts/dashboard-test.sh.)
 
-use axum::body::Body;
-use axum::http::{header, Request, StatusCode};
-use axum::Router;
+mod common;
+
+use axum::http::StatusCode;
+use common::{get, post, start_uavs, Resp};
 use serde_json::{json, Value};
 use skycover::scenario::Scenario;
 use skycover::server::demo::{self, DemoOptions, DEMO_SWARM};
@@ -14,49 +15,6 @@ use skycover::server::swarms::{SwarmRecord, SwarmStore, SwarmView, MAX_LINKS};
 use skycover::server::{app, load_catalog, AppState, Catalog, PlannerRegistry, ServerConfig};
 use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};
-use tower::ServiceExt;
-
-struct Resp {
-    status: StatusCode,
-    content_type: String,
-    text: String,
-}
-
-impl Resp {
-    fn json(&self) -> Value {
-        serde_json::from_str(&self.text).unwrap_or_else(|e| panic!("not JSON ({e}): {}", self.text))
-    }
-}
-
-async fn send(app: &Router, method: &str, uri: &str, body: Option<&Value>) -> Resp {
-    let mut b = Request::builder().method(method).uri(uri);
-    let body = match body {
-        Some(v) => {
-            b = b.header(header::CONTENT_TYPE, "application/json");
-            Body::from(v.to_string())
-        }
-        None => Body::empty(),
-    };
-    let resp = app.clone().oneshot(b.body(body).unwrap()).await.unwrap();
-    let status = resp.status();
-    let content_type = resp
-        .headers()
-        .get(header::CONTENT_TYPE)
-        .map(|v| v.to_str().unwrap().to_string())
-        .unwrap_or_default();
-    let bytes = axum::body::to_bytes(resp.into_body(), 64 << 20)
-        .await
-        .unwrap();
-    Resp {
-        status,
-        content_type,
-        text: String::from_utf8(bytes.to_vec()).unwrap(),
-    }
-}
-
-async fn get(app: &Router, uri: &str) -> Resp {
-    send(app, "GET", uri, None).await
-}
 
 fn ready_state() -> Arc<AppState> {
     AppState::with_catalog(
@@ -65,18 +23,9 @@ fn ready_state() -> Arc<AppState> {
     )
 }
 
-fn start_uavs(name: &str) -> Vec<Value> {
-    let s = Scenario::bundled(name).unwrap();
-    s.start
-        .iter()
-        .enumerate()
-        .map(|(i, p)| json!({"id": format!("u{i}"), "x": p.x, "y": p.y}))
-        .collect()
-}
-
 fn assert_error(r: &Resp, status: StatusCode, code: &str) -> Value {
     assert_eq!(r.status, status, "body: {}", r.text);
-    assert!(r.content_type.starts_with("application/json"));
+    assert!(r.content_type().starts_with("application/json"));
     let v = r.json();
     assert_eq!(v["error"]["code"], code, "body: {}", r.text);
     assert!(v["error"]["message"].as_str().is_some());
@@ -111,8 +60,8 @@ fn conforms(path: &str, r: &Resp) {
     let content = resp["content"].as_object().unwrap();
     let (media, m) = content
         .iter()
-        .find(|(k, _)| r.content_type.starts_with(k.as_str()))
-        .unwrap_or_else(|| panic!("GET {path} {status}: {:?} not documented", r.content_type));
+        .find(|(k, _)| r.content_type().starts_with(k.as_str()))
+        .unwrap_or_else(|| panic!("GET {path} {status}: {:?} not documented", r.content_type()));
     if media != "application/json" {
         return;
     }
@@ -141,9 +90,9 @@ async fn the_page_is_served_with_its_script_and_style_inlined() {
     let r = get(&app, "/").await;
     assert_eq!(r.status, StatusCode::OK);
     assert!(
-        r.content_type.starts_with("text/html"),
+        r.content_type().starts_with("text/html"),
         "{}",
-        r.content_type
+        r.content_type()
     );
     conforms("/", &r);
     let html = &r.text;
@@ -159,7 +108,7 @@ async fn the_page_is_served_with_its_script_and_style_inlined() {
     assert!(!html.contains("http://") && !html.contains("https://"));
     assert!(!html.contains("<script src") && !html.contains("<link"));
     // The page is GET only.
-    let r = send(&app, "POST", "/", Some(&json!({}))).await;
+    let r = post(&app, "/", &json!({})).await;
     assert_error(&r, StatusCode::METHOD_NOT_ALLOWED, "method_not_allowed");
 }
 
@@ -174,7 +123,7 @@ async fn swarm_state_has_positions_connectivity_and_links() {
     let uavs = start_uavs("paper-n20");
     let body =
         json!({"swarm_id": "ring", "scenario": "paper-n20", "planner": "hover", "uavs": uavs});
-    let p = send(&app, "POST", "/v1/plan", Some(&body)).await;
+    let p = post(&app, "/v1/plan", &body).await;
     assert_eq!(p.status, StatusCode::OK, "{}", p.text);
     let r = get(&app, "/v1/swarms/ring/state").await;
     assert_eq!(r.status, StatusCode::OK, "{}", r.text);
@@ -204,10 +153,7 @@ async fn swarm_state_has_positions_connectivity_and_links() {
     uavs[7]["y"] = json!(10.0);
     let body =
         json!({"swarm_id": "ring", "scenario": "paper-n20", "planner": "hover", "uavs": uavs});
-    assert_eq!(
-        send(&app, "POST", "/v1/plan", Some(&body)).await.status,
-        StatusCode::OK
-    );
+    assert_eq!(post(&app, "/v1/plan", &body).await.status, StatusCode::OK);
     let v = get(&app, "/v1/swarms/ring/state").await.json();
     assert_eq!(v["calls"], 2);
     let connected: Vec<bool> = v["connected"]
@@ -227,10 +173,7 @@ async fn swarm_state_has_positions_connectivity_and_links() {
     // No-fly zones come along for the map.
     let uavs = start_uavs("urban-nofly-n20");
     let body = json!({"swarm_id": "urban", "scenario": "urban-nofly-n20", "planner": "hover", "uavs": uavs});
-    assert_eq!(
-        send(&app, "POST", "/v1/plan", Some(&body)).await.status,
-        StatusCode::OK
-    );
+    assert_eq!(post(&app, "/v1/plan", &body).await.status, StatusCode::OK);
     let r = get(&app, "/v1/swarms/urban/state").await;
     conforms("/v1/swarms/{id}/state", &r);
     let zones = Scenario::bundled("urban-nofly-n20").unwrap().no_fly_zones;

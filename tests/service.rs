@@ -3,9 +3,12 @@
 //! Prometheus output checked by `promtool`, and the OpenAPI document checked against the router
 //! and against real responses.
 
+mod common;
+
 use axum::body::Body;
 use axum::http::{header, Request, StatusCode};
 use axum::Router;
+use common::{get, post, post_raw, send, start_uavs, Resp};
 use rand::{Rng, SeedableRng};
 use serde_json::{json, Value};
 use skycover::api::{EvaluateRequest, SwarmState};
@@ -21,7 +24,6 @@ use std::collections::{BTreeSet, HashMap};
 use std::f64::consts::TAU;
 use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};
-use tower::ServiceExt;
 
 // ---------------------------------------------------------------------------------------------
 // Test planners (never registered by the service itself).
@@ -168,58 +170,6 @@ fn router() -> Router {
     app(state_with(ServerConfig::default()))
 }
 
-struct Resp {
-    status: StatusCode,
-    headers: axum::http::HeaderMap,
-    text: String,
-}
-
-impl Resp {
-    fn json(&self) -> Value {
-        serde_json::from_str(&self.text).unwrap_or_else(|e| panic!("not JSON ({e}): {}", self.text))
-    }
-}
-
-async fn send(
-    app: &Router,
-    method: &str,
-    uri: &str,
-    ct: Option<&str>,
-    body: impl Into<Body>,
-) -> Resp {
-    let mut b = Request::builder().method(method).uri(uri);
-    if let Some(ct) = ct {
-        b = b.header(header::CONTENT_TYPE, ct);
-    }
-    let resp = app
-        .clone()
-        .oneshot(b.body(body.into()).unwrap())
-        .await
-        .unwrap();
-    let status = resp.status();
-    let headers = resp.headers().clone();
-    let bytes = axum::body::to_bytes(resp.into_body(), 64 << 20)
-        .await
-        .unwrap();
-    Resp {
-        status,
-        headers,
-        text: String::from_utf8(bytes.to_vec()).unwrap(),
-    }
-}
-
-async fn get(app: &Router, uri: &str) -> Resp {
-    send(app, "GET", uri, None, Body::empty()).await
-}
-
-async fn post(app: &Router, uri: &str, body: &Value) -> Resp {
-    send(app, "POST", uri, Some("application/json"), body.to_string()).await
-}
-
-async fn post_raw(app: &Router, uri: &str, body: &str) -> Resp {
-    send(app, "POST", uri, Some("application/json"), body.to_string()).await
-}
-
 /// Assert an error: status, JSON error body with this code, message containing `needle`.
 fn assert_error(r: &Resp, status: StatusCode, code: &str, needle: &str) -> Value {
     assert_eq!(r.status, status, "body: {}", r.text);
@@ -237,15 +187,6 @@ fn assert_error(r: &Resp, status: StatusCode, code: &str, needle: &str) -> Value
         r.text
     );
     e.clone()
-}
-
-fn start_uavs(name: &str) -> Vec<Value> {
-    let s = Scenario::bundled(name).unwrap();
-    s.start
-        .iter()
-        .enumerate()
-        .map(|(i, p)| json!({"id": format!("u{i}"), "x": p.x, "y": p.y}))
-        .collect()
 }
 
 fn plan_body(planner: &str, uavs: Vec<Value>) -> Value {
