@@ -119,6 +119,9 @@ enum Command {
         /// Train without the connectivity shield (the policy's commands fly unchecked).
         #[arg(long)]
         no_shield: bool,
+        /// Weight of a penalty on the actor's pre-tanh outputs (keeps the tanh from saturating).
+        #[arg(long, default_value_t = 0.0)]
+        actor_preact_penalty: f32,
     },
     /// Write a new random scenario (MODEL.md's paper style) to standard output.
     NewScenario {
@@ -277,6 +280,7 @@ fn run(cli: Cli) -> Result<()> {
             actor_lr,
             critic_lr,
             no_shield,
+            actor_preact_penalty,
         } => {
             let mut sc = load_scenario(Some(&scenario))?;
             if let Some(mode) = reward_mode {
@@ -291,6 +295,9 @@ fn run(cli: Cli) -> Result<()> {
             let out =
                 out.unwrap_or_else(|| PathBuf::from(format!("policies/{}.safetensors", sc.name)));
             let run_dir = run_dir.unwrap_or_else(|| training::default_run_dir(&out));
+            if !(actor_preact_penalty.is_finite() && actor_preact_penalty >= 0.0) {
+                anyhow::bail!("--actor-preact-penalty must be a finite number >= 0, got {actor_preact_penalty}");
+            }
             if !(init_scale.is_finite() && init_scale > 0.0) {
                 anyhow::bail!("--init-scale must be a finite number > 0, got {init_scale}");
             }
@@ -299,6 +306,7 @@ fn run(cli: Cli) -> Result<()> {
                 warmup_steps,
                 actor_lr,
                 critic_lr,
+                actor_preact_penalty,
                 ..DdpgConfig::default()
             };
             if ou_noise {

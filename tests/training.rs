@@ -262,3 +262,55 @@ print(json.dumps({"shapes": {k: list(v.shape) for k, v in t.items()}, "n": meta[
     assert_eq!(v["shapes"]["actor.2.weight"], serde_json::json!([8, 16]));
     assert_eq!(v["shapes"]["actor.2.bias"], serde_json::json!([8]));
 }
+
+#[test]
+fn the_preactivation_penalty_pulls_a_saturated_actor_out_of_saturation() {
+    use skycover::learn::ddpg::Ddpg;
+    // A big output-layer init saturates the tanh from the start (mean |z| about 6 for
+    // z = atanh(a)). With zero rewards the critic's gradient carries no signal; the penalty must
+    // pull z toward 0 clearly faster than that noise does (measured: 0.26 with it, 1.32 without).
+    let run = |penalty: f32| -> (f64, f64) {
+        let cfg = DdpgConfig {
+            actor_hidden: vec![16],
+            critic_hidden: vec![16],
+            final_layer_scale: 4.0,
+            warmup_steps: 0,
+            batch_size: 8,
+            actor_lr: 1e-2,
+            actor_preact_penalty: penalty,
+            seed: 9,
+            ..DdpgConfig::default()
+        };
+        let mut agent = Ddpg::new(cfg, 3, 2).unwrap();
+        let obs: Vec<Vec<f32>> = (0..16)
+            .map(|i| vec![(i as f32 * 0.37).sin(), (i as f32 * 0.11).cos(), 0.5])
+            .collect();
+        let mean_z = |agent: &Ddpg| -> f64 {
+            let mut s = 0.0;
+            for o in &obs {
+                for a in agent.act(o) {
+                    s += (a.clamp(-0.999999, 0.999999) as f64).atanh().abs();
+                }
+            }
+            s / (2.0 * obs.len() as f64)
+        };
+        for o in &obs {
+            agent.observe(o, &[0.0, 0.0], 0.0, o, true);
+        }
+        let before = mean_z(&agent);
+        for _ in 0..300 {
+            agent.update();
+        }
+        (before, mean_z(&agent))
+    };
+    let (before, with) = run(1.0);
+    let (_, without) = run(0.0);
+    assert!(before > 1.0, "the init saturates: mean |z| = {before}");
+    eprintln!(
+        "mean |z|: {before} at init; after 300 updates {with} with the penalty, {without} without"
+    );
+    assert!(
+        with < 0.5 * without,
+        "penalty: mean |z| {before} -> {with}; without {without}"
+    );
+}

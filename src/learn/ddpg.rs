@@ -131,6 +131,10 @@ pub struct DdpgConfig {
     /// Episode step cap enforced by the trainer as a truncation (bootstrapped), on top of the
     /// environment's own limits; `None` = no cap. Default `None`.
     pub max_episode_steps: Option<usize>,
+    /// Weight of a penalty on the actor's pre-tanh outputs, `lambda * mean_batch(sum z^2)`,
+    /// added to the actor's loss: it keeps the tanh out of saturation, where it passes no
+    /// gradient back. Default 0 (off: plain DDPG).
+    pub actor_preact_penalty: f32,
     /// Seed of all randomness. Default 0.
     pub seed: u64,
 }
@@ -151,6 +155,7 @@ impl Default for DdpgConfig {
             noise: NoiseConfig::Gaussian { std: 0.1 },
             final_layer_scale: 1.0,
             max_episode_steps: None,
+            actor_preact_penalty: 0.0,
             seed: 0,
         }
     }
@@ -645,6 +650,15 @@ impl Ddpg {
         sc.da.resize(b * ad, 0.0);
         for i in 0..b {
             sc.da[i * ad..(i + 1) * ad].copy_from_slice(&sc.dsa[i * sd + od..(i + 1) * sd]);
+        }
+        if cfg.actor_preact_penalty > 0.0 {
+            // d/da of lambda z^2 / b with z = atanh(a); the tanh's backward multiplies by
+            // (1 - a^2), leaving 2 lambda z / b at the pre-activation.
+            let k = 2.0 * cfg.actor_preact_penalty / b as f32;
+            for (d, &a) in sc.da.iter_mut().zip(sc.ws_actor.output()) {
+                let a = a.clamp(-1.0 + 1e-6, 1.0 - 1e-6);
+                *d += k * a.atanh() / (1.0 - a * a);
+            }
         }
         sc.g_actor.resize(actor.num_params(), 0.0);
         actor.backward(&mut sc.ws_actor, &sc.da, Some(&mut sc.g_actor), None);

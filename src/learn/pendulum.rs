@@ -124,6 +124,7 @@ pub fn zoo_config(seed: u64) -> DdpgConfig {
         noise: NoiseConfig::Gaussian { std: 0.1 },
         final_layer_scale: 1.0,
         max_episode_steps: None,
+        actor_preact_penalty: 0.0,
         seed,
     }
 }
