@@ -108,10 +108,9 @@ enum Command {
         /// starts.
         #[arg(long, default_value_t = 1000)]
         warmup_steps: u64,
-        /// Adam learning rate of the actor. Adam's step does not shrink with the critic's
-        /// gradient, so with 512 hidden units a larger rate saturates the tanh outputs within an
-        /// episode, before the critic knows anything.
-        #[arg(long, default_value_t = 1e-5)]
+        /// Adam learning rate of the actor. Without --actor-preact-penalty, Adam's coherent
+        /// steps saturate the tanh outputs within episodes (1e-5 and below only delay it).
+        #[arg(long, default_value_t = 1e-4)]
         actor_lr: f32,
         /// Adam learning rate of the critic.
         #[arg(long, default_value_t = 1e-3)]
@@ -119,8 +118,9 @@ enum Command {
         /// Train without the connectivity shield (the policy's commands fly unchecked).
         #[arg(long)]
         no_shield: bool,
-        /// Weight of a penalty on the actor's pre-tanh outputs (keeps the tanh from saturating).
-        #[arg(long, default_value_t = 0.0)]
+        /// Weight of a penalty on the actor's pre-tanh outputs, which keeps the tanh from
+        /// saturating (0 = plain DDPG).
+        #[arg(long, default_value_t = 0.1)]
         actor_preact_penalty: f32,
     },
     /// Write a new random scenario (MODEL.md's paper style) to standard output.
