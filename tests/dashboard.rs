@@ -7,13 +7,13 @@
 mod common;
 
 use axum::http::StatusCode;
-use common::{get, post, start_uavs, Resp};
+use common::{conforms, get, post, start_uavs, Resp};
 use serde_json::{json, Value};
 use skycover::scenario::Scenario;
 use skycover::server::demo::{self, DemoOptions, DEMO_SWARM};
 use skycover::server::swarms::{SwarmRecord, SwarmStore, SwarmView, MAX_LINKS};
 use skycover::server::{app, load_catalog, AppState, Catalog, PlannerRegistry, ServerConfig};
-use std::sync::{Arc, OnceLock};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 fn ready_state() -> Arc<AppState> {
@@ -36,52 +36,6 @@ fn assert_error(r: &Resp, status: StatusCode, code: &str) -> Value {
 // ---------------------------------------------------------------------------------------------
 // Schema checks against api/openapi.yaml.
 
-fn openapi() -> &'static Value {
-    static DOC: OnceLock<Value> = OnceLock::new();
-    DOC.get_or_init(|| {
-        let text =
-            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/api/openapi.yaml"))
-                .unwrap();
-        serde_norway::from_str(&text).expect("api/openapi.yaml parses")
-    })
-}
-
-fn conforms(path: &str, r: &Resp) {
-    let doc = openapi();
-    let op = &doc["paths"][path]["get"];
-    assert!(op.is_object(), "GET {path} is not documented");
-    let status = r.status.as_u16().to_string();
-    let mut resp = op["responses"]
-        .get(&status)
-        .unwrap_or_else(|| panic!("GET {path}: status {status} not documented ({})", r.text));
-    if let Some(rf) = resp.get("$ref").and_then(Value::as_str) {
-        resp = doc.pointer(rf.trim_start_matches('#')).unwrap();
-    }
-    let content = resp["content"].as_object().unwrap();
-    let (media, m) = content
-        .iter()
-        .find(|(k, _)| r.content_type().starts_with(k.as_str()))
-        .unwrap_or_else(|| panic!("GET {path} {status}: {:?} not documented", r.content_type()));
-    if media != "application/json" {
-        return;
-    }
-    let mut schema = m["schema"].clone();
-    schema
-        .as_object_mut()
-        .unwrap()
-        .insert("components".into(), doc["components"].clone());
-    let v = jsonschema::options()
-        .with_draft(jsonschema::Draft::Draft202012)
-        .build(&schema)
-        .unwrap();
-    let body = r.json();
-    let errors: Vec<String> = v
-        .iter_errors(&body)
-        .map(|e| format!("{e} at {}", e.instance_path))
-        .collect();
-    assert!(errors.is_empty(), "GET {path} {status}: {errors:?}");
-}
-
 // ---------------------------------------------------------------------------------------------
 
 #[tokio::test]
@@ -94,7 +48,7 @@ async fn the_page_is_served_with_its_script_and_style_inlined() {
         "{}",
         r.content_type()
     );
-    conforms("/", &r);
+    conforms("GET", "/", &r);
     let html = &r.text;
     assert!(html.starts_with("<!doctype html>"));
     assert!(html.contains(r#"<canvas id="map""#));
@@ -117,7 +71,7 @@ async fn swarm_state_has_positions_connectivity_and_links() {
     let app = app(ready_state());
     let r = get(&app, "/v1/swarms/nobody/state").await;
     assert_error(&r, StatusCode::NOT_FOUND, "unknown_swarm");
-    conforms("/v1/swarms/{id}/state", &r);
+    conforms("GET", "/v1/swarms/{id}/state", &r);
 
     // The start ring: everyone within 20 m of each other, so all 190 pairs are linked.
     let uavs = start_uavs("paper-n20");
@@ -127,7 +81,7 @@ async fn swarm_state_has_positions_connectivity_and_links() {
     assert_eq!(p.status, StatusCode::OK, "{}", p.text);
     let r = get(&app, "/v1/swarms/ring/state").await;
     assert_eq!(r.status, StatusCode::OK, "{}", r.text);
-    conforms("/v1/swarms/{id}/state", &r);
+    conforms("GET", "/v1/swarms/{id}/state", &r);
     let v = r.json();
     assert_eq!(v["swarm_id"], "ring");
     assert_eq!(v["scenario"], "paper-n20");
@@ -175,7 +129,7 @@ async fn swarm_state_has_positions_connectivity_and_links() {
     let body = json!({"swarm_id": "urban", "scenario": "urban-nofly-n20", "planner": "hover", "uavs": uavs});
     assert_eq!(post(&app, "/v1/plan", &body).await.status, StatusCode::OK);
     let r = get(&app, "/v1/swarms/urban/state").await;
-    conforms("/v1/swarms/{id}/state", &r);
+    conforms("GET", "/v1/swarms/{id}/state", &r);
     let zones = Scenario::bundled("urban-nofly-n20").unwrap().no_fly_zones;
     assert!(!zones.is_empty());
     assert_eq!(
@@ -189,7 +143,7 @@ async fn field_grid_is_coarse_bounded_and_exact_at_cell_centres() {
     let app = app(ready_state());
     let r = get(&app, "/v1/scenarios/paper-n20/field").await;
     assert_eq!(r.status, StatusCode::OK, "{}", r.text);
-    conforms("/v1/scenarios/{name}/field", &r);
+    conforms("GET", "/v1/scenarios/{name}/field", &r);
     let v = r.json();
     assert_eq!((v["nx"].as_u64(), v["ny"].as_u64()), (Some(50), Some(50)));
     assert_eq!(v["cell_w"], 20.0);
@@ -216,7 +170,7 @@ async fn field_grid_is_coarse_bounded_and_exact_at_cell_centres() {
         )
         .await;
         assert_eq!(r.status, StatusCode::OK, "{}", r.text);
-        conforms("/v1/scenarios/{name}/field", &r);
+        conforms("GET", "/v1/scenarios/{name}/field", &r);
         let v = r.json();
         let (nx, ny) = (v["nx"].as_u64().unwrap(), v["ny"].as_u64().unwrap());
         assert_eq!(nx.max(ny), n);
@@ -236,11 +190,11 @@ async fn field_grid_is_coarse_bounded_and_exact_at_cell_centres() {
         let r = get(&app, &format!("/v1/scenarios/paper-n20/field?cells={bad}")).await;
         let e = assert_error(&r, StatusCode::UNPROCESSABLE_ENTITY, "invalid_value");
         assert_eq!(e["field"], "cells");
-        conforms("/v1/scenarios/{name}/field", &r);
+        conforms("GET", "/v1/scenarios/{name}/field", &r);
     }
     let r = get(&app, "/v1/scenarios/nope/field").await;
     assert_error(&r, StatusCode::NOT_FOUND, "unknown_scenario");
-    conforms("/v1/scenarios/{name}/field", &r);
+    conforms("GET", "/v1/scenarios/{name}/field", &r);
 }
 
 #[test]

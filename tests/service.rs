@@ -8,7 +8,7 @@ mod common;
 use axum::body::Body;
 use axum::http::{header, Request, StatusCode};
 use axum::Router;
-use common::{get, post, post_raw, send, start_uavs, Resp};
+use common::{conforms, get, openapi, post, post_raw, send, start_uavs, Resp};
 use rand::{Rng, SeedableRng};
 use serde_json::{json, Value};
 use skycover::api::{EvaluateRequest, SwarmState};
@@ -22,7 +22,7 @@ use skycover::server::{
 use skycover::swarm::Command;
 use std::collections::{BTreeSet, HashMap};
 use std::f64::consts::TAU;
-use std::sync::{Arc, OnceLock};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 // ---------------------------------------------------------------------------------------------
@@ -1237,73 +1237,6 @@ async fn metrics_pass_promtool() {
 
 // ---------------------------------------------------------------------------------------------
 // OpenAPI agreement.
-
-fn openapi() -> &'static Value {
-    static DOC: OnceLock<Value> = OnceLock::new();
-    DOC.get_or_init(|| {
-        let text =
-            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/api/openapi.yaml"))
-                .unwrap();
-        serde_norway::from_str(&text).expect("api/openapi.yaml parses")
-    })
-}
-
-fn deref<'a>(doc: &'a Value, v: &'a Value) -> &'a Value {
-    match v.get("$ref").and_then(Value::as_str) {
-        Some(r) => doc
-            .pointer(r.trim_start_matches('#'))
-            .unwrap_or_else(|| panic!("dangling {r}")),
-        None => v,
-    }
-}
-
-/// Check a real response against the document: the operation exists, documents this status,
-/// and (for JSON) the body validates against the response schema.
-fn conforms(method: &str, path: &str, r: &Resp) {
-    let doc = openapi();
-    let op = &doc["paths"][path][method.to_ascii_lowercase()];
-    assert!(op.is_object(), "{method} {path} is not documented");
-    let status = r.status.as_u16().to_string();
-    let resp = op["responses"].get(&status).unwrap_or_else(|| {
-        panic!(
-            "{method} {path}: status {status} is not documented ({})",
-            r.text
-        )
-    });
-    let resp = deref(doc, resp);
-    let content = resp["content"].as_object().expect("documented content");
-    let ct = r
-        .headers
-        .get(header::CONTENT_TYPE)
-        .map(|v| v.to_str().unwrap().to_string())
-        .unwrap_or_default();
-    let (media, media_obj) = content
-        .iter()
-        .find(|(m, _)| ct.starts_with(m.as_str()))
-        .unwrap_or_else(|| panic!("{method} {path} {status}: content type {ct:?} not documented"));
-    if media != "application/json" {
-        return;
-    }
-    let mut schema = media_obj["schema"].clone();
-    schema
-        .as_object_mut()
-        .unwrap()
-        .insert("components".into(), doc["components"].clone());
-    let validator = jsonschema::options()
-        .with_draft(jsonschema::Draft::Draft202012)
-        .build(&schema)
-        .unwrap_or_else(|e| panic!("schema for {method} {path} {status}: {e}"));
-    let body = r.json();
-    let errors: Vec<String> = validator
-        .iter_errors(&body)
-        .map(|e| format!("{} at {}", e, e.instance_path))
-        .collect();
-    assert!(
-        errors.is_empty(),
-        "{method} {path} {status}: {errors:?}\nbody: {}",
-        r.text
-    );
-}
 
 #[tokio::test]
 async fn openapi_documents_exactly_the_routes() {

@@ -6,6 +6,7 @@ use axum::http::{header, HeaderMap, Request, StatusCode};
 use axum::Router;
 use serde_json::{json, Value};
 use skycover::scenario::Scenario;
+use std::sync::OnceLock;
 use tower::ServiceExt;
 
 /// A response, read whole.
@@ -82,4 +83,68 @@ pub fn start_uavs(name: &str) -> Vec<Value> {
         .enumerate()
         .map(|(i, p)| json!({"id": format!("u{i}"), "x": p.x, "y": p.y}))
         .collect()
+}
+
+/// api/openapi.yaml, parsed once.
+pub fn openapi() -> &'static Value {
+    static DOC: OnceLock<Value> = OnceLock::new();
+    DOC.get_or_init(|| {
+        let text =
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/api/openapi.yaml"))
+                .unwrap();
+        serde_norway::from_str(&text).expect("api/openapi.yaml parses")
+    })
+}
+
+pub fn deref<'a>(doc: &'a Value, v: &'a Value) -> &'a Value {
+    match v.get("$ref").and_then(Value::as_str) {
+        Some(r) => doc
+            .pointer(r.trim_start_matches('#'))
+            .unwrap_or_else(|| panic!("dangling {r}")),
+        None => v,
+    }
+}
+
+/// Check a real response against the document: the operation exists, documents this status,
+/// and (for JSON) the body validates against the response schema.
+pub fn conforms(method: &str, path: &str, r: &Resp) {
+    let doc = openapi();
+    let op = &doc["paths"][path][method.to_ascii_lowercase()];
+    assert!(op.is_object(), "{method} {path} is not documented");
+    let status = r.status.as_u16().to_string();
+    let resp = op["responses"].get(&status).unwrap_or_else(|| {
+        panic!(
+            "{method} {path}: status {status} is not documented ({})",
+            r.text
+        )
+    });
+    let resp = deref(doc, resp);
+    let content = resp["content"].as_object().expect("documented content");
+    let ct = r.content_type();
+    let (media, media_obj) = content
+        .iter()
+        .find(|(m, _)| ct.starts_with(m.as_str()))
+        .unwrap_or_else(|| panic!("{method} {path} {status}: content type {ct:?} not documented"));
+    if media != "application/json" {
+        return;
+    }
+    let mut schema = media_obj["schema"].clone();
+    schema
+        .as_object_mut()
+        .unwrap()
+        .insert("components".into(), doc["components"].clone());
+    let validator = jsonschema::options()
+        .with_draft(jsonschema::Draft::Draft202012)
+        .build(&schema)
+        .unwrap_or_else(|e| panic!("schema for {method} {path} {status}: {e}"));
+    let body = r.json();
+    let errors: Vec<String> = validator
+        .iter_errors(&body)
+        .map(|e| format!("{} at {}", e, e.instance_path))
+        .collect();
+    assert!(
+        errors.is_empty(),
+        "{method} {path} {status}: {errors:?}\nbody: {}",
+        r.text
+    );
 }
