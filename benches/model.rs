@@ -3,9 +3,9 @@
 //!
 //! Run: `cargo bench --bench model`. Prints medians over repeated batches; asserts nothing.
 
+use skycover::model::scenario::Scenario;
+use skycover::model::swarm::Command;
 use skycover::model::World;
-use skycover::scenario::Scenario;
-use skycover::swarm::Command;
 use std::hint::black_box;
 use std::time::Instant;
 

@@ -4,11 +4,11 @@
 //!
 //! `cargo bench --bench planners` (PERIODS=n overrides the number of periods, default 30).
 
-use skycover::api::SwarmState;
-use skycover::field::Vec2;
+use skycover::model::field::Vec2;
+use skycover::model::scenario::Scenario;
+use skycover::model::SwarmState;
 use skycover::model::World;
 use skycover::planner::{Convex, Hover, Lloyd, Plan, Planner};
-use skycover::scenario::Scenario;
 use std::collections::BTreeMap;
 use std::time::Instant;
 

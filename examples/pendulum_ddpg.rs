@@ -1,5 +1,5 @@
 //! Trains DDPG on Pendulum-v1 with rl-baselines3-zoo's hyper-parameters
-//! ([`skycover::learn::pendulum::zoo_config`]) and evaluates the deterministic policy.
+//! ([`skycover::learn::env::pendulum::zoo_config`]) and evaluates the deterministic policy.
 //!
 //! `cargo run --release --example pendulum_ddpg -- --steps 20000 --seed 0`
 //!
@@ -11,7 +11,7 @@ use clap::Parser;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use skycover::learn::ddpg::Ddpg;
-use skycover::learn::pendulum::{zoo_config, Pendulum};
+use skycover::learn::env::pendulum::{zoo_config, Pendulum};
 use std::time::Instant;
 
 #[derive(Parser)]

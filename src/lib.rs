@@ -1,40 +1,27 @@
 //! skycover: a coverage planner for UAV swarms monitoring a Gaussian-RBF interest field.
 //!
-//! The core modules do no I/O; the CLI (`src/main.rs`) and later the HTTP service are thin
-//! shells around them. The model and its units are those of `MODEL.md` (kept in the docs of each
-//! module).
+//! The crate is layered; each layer imports only the layers below it (`ARCHITECTURE.md`, checked
+//! by `tests/layers.rs`):
 //!
-//! - [`field`]: the interest field delta(p) and its gradient (Eq. 1-2).
-//! - [`scenario`]: the scenario file format, defaults, validation and the bundled scenarios.
-//! - [`swarm`]: one control period of motion, path sampling (Eq. 7) and energy (Eq. 5-6).
-//! - [`connectivity`]: the radio graph and Dijkstra to the sink (Eq. 9).
-//! - [`reward`]: the reward terms, kept separately, and the weighted reward.
-//! - [`metrics`]: coverage metrics on a precomputed grid.
-//! - [`generate`]: seeded random scenarios in the style of the paper scenarios.
-//! - [`model`]: a scenario prepared for stepping ([`model::World`]).
-//! - [`planner`]: the [`planner::Planner`] interface and the planners behind it.
-//! - [`api`]: request/response bodies shared by the CLI and the service, and their validation.
-//! - [`learn`]: DDPG (networks, replay, noise, checkpoints) and the swarm as its environment.
+//! 1. [`model`]: the core model (field, motion and sampling, connectivity, reward, metrics,
+//!    scenarios, the prepared [`model::World`], the validated [`model::SwarmState`], the
+//!    connectivity shield). No I/O; imports nothing else of the crate.
+//! 2. [`learn`]: learning algorithms and networks that know nothing of UAVs (MLP, Adam, replay,
+//!    DDPG, checkpoints), and under [`learn::env`] the environments they train on.
+//! 3. [`planner`]: the [`planner::Planner`] interface and the planners behind it (hover, Lloyd,
+//!    convex, trained DDPG policies).
+//! 4. [`api`]: the request and response bodies shared by the CLI and the service.
 //!
-//! Shells (they do I/O): [`server`] (`skycover serve`, the HTTP service), [`files`], [`training`]
-//! (`skycover train`), [`batch`] (`skycover run` and `skycover merge`: batch runs, reports,
-//! sharding) and [`healthcheck`] (the container probe).
+//! Shells (they do I/O): [`server`] (`skycover serve`, the HTTP service), [`batch`] (`skycover
+//! run` and `skycover merge`: batch runs, reports, sharding) and [`cli`] (`skycover train`, the
+//! container healthcheck, and the file helpers the shells share). The binary (`src/main.rs`)
+//! parses the command line and calls into them.
 
 pub mod api;
-pub mod connectivity;
-pub mod field;
-pub mod generate;
 pub mod learn;
-pub mod metrics;
 pub mod model;
 pub mod planner;
-pub mod reward;
-pub mod scenario;
-pub mod swarm;
 
-// Shell-side helpers (file I/O), used by the CLI and the service only.
 pub mod batch;
-pub mod files;
-pub mod healthcheck;
+pub mod cli;
 pub mod server;
-pub mod training;

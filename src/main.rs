@@ -3,13 +3,14 @@
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use skycover::api::{evaluate, EvaluateRequest};
-use skycover::files::load_scenario;
-use skycover::generate::{generate, GenerateOptions};
+use skycover::batch;
+use skycover::cli::files::load_scenario;
+use skycover::cli::healthcheck;
+use skycover::cli::train;
 use skycover::learn::ddpg::{DdpgConfig, NoiseConfig};
+use skycover::model::generate::{generate, GenerateOptions};
+use skycover::model::scenario::{json_path, Scenario, StartFile, BUNDLED};
 use skycover::model::World;
-use skycover::scenario::{json_path, Scenario, StartFile, BUNDLED};
-use skycover::training;
-use skycover::{batch, healthcheck};
 use std::io::{IsTerminal, Read};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -294,7 +295,7 @@ fn run(cli: Cli) -> Result<()> {
             }
             let out =
                 out.unwrap_or_else(|| PathBuf::from(format!("policies/{}.safetensors", sc.name)));
-            let run_dir = run_dir.unwrap_or_else(|| training::default_run_dir(&out));
+            let run_dir = run_dir.unwrap_or_else(|| train::default_run_dir(&out));
             if !(actor_preact_penalty.is_finite() && actor_preact_penalty >= 0.0) {
                 anyhow::bail!("--actor-preact-penalty must be a finite number >= 0, got {actor_preact_penalty}");
             }
@@ -312,7 +313,7 @@ fn run(cli: Cli) -> Result<()> {
             if ou_noise {
                 ddpg.noise = NoiseConfig::ou_default();
             }
-            let opts = training::TrainOptions {
+            let opts = train::TrainOptions {
                 episodes,
                 seed,
                 out: out.clone(),
@@ -324,7 +325,7 @@ fn run(cli: Cli) -> Result<()> {
                 shield: !no_shield,
                 ddpg,
             };
-            let report = training::train(sc, &opts)?;
+            let report = train::train(sc, &opts)?;
             println!("{}", serde_json::to_string_pretty(&report)?);
             eprintln!("policy: {}; logs: {}", out.display(), run_dir.display());
         }

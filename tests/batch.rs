@@ -7,9 +7,9 @@
 //! takes part; `hover` is the other planner.
 
 use skycover::batch::{jittered_start, Shard, JITTER_M};
+use skycover::cli::train::{train, TrainOptions};
 use skycover::learn::ddpg::DdpgConfig;
-use skycover::scenario::Scenario;
-use skycover::training::{train, TrainOptions};
+use skycover::model::scenario::Scenario;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;

@@ -9,7 +9,7 @@ mod common;
 use axum::http::StatusCode;
 use common::{conforms, get, post, start_uavs, Resp};
 use serde_json::{json, Value};
-use skycover::scenario::Scenario;
+use skycover::model::scenario::Scenario;
 use skycover::server::demo::{self, DemoOptions, DEMO_SWARM};
 use skycover::server::swarms::{SwarmRecord, SwarmStore, SwarmView, MAX_LINKS};
 use skycover::server::{app, load_catalog, AppState, Catalog, PlannerRegistry, ServerConfig};
@@ -159,7 +159,9 @@ async fn field_grid_is_coarse_bounded_and_exact_at_cell_centres() {
     assert_eq!(values.iter().cloned().fold(0.0, f64::max), max);
     // Cell (ix = 3, iy = 11) is centred at (70, 230): row-major with y outer, row 0 south.
     let s = Scenario::bundled("paper-n20").unwrap();
-    let want = s.field.value(skycover::field::Vec2::new(70.0, 230.0));
+    let want = s
+        .field
+        .value(skycover::model::field::Vec2::new(70.0, 230.0));
     assert!((values[11 * 50 + 3] - want).abs() < 1e-12);
     assert_eq!(v["hub"], json!({"x": 500.0, "y": 500.0}));
 

@@ -2,11 +2,11 @@
 
 use proptest::prelude::*;
 use skycover::api::{evaluate, EvaluateRequest, UavCommand, UavState};
-use skycover::connectivity::reach;
-use skycover::field::{InterestField, Rbf, Vec2};
+use skycover::model::connectivity::reach;
+use skycover::model::field::{InterestField, Rbf, Vec2};
+use skycover::model::scenario::{Scenario, BUNDLED};
+use skycover::model::swarm::Command;
 use skycover::model::World;
-use skycover::scenario::{Scenario, BUNDLED};
-use skycover::swarm::Command;
 use std::f64::consts::{FRAC_PI_2, PI};
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
@@ -220,8 +220,8 @@ fn three_uav_reward_worked_by_hand() {
         "Q_c = {} vs {q_c}",
         t.coverage_connected
     );
-    let w = skycover::reward::RewardWeights::default();
-    let rc = t.reward(skycover::reward::RewardMode::Coverage, &w, 3);
+    let w = skycover::model::reward::RewardWeights::default();
+    let rc = t.reward(skycover::model::reward::RewardMode::Coverage, &w, 3);
     assert!(
         close(rc, 3.0 * q_c + 2.0 - 0.24 - 10.0, 1e-12),
         "coverage r = {rc}"

@@ -3,11 +3,11 @@
 //! integrated centroid, and command validity for every planner up to N = 200.
 
 use proptest::prelude::*;
-use skycover::api::SwarmState;
-use skycover::field::Vec2;
+use skycover::model::field::Vec2;
+use skycover::model::scenario::Scenario;
+use skycover::model::SwarmState;
 use skycover::model::World;
 use skycover::planner::{by_name, Convex, ConvexConfig, Hover, Lloyd, Planner, BUILT_IN};
-use skycover::scenario::Scenario;
 use std::f64::consts::TAU;
 
 fn state(world: &World, positions: &[Vec2]) -> SwarmState {
@@ -184,7 +184,7 @@ fn custom(positions: &[(f64, f64)], field: &[(f64, f64, f64, f64)], extra: &str)
 }
 
 /// The displacement a command produces in one period.
-fn displacement(world: &World, c: &skycover::swarm::Command) -> Vec2 {
+fn displacement(world: &World, c: &skycover::model::swarm::Command) -> Vec2 {
     c.direction() * (c.speed * world.scenario.tau)
 }
 

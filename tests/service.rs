@@ -12,14 +12,14 @@ use common::{conforms, get, openapi, post, post_raw, send, start_uavs, Resp};
 use rand::{Rng, SeedableRng};
 use serde_json::{json, Value};
 use skycover::api::{EvaluateRequest, SwarmState};
+use skycover::model::scenario::Scenario;
+use skycover::model::swarm::Command;
 use skycover::model::World;
 use skycover::planner::{Plan, PlanError, Planner};
-use skycover::scenario::Scenario;
 use skycover::server::swarms::{SwarmRecord, SwarmStore};
 use skycover::server::{
     app, load_catalog, run, AppState, Catalog, PlannerRegistry, ServerConfig, ROUTES,
 };
-use skycover::swarm::Command;
 use std::collections::{BTreeSet, HashMap};
 use std::f64::consts::TAU;
 use std::sync::Arc;

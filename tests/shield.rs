@@ -2,12 +2,12 @@
 //! commands pass through untouched.
 
 use proptest::prelude::*;
-use skycover::connectivity::reach;
-use skycover::field::Vec2;
+use skycover::model::connectivity::reach;
+use skycover::model::field::Vec2;
+use skycover::model::scenario::Scenario;
+use skycover::model::shield::shield;
+use skycover::model::swarm::Command;
 use skycover::model::World;
-use skycover::planner::shield::shield;
-use skycover::scenario::Scenario;
-use skycover::swarm::Command;
 use std::f64::consts::PI;
 
 fn world() -> World {

@@ -2,13 +2,13 @@
 //! a policy, policies refuse swarms of another size, and the file is plain safetensors.
 
 use skycover::api::{SwarmState, UavState};
+use skycover::cli::train::{train, TrainOptions};
 use skycover::learn::checkpoint::decode_state;
 use skycover::learn::ddpg::DdpgConfig;
+use skycover::model::scenario::Scenario;
 use skycover::model::World;
 use skycover::planner::ddpg::DdpgPolicy;
 use skycover::planner::Planner;
-use skycover::scenario::Scenario;
-use skycover::training::{train, TrainOptions};
 use std::path::{Path, PathBuf};
 
 /// A small, fast scenario: 4 UAVs, 15-period episodes.

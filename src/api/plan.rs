@@ -6,12 +6,12 @@
 use super::{
     outcome, EvaluateRequest, EvaluateResponse, RequestError, SwarmState, UavCommand, UavState,
 };
-use crate::metrics::CoverageMetrics;
+use crate::model::metrics::CoverageMetrics;
+use crate::model::reward::RewardTerms;
+use crate::model::scenario::Scenario;
+use crate::model::swarm::Command;
 use crate::model::World;
 use crate::planner::{sanitize, Planner};
-use crate::reward::RewardTerms;
-use crate::scenario::Scenario;
-use crate::swarm::Command;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::time::Instant;
 

@@ -2,8 +2,8 @@
 //! per planner, and a map of the field with the swarm at the end of episode 0.
 
 use super::RunResult;
-use crate::connectivity::{links, reach};
-use crate::field::Vec2;
+use crate::model::connectivity::{links, reach};
+use crate::model::field::Vec2;
 use crate::model::World;
 use plotters::prelude::*;
 

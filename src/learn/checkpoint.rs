@@ -393,8 +393,8 @@ pub fn decode_state(bytes: &[u8]) -> Result<(Ddpg, BTreeMap<String, String>), Ch
 mod tests {
     use super::*;
     use crate::learn::ddpg::{EpisodeStats, NoiseConfig};
+    use crate::learn::env::pendulum::Pendulum;
     use crate::learn::nn::Workspace;
-    use crate::learn::pendulum::Pendulum;
 
     fn cfg(noise: NoiseConfig) -> DdpgConfig {
         DdpgConfig {

@@ -5,10 +5,10 @@
 //! - [`ddpg`]: DDPG (Lillicrap et al. 2016, Algorithm 1): actor, critic, targets, replay buffer,
 //!   exploration noise, the [`ddpg::Env`] trait an environment implements, per-episode training.
 //! - [`checkpoint`]: policy-only and full training-state encodings as safetensors bytes (no I/O).
-//! - [`pendulum`]: Gymnasium's Pendulum-v1, as a check that the DDPG implementation learns.
+//! - [`env`]: the environments the learners train on (the swarm, Pendulum-v1). They are the only
+//!   part of `learn` that knows the model; the algorithms above see only [`ddpg::Env`].
 
 pub mod checkpoint;
 pub mod ddpg;
+pub mod env;
 pub mod nn;
-pub mod pendulum;
-pub mod swarm_env;

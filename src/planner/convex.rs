@@ -74,11 +74,11 @@
 //! is always safe for connectivity, with [`Plan::fallback`] saying why.
 
 use super::{sanitize, Plan, PlanError, Planner};
-use crate::api::SwarmState;
-use crate::connectivity;
-use crate::field::{InterestField, Vec2};
+use crate::model::connectivity;
+use crate::model::field::{InterestField, Vec2};
+use crate::model::swarm::Command;
+use crate::model::SwarmState;
 use crate::model::World;
-use crate::swarm::Command;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,

@@ -1,12 +1,12 @@
 //! The DDPG policy as a planner: a trained actor (policy file) maps the encoded swarm state to
-//! one command per UAV. See [`crate::learn::swarm_env`] for the state encoding and the action
+//! one command per UAV. See [`crate::learn::env::swarm`] for the state encoding and the action
 //! decoding, and [`crate::learn::checkpoint`] for the file format.
 
 use super::{sanitize, Plan, PlanError, Planner};
-use crate::api::SwarmState;
 use crate::learn::checkpoint::decode_policy;
+use crate::learn::env::swarm::{decode_action, Normalisation};
 use crate::learn::nn::{Mlp, Workspace};
-use crate::learn::swarm_env::{decode_action, Normalisation};
+use crate::model::SwarmState;
 use crate::model::World;
 use std::collections::BTreeMap;
 
@@ -165,10 +165,11 @@ impl Planner for DdpgPolicy {
             .map(|c| sanitize(c, v_max))
             .collect();
         if !world.scenario.sink_moves {
-            commands[state.sink] = crate::swarm::Command::HOVER;
+            commands[state.sink] = crate::model::swarm::Command::HOVER;
         }
         if self.shield {
-            commands = super::shield::shield(world, &state.positions, &commands, state.sink).0;
+            commands =
+                crate::model::shield::shield(world, &state.positions, &commands, state.sink).0;
         }
         Ok(Plan {
             commands,

@@ -12,13 +12,13 @@
 //! Lloyd ignores connectivity and no-fly zones: it is the classical coverage baseline, not a safe
 //! planner.
 //!
-//! [`CoverageGrid::voronoi_owners`]: crate::metrics::CoverageGrid::voronoi_owners
+//! [`CoverageGrid::voronoi_owners`]: crate::model::metrics::CoverageGrid::voronoi_owners
 
 use super::{sanitize, Plan, PlanError, Planner};
-use crate::api::SwarmState;
-use crate::field::Vec2;
+use crate::model::field::Vec2;
+use crate::model::swarm::Command;
+use crate::model::SwarmState;
 use crate::model::World;
-use crate::swarm::Command;
 
 /// The Lloyd / centroidal-Voronoi planner (`lloyd`).
 #[derive(Debug, Clone, Copy, Default)]

@@ -7,14 +7,13 @@
 pub mod convex;
 pub mod ddpg;
 pub mod lloyd;
-pub mod shield;
 
 pub use convex::{Convex, ConvexConfig, ConvexReport, ConvexStatus, TreeKind};
 pub use lloyd::Lloyd;
 
-use crate::api::SwarmState;
+use crate::model::swarm::{normalize_heading, Command};
+use crate::model::SwarmState;
 use crate::model::World;
-use crate::swarm::{normalize_heading, Command};
 
 /// A plan for one control period.
 #[derive(Debug, Clone, PartialEq)]

@@ -7,9 +7,9 @@
 use super::handlers;
 use super::state::AppState;
 use crate::api::{PlanRequest, ScenarioSpec, UavState};
-use crate::field::Vec2;
+use crate::model::field::Vec2;
+use crate::model::swarm::Command;
 use crate::model::World;
-use crate::swarm::Command;
 use std::sync::Arc;
 use std::time::Duration;
 

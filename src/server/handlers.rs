@@ -9,10 +9,10 @@ use crate::api::{
     EvaluateResponse, PlanRequest, PlanResponse, RequestError, ScenarioSpec,
     ServiceEvaluateRequest, SwarmState, UavCommand, UavState, MAX_ID_LEN,
 };
-use crate::connectivity;
+use crate::model::connectivity;
+use crate::model::scenario::NoFlyZone;
+use crate::model::scenario::ScenarioFile;
 use crate::model::World;
-use crate::scenario::NoFlyZone;
-use crate::scenario::ScenarioFile;
 use axum::extract::{Path, RawQuery, State};
 use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
@@ -516,7 +516,7 @@ pub struct FieldGrid {
     /// The scenario's no-fly zones.
     pub no_fly_zones: Vec<NoFlyZone>,
     /// The hub (where the sink holds).
-    pub hub: crate::scenario::Point,
+    pub hub: crate::model::scenario::Point,
 }
 
 /// `GET /v1/scenarios/{name}/field?cells=N`.
@@ -587,7 +587,7 @@ pub fn field_grid(world: &World, cells: usize) -> FieldGrid {
     let mut values = Vec::with_capacity(nx * ny);
     for iy in 0..ny {
         for ix in 0..nx {
-            let p = crate::field::Vec2::new((ix as f64 + 0.5) * cw, (iy as f64 + 0.5) * ch);
+            let p = crate::model::field::Vec2::new((ix as f64 + 0.5) * cw, (iy as f64 + 0.5) * ch);
             values.push(sc.field.value(p));
         }
     }
@@ -605,7 +605,7 @@ pub fn field_grid(world: &World, cells: usize) -> FieldGrid {
         max,
         values,
         no_fly_zones: sc.no_fly_zones.clone(),
-        hub: crate::scenario::Point {
+        hub: crate::model::scenario::Point {
             x: sc.hub.x,
             y: sc.hub.y,
         },

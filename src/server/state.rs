@@ -3,10 +3,10 @@
 
 use super::registry::PlannerRegistry;
 use super::swarms::SwarmStore;
+use crate::model::scenario::{Scenario, BUNDLED, DEFAULT_SCENARIO};
 use crate::model::World;
 use crate::planner::ddpg::{DdpgPolicy, DdpgSelector, BUNDLED_POLICIES};
 use crate::planner::Planner;
-use crate::scenario::{Scenario, BUNDLED, DEFAULT_SCENARIO};
 use anyhow::{bail, Context, Result};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -120,7 +120,7 @@ pub fn load_scenario_dir(dir: &Path) -> Result<Vec<Scenario>> {
 /// The DDPG policies in `dir` (every `*.safetensors`, in name order) as planners named
 /// `ddpg:<file stem>`, each listed with its N. A file that is not a policy is an error naming it.
 pub fn load_policies(dir: &Path) -> Result<Vec<DdpgPolicy>> {
-    let paths = crate::files::policy_paths(dir)?;
+    let paths = crate::cli::files::policy_paths(dir)?;
     paths
         .iter()
         .map(|p| {

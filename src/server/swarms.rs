@@ -48,7 +48,7 @@ pub struct SwarmView {
     /// Whether links beyond [`MAX_LINKS`] were dropped.
     pub links_truncated: bool,
     /// The scenario's no-fly zones, at most [`MAX_ZONES`].
-    pub no_fly_zones: Vec<crate::scenario::NoFlyZone>,
+    pub no_fly_zones: Vec<crate::model::scenario::NoFlyZone>,
 }
 
 /// Most no-fly zones kept per swarm.

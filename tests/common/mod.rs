@@ -5,7 +5,7 @@ use axum::body::Body;
 use axum::http::{header, HeaderMap, Request, StatusCode};
 use axum::Router;
 use serde_json::{json, Value};
-use skycover::scenario::Scenario;
+use skycover::model::scenario::Scenario;
 use std::sync::OnceLock;
 use tower::ServiceExt;
 

@@ -14,12 +14,12 @@
 //! heading only matters where the speed is non-zero. The sink's action is ignored when the
 //! scenario keeps it at the hub.
 
-use crate::field::Vec2;
 use crate::learn::ddpg::{Env, Step};
-use crate::metrics::CoverageMetrics;
+use crate::model::field::Vec2;
+use crate::model::metrics::CoverageMetrics;
+use crate::model::reward::RewardTerms;
+use crate::model::swarm::{normalize_heading, Command};
 use crate::model::World;
-use crate::reward::RewardTerms;
-use crate::swarm::{normalize_heading, Command};
 use rand_chacha::ChaCha8Rng;
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -132,7 +132,7 @@ pub struct SwarmEnv {
     norm: Normalisation,
     /// Multiplies the reward the learner sees (the logged reward is unscaled).
     reward_scale: f64,
-    /// Fly the actions through the connectivity shield ([`crate::planner::shield`]).
+    /// Fly the actions through the connectivity shield ([`crate::model::shield`]).
     shield: bool,
     positions: Vec<Vec2>,
     sensed: Vec<f64>,
@@ -246,7 +246,7 @@ impl Env for SwarmEnv {
         let s = &world.scenario;
         let mut commands = decode_action(action, s.v_max);
         if self.shield {
-            commands = crate::planner::shield::shield(&world, &self.positions, &commands, s.sink).0;
+            commands = crate::model::shield::shield(&world, &self.positions, &commands, s.sink).0;
         }
         let moved = world.step(&self.positions, &commands, s.sink);
         let a = world.assess(&moved, s.sink, true);

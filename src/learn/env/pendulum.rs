@@ -13,7 +13,7 @@
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use super::ddpg::{DdpgConfig, Env, NoiseConfig, Step};
+use crate::learn::ddpg::{DdpgConfig, Env, NoiseConfig, Step};
 
 /// Maximum angular speed (rad/s).
 pub const MAX_SPEED: f64 = 8.0;

@@ -1,7 +1,7 @@
 //! Connectivity to the sink (Eq. 9): a radio graph with an edge wherever two UAVs are within
 //! r_c (weight: their distance), searched with petgraph's Dijkstra from the sink.
 
-use crate::field::Vec2;
+use crate::model::field::Vec2;
 use petgraph::algo::dijkstra;
 use petgraph::graph::{NodeIndex, UnGraph};
 use serde::{Deserialize, Serialize};

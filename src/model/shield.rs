@@ -11,10 +11,10 @@
 //! 3. otherwise scale every speed by 1/2, 1/4, ... and finally hover, which changes nothing and
 //!    so loses no UAV.
 
-use crate::connectivity::{radio_graph, reach};
-use crate::field::Vec2;
+use crate::model::connectivity::{radio_graph, reach};
+use crate::model::field::Vec2;
+use crate::model::swarm::Command;
 use crate::model::World;
-use crate::swarm::Command;
 use petgraph::visit::EdgeRef;
 
 /// Rounds of per-UAV halving before the shield scales the whole swarm.

@@ -1,6 +1,6 @@
 //! Reward terms (MODEL.md, Eq. 5-9), each kept separately, and their weighted sum.
 
-use crate::field::Vec2;
+use crate::model::field::Vec2;
 use serde::{Deserialize, Serialize};
 
 /// Which reward formula a scenario trains and scores with.

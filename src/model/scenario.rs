@@ -5,8 +5,8 @@
 //! and every value checked. [`Scenario::to_file`] writes the resolved form back, so the output of
 //! `skycover scenario NAME` is itself a valid scenario file.
 
-use crate::field::{InterestField, Rbf, Vec2};
-use crate::reward::{RewardMode, RewardWeights};
+use crate::model::field::{InterestField, Rbf, Vec2};
+use crate::model::reward::{RewardMode, RewardWeights};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 use std::fmt;
@@ -27,13 +27,16 @@ pub const DEFAULT_SCENARIO: &str = "paper-n20";
 
 /// Scenarios shipped in `scenarios/` and compiled into the binary, by name.
 pub const BUNDLED: &[(&str, &str)] = &[
-    ("paper-n15", include_str!("../scenarios/paper-n15.json")),
-    ("paper-n20", include_str!("../scenarios/paper-n20.json")),
+    ("paper-n15", include_str!("../../scenarios/paper-n15.json")),
+    ("paper-n20", include_str!("../../scenarios/paper-n20.json")),
     (
         "urban-nofly-n20",
-        include_str!("../scenarios/urban-nofly-n20.json"),
+        include_str!("../../scenarios/urban-nofly-n20.json"),
     ),
-    ("large-n200", include_str!("../scenarios/large-n200.json")),
+    (
+        "large-n200",
+        include_str!("../../scenarios/large-n200.json"),
+    ),
 ];
 
 /// A position in a scenario file.

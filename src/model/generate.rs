@@ -2,9 +2,11 @@
 //! field's basis functions (and optional no-fly zones) into a scenario file, which then holds the
 //! resulting list.
 
-use crate::field::Rbf;
-use crate::reward::{RewardMode, RewardWeights};
-use crate::scenario::{Area, MetricsFile, NoFlyZone, Point, RewardFile, ScenarioFile, StartFile};
+use crate::model::field::Rbf;
+use crate::model::reward::{RewardMode, RewardWeights};
+use crate::model::scenario::{
+    Area, MetricsFile, NoFlyZone, Point, RewardFile, ScenarioFile, StartFile,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

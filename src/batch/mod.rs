@@ -28,15 +28,15 @@
 
 pub mod plot;
 
-use crate::api::SwarmState;
-use crate::field::Vec2;
-use crate::files::{load_scenario, write_atomic};
-use crate::metrics::CoverageMetrics;
+use crate::cli::files::{load_scenario, write_atomic};
+use crate::model::field::Vec2;
+use crate::model::metrics::CoverageMetrics;
+use crate::model::reward::RewardTerms;
+use crate::model::scenario::{Scenario, ScenarioFile};
+use crate::model::SwarmState;
 use crate::model::World;
 use crate::planner::ddpg::DdpgPolicy;
 use crate::planner::{sanitize, PlanError, Planner};
-use crate::reward::RewardTerms;
-use crate::scenario::{Scenario, ScenarioFile};
 use anyhow::{bail, Context, Result};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -698,7 +698,7 @@ pub fn parse_planner_list(list: &[String]) -> Result<Vec<String>> {
 
 /// The policy files of `dir`; an unreadable directory has none (the batch notes the skip).
 fn policy_files(dir: &Path) -> Vec<PathBuf> {
-    crate::files::policy_paths(dir).unwrap_or_default()
+    crate::cli::files::policy_paths(dir).unwrap_or_default()
 }
 
 type Resolved = (Vec<(PlannerEntry, Arc<dyn Planner>)>, Vec<String>);

@@ -1,8 +1,8 @@
 //! One control period of swarm motion: straight-line moves clamped to the area, path sampling
 //! (Eq. 7) and movement energy (Eq. 5-6).
 
-use crate::field::{InterestField, Vec2};
-use crate::scenario::Area;
+use crate::model::field::{InterestField, Vec2};
+use crate::model::scenario::Area;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::TAU;
 

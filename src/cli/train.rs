@@ -1,4 +1,4 @@
-//! `skycover train`: the shell around [`crate::learn::ddpg`] and [`crate::learn::swarm_env`]
+//! `skycover train`: the shell around [`crate::learn::ddpg`] and [`crate::learn::env::swarm`]
 //! that does the I/O: progress bar, per-episode CSV, reward plot, atomic checkpoints, resume,
 //! and the policy file.
 //!
@@ -7,13 +7,13 @@
 //! rows so far. The CSV and the plot are rewritten from those rows at every checkpoint, so after
 //! a kill they always agree with the checkpoint that `--resume` continues from.
 
-use crate::files::write_atomic;
+use crate::cli::files::write_atomic;
 use crate::learn::checkpoint::{decode_state, encode_policy, encode_state};
 use crate::learn::ddpg::{Ddpg, DdpgConfig, Env};
-use crate::learn::swarm_env::{EpisodeSummary, SwarmEnv};
+use crate::learn::env::swarm::{EpisodeSummary, SwarmEnv};
+use crate::model::scenario::Scenario;
 use crate::model::World;
 use crate::planner::ddpg::{ENCODING, ENCODING_KEY, SHIELD_KEY};
-use crate::scenario::Scenario;
 use anyhow::{bail, Context, Result};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -51,7 +51,7 @@ pub struct TrainOptions {
 pub const CSV_HEADER: &str = "episode,reward,interest,spread,connected,energy_j,collisions,coverage_connected,coverage_interest,coverage_area,connected_fraction,lloyd_cost,final_coverage_interest,final_connected_fraction,critic_loss,actor_loss,steps_per_s";
 
 fn csv_row(episode: u64, s: &EpisodeSummary, critic: f64, actor: f64, sps: f64) -> String {
-    let t = s.terms.unwrap_or(crate::reward::RewardTerms {
+    let t = s.terms.unwrap_or(crate::model::reward::RewardTerms {
         interest: 0.0,
         spread: 0.0,
         connected: 0.0,

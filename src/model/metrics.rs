@@ -4,8 +4,8 @@
 //! interest mass) is computed once in [`CoverageGrid::new`], so a period costs
 //! O(N (r_s / cell)^2) for the coverage shares and O(rows (N + columns)) for the Lloyd cost.
 
-use crate::field::{InterestField, Vec2};
-use crate::scenario::Area;
+use crate::model::field::{InterestField, Vec2};
+use crate::model::scenario::Area;
 use serde::{Deserialize, Serialize};
 
 /// The coverage metrics of one swarm configuration.

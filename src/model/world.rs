@@ -1,12 +1,12 @@
 //! The swarm model of a scenario: one control period, its reward terms and its coverage
 //! metrics, with everything that depends only on the scenario computed once.
 
-use crate::connectivity::{self, Reach};
-use crate::field::Vec2;
-use crate::metrics::{CoverageGrid, CoverageMetrics};
-use crate::reward::{spread_term, RewardTerms};
-use crate::scenario::Scenario;
-use crate::swarm::{self, Command, Kinematics, Moved};
+use crate::model::connectivity::{self, Reach};
+use crate::model::field::Vec2;
+use crate::model::metrics::{CoverageGrid, CoverageMetrics};
+use crate::model::reward::{spread_term, RewardTerms};
+use crate::model::scenario::Scenario;
+use crate::model::swarm::{self, Command, Kinematics, Moved};
 
 /// A scenario prepared for stepping: its metrics grid and kinematic constants.
 #[derive(Debug, Clone)]

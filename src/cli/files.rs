@@ -1,7 +1,7 @@
 //! Shell-side file handling shared by the CLI and the service: finding scenarios by bundled name
 //! or path, and writing files atomically. (The core modules never touch the file system.)
 
-use crate::scenario::{Scenario, BUNDLED};
+use crate::model::scenario::{Scenario, BUNDLED};
 use anyhow::{bail, Context, Result};
 use std::fs;
 use std::io::Write;

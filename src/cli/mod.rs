@@ -1,0 +1,11 @@
+//! Shells behind `skycover`'s subcommands that are not a service or a batch run, and the file
+//! helpers every shell shares (the CLI in `main.rs`, [`crate::server`] and [`crate::batch`]).
+//!
+//! - [`train`]: `skycover train`, the shell around [`crate::learn`]: progress, CSV, plots,
+//!   atomic checkpoints, `--resume`.
+//! - [`healthcheck`]: `skycover healthcheck`, the container probe.
+//! - [`files`]: loading scenarios and policies from disk, atomic writes.
+
+pub mod files;
+pub mod healthcheck;
+pub mod train;

@@ -1,0 +1,9 @@
+//! Environments for the learners in [`crate::learn`], one module each.
+//!
+//! - [`swarm`]: the swarm model of a scenario as a DDPG environment (state encoding, action
+//!   decoding, optional connectivity shield), what `skycover train` learns on.
+//! - [`pendulum`]: Gymnasium's Pendulum-v1, a check that the DDPG implementation learns; not used
+//!   by any service path.
+
+pub mod pendulum;
+pub mod swarm;

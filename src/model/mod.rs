@@ -1,0 +1,28 @@
+//! The core model: everything about a swarm over an interest field that does no I/O and knows
+//! nothing of planners, learning, requests or the shells. It imports nothing above itself.
+//!
+//! - [`field`]: the interest field delta(p) and its gradient (Eq. 1-2).
+//! - [`scenario`]: the scenario file format, defaults, validation and the bundled scenarios.
+//! - [`swarm`]: one control period of motion, path sampling (Eq. 7) and energy (Eq. 5-6).
+//! - [`connectivity`]: the radio graph and Dijkstra to the sink (Eq. 9).
+//! - [`reward`]: the reward terms, kept separately, and the weighted reward.
+//! - [`metrics`]: coverage metrics on a precomputed grid.
+//! - [`world`]: a scenario prepared for stepping ([`World`]).
+//! - [`state`]: the validated swarm state planners read ([`SwarmState`]), from per-UAV reports.
+//! - [`shield`]: the connectivity shield that keeps learned (or any) commands from cutting a
+//!   connected UAV off; planners and training both fly through it.
+//! - [`generate`]: seeded random scenarios in the style of the paper scenarios.
+
+pub mod connectivity;
+pub mod field;
+pub mod generate;
+pub mod metrics;
+pub mod reward;
+pub mod scenario;
+pub mod shield;
+pub mod state;
+pub mod swarm;
+pub mod world;
+
+pub use state::SwarmState;
+pub use world::{Assessment, World};
