@@ -4,7 +4,7 @@ info:
   version: 0.1.0
   description: |
     Coverage planning for UAV swarms over a Gaussian-RBF interest field (units and conventions:
-    MODEL.md — metres, seconds, headings in radians counter-clockwise from east).
+    docs/model.md — metres, seconds, headings in radians counter-clockwise from east).
     Every error body is `{"error": {"code", "message", "field"?}}`. Requests beyond the
     service's in-flight limit are shed with 503 `overloaded` and a `Retry-After` header;
     requests that run past the request timeout get 503 `timeout`.
@@ -395,7 +395,7 @@ components:
       type: object
       additionalProperties: false
       description: >-
-        Unweighted reward terms of the period (MODEL.md): I, Eq. 8's S, C, E (J), K, and Q_c (the
+        Unweighted reward terms of the period (docs/model.md): I, Eq. 8's S, C, E (J), K, and Q_c (the
         share of interest mass within r_s of a UAV connected to the sink, used by the `coverage`
         reward mode).
       required: [interest, spread, connected, energy_j, collisions, coverage_connected]

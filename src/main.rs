@@ -124,7 +124,7 @@ enum Command {
         #[arg(long, default_value_t = 0.1)]
         actor_preact_penalty: f32,
     },
-    /// Write a new random scenario (MODEL.md's paper style) to standard output.
+    /// Write a new random scenario (docs/model.md's paper style) to standard output.
     NewScenario {
         /// Scenario name.
         #[arg(long, default_value = "generated")]
@@ -144,7 +144,7 @@ enum Command {
         /// Number of circular no-fly zones.
         #[arg(long, default_value_t = 0)]
         no_fly_zones: usize,
-        /// Start on a square lattice of this spacing (m) instead of MODEL.md's 10 m ring.
+        /// Start on a square lattice of this spacing (m) instead of docs/model.md's 10 m ring.
         #[arg(long)]
         grid_spacing: Option<f64>,
         /// Generator seed.

@@ -165,7 +165,7 @@ fn summary_has_a_table_per_scenario_with_every_planner() {
     assert_eq!(md.matches("| hover |").count(), 2, "{md}");
     // The broken policy file is named, not fatal.
     assert!(md.contains("ddpg:broken: skipped"), "{md}");
-    // Hovering costs no energy (MODEL.md Eq. 5-6: e = tau e0 v).
+    // Hovering costs no energy (docs/model.md Eq. 5-6: e = tau e0 v).
     let hover_row = md.lines().find(|l| l.starts_with("| hover |")).unwrap();
     assert!(hover_row.contains("| 0.00 ± 0.00 |"), "{hover_row}");
 }

@@ -365,7 +365,7 @@ fn every_bundled_scenario_loads_and_round_trips() {
     }
     let d = Scenario::embedded_default();
     assert_eq!((d.name.as_str(), d.n()), ("paper-n20", 20));
-    // MODEL.md's defaults and start ring.
+    // docs/model.md's defaults and start ring.
     let s = Scenario::bundled("paper-n15").unwrap();
     assert_eq!(
         (s.r_s, s.r_c, s.e0, s.tau, s.v_max, s.f, s.episode_length),

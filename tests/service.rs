@@ -247,7 +247,7 @@ async fn scenarios_are_listed_and_resolved() {
             )
         })
         .collect();
-    // MODEL.md: paper-n15, paper-n20 (N = 15, 20); the bundled urban and large scenarios.
+    // docs/model.md: paper-n15, paper-n20 (N = 15, 20); the bundled urban and large scenarios.
     assert_eq!(ns["paper-n15"], 15);
     assert_eq!(ns["paper-n20"], 20);
     assert_eq!(ns["urban-nofly-n20"], 20);
@@ -257,7 +257,7 @@ async fn scenarios_are_listed_and_resolved() {
     assert_eq!(r.status, StatusCode::OK);
     let expected = serde_json::to_value(Scenario::bundled("paper-n20").unwrap().to_file()).unwrap();
     assert_eq!(r.json(), expected);
-    // The served file is itself a valid scenario with MODEL.md's paper values.
+    // The served file is itself a valid scenario with docs/model.md's paper values.
     let s = Scenario::from_value(r.json(), "served").unwrap();
     assert_eq!(
         (s.r_s, s.r_c, s.e0, s.v_max, s.n()),
@@ -364,7 +364,7 @@ async fn hover_plan_matches_the_model() {
         assert_eq!(c["id"], u["id"], "request order");
         assert_eq!(c["speed"], 0.0);
     }
-    // Independent expectations (MODEL.md): hovering costs nothing; M = 4 samples at each
+    // Independent expectations (docs/model.md): hovering costs nothing; M = 4 samples at each
     // position, so I = 4 sum delta(p_i); the 10 m ring is connected (r_c = 160 m) and no pair
     // is farther than d_th = sqrt(3) 80 m, so S = 0, C = 20 and r = I + 20.
     let s = Scenario::bundled("paper-n20").unwrap();

@@ -95,11 +95,11 @@ impl NoiseConfig {
 }
 
 /// Every DDPG hyper-parameter, with its default. `DdpgConfig::default()` is the project's
-/// setting for the swarm (MODEL.md: two hidden layers of 512, gamma 0.99, batch 64, Gaussian 0.1).
+/// setting for the swarm (docs/model.md: two hidden layers of 512, gamma 0.99, batch 64, Gaussian 0.1).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DdpgConfig {
-    /// Hidden layer widths of the actor (ReLU). Default `[512, 512]` (MODEL.md; paper 400-300).
+    /// Hidden layer widths of the actor (ReLU). Default `[512, 512]` (docs/model.md; paper 400-300).
     pub actor_hidden: Vec<usize>,
     /// Hidden layer widths of the critic (ReLU); its input is `concat(state, action)`.
     /// Default `[512, 512]`.
@@ -123,7 +123,7 @@ pub struct DdpgConfig {
     pub warmup_steps: u64,
     /// Gradient steps per environment step once learning has started. Default 1 (paper).
     pub updates_per_step: usize,
-    /// Exploration noise. Default Gaussian, std 0.1 (MODEL.md).
+    /// Exploration noise. Default Gaussian, std 0.1 (docs/model.md).
     pub noise: NoiseConfig,
     /// Scale of the output layers' Xavier-uniform init (1.0 = plain Xavier; the paper's
     /// U(-3e-3, 3e-3) corresponds to about 0.03 for a 512 -> 40 layer). Default 1.0.

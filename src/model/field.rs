@@ -1,4 +1,4 @@
-//! The interest field of MODEL.md (Eq. 1-2): a sum of Gaussian radial basis functions.
+//! The interest field of docs/model.md (Eq. 1-2): a sum of Gaussian radial basis functions.
 
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};

@@ -1,4 +1,4 @@
-//! Random scenarios in the style of MODEL.md's paper scenarios: a seeded generator writes the
+//! Random scenarios in the style of docs/model.md's paper scenarios: a seeded generator writes the
 //! field's basis functions (and optional no-fly zones) into a scenario file, which then holds the
 //! resulting list.
 
@@ -31,7 +31,7 @@ pub struct GenerateOptions {
     pub no_fly_zones: usize,
     /// Range of their radii (m). Default [30, 80].
     pub zone_radius: (f64, f64),
-    /// How the swarm starts. Default: MODEL.md's ring of 10 m.
+    /// How the swarm starts. Default: docs/model.md's ring of 10 m.
     pub start: StartFile,
     /// Seed of the generator, also written as the scenario's seed.
     pub seed: u64,
@@ -113,7 +113,7 @@ pub fn generate(opts: &GenerateOptions) -> ScenarioFile {
         sink: Some(0),
         sink_moves: Some(false),
         hub: Some(hub),
-        // MODEL.md's defaults, written out so the file documents itself.
+        // docs/model.md's defaults, written out so the file documents itself.
         r_s: Some(80.0),
         r_c: Some(160.0),
         e0: Some(8.0),

@@ -1,4 +1,4 @@
-//! Coverage metrics on a grid (MODEL.md "Coverage metrics"): what users judge a plan by.
+//! Coverage metrics on a grid (docs/model.md "Coverage metrics"): what users judge a plan by.
 //!
 //! Everything that depends only on the scenario (cell centres, the field at each centre, the total
 //! interest mass) is computed once in [`CoverageGrid::new`], so a period costs

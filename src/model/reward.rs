@@ -1,4 +1,4 @@
-//! Reward terms (MODEL.md, Eq. 5-9), each kept separately, and their weighted sum.
+//! Reward terms (docs/model.md, Eq. 5-9), each kept separately, and their weighted sum.
 
 use crate::model::field::Vec2;
 use serde::{Deserialize, Serialize};
@@ -30,7 +30,7 @@ impl RewardMode {
     }
 }
 
-/// Weights of the reward terms. Defaults are MODEL.md's.
+/// Weights of the reward terms. Defaults are docs/model.md's.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RewardWeights {
     /// w_interest, default 1.

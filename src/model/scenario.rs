@@ -1,4 +1,4 @@
-//! Scenario files: the JSON format, its defaults (MODEL.md) and its validation.
+//! Scenario files: the JSON format, its defaults (docs/model.md) and its validation.
 //!
 //! A file is parsed into [`ScenarioFile`] (every field optional except the field and the swarm
 //! size, unknown fields rejected), then resolved into a [`Scenario`] with every default filled in
@@ -75,7 +75,7 @@ impl Area {
     pub fn contains(&self, p: Vec2) -> bool {
         p.x >= 0.0 && p.x <= self.width && p.y >= 0.0 && p.y <= self.height
     }
-    /// `clamp_area` of MODEL.md: each coordinate clamped to the area.
+    /// `clamp_area` of docs/model.md: each coordinate clamped to the area.
     pub fn clamp(&self, p: Vec2) -> Vec2 {
         Vec2::new(p.x.clamp(0.0, self.width), p.y.clamp(0.0, self.height))
     }
@@ -153,7 +153,7 @@ pub struct MetricsFile {
     pub cell: Option<f64>,
 }
 
-/// A scenario file as written: JSON, every MODEL.md parameter with its unit.
+/// A scenario file as written: JSON, every docs/model.md parameter with its unit.
 ///
 /// Only `field` and the swarm size (`uav_count` or `start.positions`) are required.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
@@ -221,7 +221,7 @@ pub struct ScenarioFile {
     pub seed: Option<u64>,
 }
 
-/// A resolved, validated scenario: every MODEL.md parameter with its value.
+/// A resolved, validated scenario: every docs/model.md parameter with its value.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
     /// Name (URL-safe).
@@ -703,7 +703,7 @@ fn opt_positive(v: Option<f64>, default: f64, unit: &str) -> Result<f64, String>
     positive(v, "value", unit).map(|_| v)
 }
 
-/// MODEL.md's start: sink at the hub, the others on a ring in index order.
+/// docs/model.md's start: sink at the hub, the others on a ring in index order.
 fn ring_start(n: usize, sink: usize, hub: Vec2, radius: f64) -> Vec<Vec2> {
     let others = n.saturating_sub(1).max(1) as f64;
     let mut j = 0usize;

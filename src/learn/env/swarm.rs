@@ -1,4 +1,4 @@
-//! The swarm as a DDPG environment (MODEL.md "DDPG"): reset to the scenario's start, one control
+//! The swarm as a DDPG environment (docs/model.md "DDPG"): reset to the scenario's start, one control
 //! period per step with the scenario's reward, episodes of `episode_length` periods.
 //!
 //! **State encoding** (3N numbers, UAV by UAV in index order): `x_i / W * 2 - 1`,
