@@ -348,6 +348,7 @@ components:
         start: { type: object }
         r_s: { type: number }
         r_c: { type: number }
+        link_margin: { type: number, description: "Planners keep links within r_c - link_margin (m); default 10, or r_c / 4 if smaller." }
         e0: { type: number }
         tau: { type: number }
         v_max: { type: number }

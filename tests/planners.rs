@@ -36,11 +36,33 @@ fn connected_count(positions: &[Vec2], r_c: f64, sink: usize) -> usize {
     seen.iter().filter(|s| **s).count()
 }
 
+/// The smallest radio range at which the whole swarm is connected (m): the longest edge of a
+/// minimum spanning tree (Prim, O(N^2)), computed here from the definition.
+fn bottleneck(positions: &[Vec2]) -> f64 {
+    let n = positions.len();
+    let mut in_tree = vec![false; n];
+    let mut best = vec![f64::INFINITY; n];
+    best[0] = 0.0;
+    let mut longest: f64 = 0.0;
+    for _ in 0..n {
+        let k = (0..n)
+            .filter(|&k| !in_tree[k])
+            .min_by(|&a, &b| best[a].total_cmp(&best[b]))
+            .unwrap();
+        in_tree[k] = true;
+        longest = longest.max(best[k]);
+        for m in 0..n {
+            best[m] = best[m].min((positions[m] - positions[k]).norm());
+        }
+    }
+    longest
+}
+
 struct Episode {
     fallbacks: Vec<(u32, String)>,
     min_connected: usize,
-    /// Longest link between UAVs that were linked before the period, after the move (m).
-    longest_kept_link: f64,
+    /// Largest over the periods of the swarm's bottleneck after the move (m).
+    max_bottleneck: f64,
     final_positions: Vec<Vec2>,
 }
 
@@ -52,7 +74,7 @@ fn run(world: &World, planner: &dyn Planner, start: &[Vec2], periods: u32) -> Ep
     let mut ep = Episode {
         fallbacks: vec![],
         min_connected: n,
-        longest_kept_link: 0.0,
+        max_bottleneck: 0.0,
         final_positions: vec![],
     };
     for t in 0..periods {
@@ -62,16 +84,7 @@ fn run(world: &World, planner: &dyn Planner, start: &[Vec2], periods: u32) -> Ep
             ep.fallbacks.push((t, r));
         }
         let moved = world.step(&positions, &plan.commands, sink);
-        for i in 0..n {
-            for j in i + 1..n {
-                if (positions[i] - positions[j]).norm() <= world.scenario.r_c {
-                    let d = (moved.positions[i] - moved.positions[j]).norm();
-                    if d <= world.scenario.r_c {
-                        ep.longest_kept_link = ep.longest_kept_link.max(d);
-                    }
-                }
-            }
-        }
+        ep.max_bottleneck = ep.max_bottleneck.max(bottleneck(&moved.positions));
         let a = world.assess(&moved, sink, false);
         let own = connected_count(&moved.positions, world.scenario.r_c, sink);
         assert_eq!(
@@ -107,12 +120,21 @@ fn closed_loop_stays_connected(name: &str) {
         "{name}: {} fallbacks",
         ep.fallbacks.len()
     );
-    // The connectivity cones must actually have been exercised: some kept link was stretched to
-    // r_c (without the cones the swarm would have lost UAVs, or the verifier would hover).
+    // The link margin holds: from a start connected within r_plan = r_c - link_margin, the
+    // swarm stays connected over links no longer than r_plan in every period. And the cones were
+    // exercised: in some period the swarm needed a link stretched to r_plan (without the cones
+    // it would have lost UAVs, or the verifier would hover).
+    let r_plan = world.scenario.r_c - world.scenario.link_margin;
+    assert!(world.scenario.link_margin > 0.0);
     assert!(
-        ep.longest_kept_link >= 0.999 * world.scenario.r_c,
-        "{name}: longest kept link {} m; the cones never bound",
-        ep.longest_kept_link
+        ep.max_bottleneck <= r_plan,
+        "{name}: a period needed a link of {} m > r_plan = {r_plan} m",
+        ep.max_bottleneck
+    );
+    assert!(
+        ep.max_bottleneck >= 0.999 * r_plan,
+        "{name}: the longest needed link was {} m; the cones never bound",
+        ep.max_bottleneck
     );
     // And the plan is worth having: it covers far more interest than the start (measured 0.73
     // on paper-n20 after 200 periods; hovering at the start covers 0.03).
@@ -205,10 +227,14 @@ fn assert_near(a: Vec2, b: Vec2, tol: f64, what: &str) {
 /// (curvature 0, no spreading) the problem is: max (0.01213 - w_E e0) |u| along +x over the disc
 /// |u| <= tau v_max = 20 intersected with the r_c disc around the (fixed) sink.
 fn two_uav_world(r_c: f64) -> World {
+    two_uav_world_with_margin(r_c, 0.0)
+}
+
+fn two_uav_world_with_margin(r_c: f64, link_margin: f64) -> World {
     custom(
         &[(500.0, 500.0), (600.0, 500.0)],
         &[(800.0, 500.0, 200.0, 1.0)],
-        &format!(", \"r_c\": {r_c}"),
+        &format!(", \"r_c\": {r_c}, \"link_margin\": {link_margin}"),
     )
 }
 
@@ -269,6 +295,38 @@ fn convex_two_uavs_hand_optima() {
     );
     let next = w.scenario.start[1] + displacement(&w, &r.plan.commands[1]);
     assert!((next - w.scenario.start[0]).norm() <= 110.0);
+
+    // (2b) The link margin: r_c = 125 with a 15 m margin plans the link within r_plan = 110 m,
+    // so the same optimum as (2), u = (10, 0), though r_c alone would allow 20.
+    let w = two_uav_world_with_margin(125.0, 15.0);
+    let cfg = ConvexConfig {
+        r_c_shrink: 1e-9,
+        ..linear_config(1e-4)
+    };
+    let r = Convex::new(cfg.clone()).solve(&w, &state(&w, &w.scenario.start));
+    assert_eq!(r.plan.fallback, None);
+    assert_near(
+        r.displacements[1],
+        Vec2::new(10.0, 0.0),
+        1e-3,
+        "r_plan binds",
+    );
+    // (2c) A link already beyond r_plan (120 m, r_c = 125, margin 15) is pulled back by
+    // margin_approach * tau * v_max = 0.25 * 20 = 5 m a period: u = (-5, 0) along the link, the
+    // best the gradient (+x) allows under the bound 115 m.
+    let w = custom(
+        &[(500.0, 500.0), (620.0, 500.0)],
+        &[(800.0, 500.0, 200.0, 1.0)],
+        ", \"r_c\": 125, \"link_margin\": 15",
+    );
+    let r = Convex::new(cfg).solve(&w, &state(&w, &w.scenario.start));
+    assert_eq!(r.plan.fallback, None);
+    assert_near(
+        r.displacements[1],
+        Vec2::new(-5.0, 0.0),
+        1e-3,
+        "the margin is restored",
+    );
 
     // (3) Energy 0.01 * 8 = 0.08 per metre > g = 0.0121: every move loses, u = 0 (hover).
     let w = two_uav_world(160.0);
@@ -408,7 +466,12 @@ fn convex_disconnected_uav_rejoins() {
 
 /// A random connected start: each new UAV within 0.9 r_c of an earlier one, inside the area.
 fn connected_start() -> impl Strategy<Value = Vec<Vec2>> {
-    (3usize..12, any::<u64>()).prop_map(|(n, seed)| {
+    connected_start_within(0.9 * 160.0)
+}
+
+/// A random connected start: each new UAV within `link` of an earlier one, inside the area.
+fn connected_start_within(link: f64) -> impl Strategy<Value = Vec<Vec2>> {
+    (3usize..12, any::<u64>()).prop_map(move |(n, seed)| {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let mut pts = vec![Vec2::new(
@@ -417,7 +480,7 @@ fn connected_start() -> impl Strategy<Value = Vec<Vec2>> {
         )];
         while pts.len() < n {
             let base = pts[rng.random_range(0..pts.len())];
-            let r = rng.random_range(0.0..0.9 * 160.0);
+            let r = rng.random_range(0.0..link);
             let a = rng.random_range(0.0..TAU);
             let p = base + Vec2::new(r * a.cos(), r * a.sin());
             if (0.0..=1000.0).contains(&p.x) && (0.0..=1000.0).contains(&p.y) {
@@ -444,6 +507,26 @@ proptest! {
         prop_assert_eq!(ep.min_connected, n);
         // Connected by the cones themselves, not by the verifier's hover fallback.
         prop_assert!(ep.fallbacks.is_empty(), "fallbacks: {:?}", ep.fallbacks);
+        // Started within 144 m < r_plan = 150 m, it never needs a link beyond r_plan.
+        prop_assert!(ep.max_bottleneck <= 150.0, "needed a {} m link", ep.max_bottleneck);
+    }
+
+    #[test]
+    fn convex_restores_the_margin_from_loose_starts(start in connected_start_within(160.0)) {
+        // Links anywhere up to r_c at the start (as after a noisy report): the swarm stays
+        // connected, and within a few periods it needs no link beyond r_plan = 150 m.
+        let mut s = Scenario::bundled("paper-n20").unwrap();
+        s.start = start.clone();
+        s.hub = start[0];
+        let world = World::new(s);
+        let n = start.len();
+        let ep = run(&world, &Convex::default(), &start, 6);
+        prop_assert_eq!(ep.min_connected, n);
+        prop_assert!(
+            bottleneck(&ep.final_positions) <= 150.0,
+            "after 6 periods the swarm still needs a {} m link",
+            bottleneck(&ep.final_positions)
+        );
     }
 }
 

@@ -10,15 +10,24 @@ use skycover::model::swarm::Command;
 use skycover::model::World;
 use std::f64::consts::PI;
 
+/// The embedded default scenario (r_c = 160 m, the default link margin of 10 m).
 fn world() -> World {
     World::new(Scenario::embedded_default())
 }
 
+/// The same with no link margin: links may be planned up to r_c itself.
+fn world_without_margin() -> World {
+    let mut s = Scenario::embedded_default();
+    s.link_margin = 0.0;
+    World::new(s)
+}
+
 #[test]
 fn a_uav_flying_out_of_range_is_slowed_to_the_edge() {
-    // Sink at (500, 500), u1 150 m east. r_c = 160. u1 commanded east at 20 m/s would end 170 m
-    // away; halved once (10 m/s) it ends exactly 160 m away, which is still a link (d <= r_c).
-    let w = world();
+    // Sink at (500, 500), u1 150 m east. r_c = 160, no margin. u1 commanded east at 20 m/s would
+    // end 170 m away; halved once (10 m/s) it ends exactly 160 m away, which is still a link
+    // (d <= r_c).
+    let w = world_without_margin();
     let p = [Vec2::new(500.0, 500.0), Vec2::new(650.0, 500.0)];
     let c = [
         Command::HOVER,
@@ -42,6 +51,33 @@ fn a_uav_flying_out_of_range_is_slowed_to_the_edge() {
     let (out, report) = shield(&w, &p, &c, 0);
     assert_eq!(out[1], c[1]);
     assert_eq!(report.slowed, 0);
+}
+
+#[test]
+fn a_uav_flying_out_of_the_margin_is_slowed_to_its_edge() {
+    // With the default 10 m margin the edge is r_plan = 150 m: u1 140 m east, commanded east at
+    // 20 m/s, would end 160 m away (a link, but outside the margin); halved once it ends exactly
+    // 150 m away.
+    let w = world();
+    assert_eq!(w.scenario.link_margin, 10.0);
+    let p = [Vec2::new(500.0, 500.0), Vec2::new(640.0, 500.0)];
+    let c = [
+        Command::HOVER,
+        Command {
+            speed: 20.0,
+            heading: 0.0,
+        },
+    ];
+    let (out, report) = shield(&w, &p, &c, 0);
+    assert_eq!(out[1].speed, 10.0);
+    assert!(!report.global);
+    // A UAV already in the margin (155 m) may not leave r_c, but may stay in the margin: east at
+    // 20 m/s (175 m) is halved to 5 m/s (160 m), and hovering there passes unchanged.
+    let p = [Vec2::new(500.0, 500.0), Vec2::new(655.0, 500.0)];
+    let (out, _) = shield(&w, &p, &c, 0);
+    assert_eq!(out[1].speed, 5.0);
+    let hover = [Command::HOVER, Command::HOVER];
+    assert_eq!(shield(&w, &p, &hover, 0).0, hover.to_vec());
 }
 
 #[test]
@@ -89,14 +125,38 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(128))]
 
     #[test]
-    fn connected_uavs_stay_connected((p, c) in connected_swarm()) {
+    fn connected_uavs_stay_connected(
+        (p, c) in connected_swarm(),
+        jitter in prop::collection::vec((0.0..=1.0f64, 0.0..(2.0 * PI)), 25),
+    ) {
         let w = world();
-        let before = reach(&p, w.scenario.r_c, 0);
+        let (r_c, margin) = (w.scenario.r_c, w.scenario.link_margin);
+        let r_plan = r_c - margin;
+        let before = reach(&p, r_c, 0);
+        let before_plan = reach(&p, r_plan, 0);
         let (out, _) = shield(&w, &p, &c, 0);
         let moved = w.step(&p, &out, 0);
-        let after = reach(&moved.positions, w.scenario.r_c, 0);
+        let after = reach(&moved.positions, r_c, 0);
+        let after_plan = reach(&moved.positions, r_plan, 0);
+        // Where the UAVs really are: each up to margin / 2 off the predicted position, so no link
+        // changes by more than the margin.
+        let truth: Vec<Vec2> = moved
+            .positions
+            .iter()
+            .zip(&jitter)
+            .map(|(q, (f, a))| q + (0.5 * margin * f) * Vec2::new(a.cos(), a.sin()))
+            .collect();
+        let after_truth = reach(&truth, r_c, 0);
         for i in 0..p.len() {
             prop_assert!(!before[i].connected || after[i].connected, "UAV {i} was cut off");
+            prop_assert!(
+                !before_plan[i].connected || after_plan[i].connected,
+                "UAV {i} left the margin"
+            );
+            prop_assert!(
+                !after_plan[i].connected || after_truth[i].connected,
+                "UAV {i} was cut off by an error smaller than the margin"
+            );
             // Only speeds change, never upward, and headings are kept.
             prop_assert!(out[i].speed <= c[i].speed && out[i].speed >= 0.0);
             prop_assert_eq!(out[i].heading, c[i].heading);

@@ -22,6 +22,13 @@ pub const MAX_GRID_CELLS: usize = 4_000_000;
 /// Longest episode, in control periods.
 pub const MAX_EPISODE_LENGTH: u32 = 1_000_000;
 
+/// Default link margin (m). A single-frequency GNSS receiver of the kind small UAVs carry is
+/// specified at about 1.5-2.5 m CEP horizontally, i.e. a standard deviation of about 1.3-2.1 m
+/// per axis; the error of a link's length is the difference of two such errors (about 1.8-3 m).
+/// 10 m is more than three of those, with room for a metre of autopilot tracking error over a
+/// period. For noisier position reports raise it to about 3.5 sqrt(2) sigma.
+pub const DEFAULT_LINK_MARGIN: f64 = 10.0;
+
 /// The scenario compiled into the binary and used when none is named.
 pub const DEFAULT_SCENARIO: &str = "paper-n20";
 
@@ -189,6 +196,11 @@ pub struct ScenarioFile {
     /// Communication radius r_c (m). Default 160.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub r_c: Option<f64>,
+    /// Link margin (m): planners keep links within r_c minus this, so position errors of this
+    /// size cannot break a link that connectivity is judged on at r_c. Default
+    /// [`DEFAULT_LINK_MARGIN`] (or r_c / 4 if that is smaller); 0 <= margin < r_c.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub link_margin: Option<f64>,
     /// Energy per metre e0 (J/m). Default 8.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub e0: Option<f64>,
@@ -240,8 +252,10 @@ pub struct Scenario {
     pub start: Vec<Vec2>,
     /// Sensing radius (m).
     pub r_s: f64,
-    /// Communication radius (m).
+    /// Communication radius (m): connectivity is judged at this range.
     pub r_c: f64,
+    /// Link margin (m): planners keep links within `r_c - link_margin` ([`Scenario::r_plan`]).
+    pub link_margin: f64,
     /// Energy per metre (J/m).
     pub e0: f64,
     /// Control period (s).
@@ -300,6 +314,11 @@ impl Scenario {
     /// Samples per period, M = round(f tau) (at least 1 by validation).
     pub fn samples_per_period(&self) -> usize {
         (self.f * self.tau).round() as usize
+    }
+
+    /// The planning radius `r_c - link_margin` (m): the longest link a planner plans for.
+    pub fn r_plan(&self) -> f64 {
+        self.r_c - self.link_margin
     }
 
     /// Hexagonal spacing d_th = sqrt(3) r_s (Eq. 8).
@@ -381,6 +400,15 @@ impl Scenario {
 
         let r_s = opt_positive(file.r_s, 80.0, "m").map_err(|m| err("r_s", m))?;
         let r_c = opt_positive(file.r_c, 160.0, "m").map_err(|m| err("r_c", m))?;
+        let link_margin = file
+            .link_margin
+            .unwrap_or(DEFAULT_LINK_MARGIN.min(r_c / 4.0));
+        if !(link_margin.is_finite() && (0.0..r_c).contains(&link_margin)) {
+            return Err(err(
+                "link_margin",
+                format!("expected a finite number >= 0 and < r_c = {r_c} (m), got {link_margin}"),
+            ));
+        }
         let e0 = file.e0.unwrap_or(8.0);
         if !(e0.is_finite() && e0 >= 0.0) {
             return Err(err(
@@ -597,6 +625,7 @@ impl Scenario {
             start,
             r_s,
             r_c,
+            link_margin,
             e0,
             tau,
             v_max,
@@ -626,6 +655,7 @@ impl Scenario {
             )),
             r_s: Some(self.r_s),
             r_c: Some(self.r_c),
+            link_margin: Some(self.link_margin),
             e0: Some(self.e0),
             tau: Some(self.tau),
             v_max: Some(self.v_max),

@@ -3,8 +3,14 @@
 //! through it (a learned policy has no hard guarantee of its own), and training can apply it as
 //! part of the environment so the policy learns inside the safe set.
 //!
-//! The check is exact for the model (it steps the swarm and runs Dijkstra); the repair is a
-//! heuristic that always terminates safely:
+//! Connectivity is kept at two ranges: the planning radius `r_plan = r_c - link_margin` and the
+//! radio range `r_c` itself. A UAV connected to the sink over links of at most r_plan before the
+//! period must stay so after it, and so must a UAV connected over links of at most r_c; so links
+//! inside the margin stay inside it, and a UAV only loosely connected (some link between r_plan
+//! and r_c) is not cut off either. With `link_margin = 0` the two are one.
+//!
+//! The check is exact for the model (it steps the swarm and runs Dijkstra at both ranges); the
+//! repair is a heuristic that always terminates safely:
 //! 1. if every UAV connected before stays connected, the commands pass unchanged;
 //! 2. otherwise, for up to [`PER_UAV_ROUNDS`] rounds, halve the speed of every UAV that lost its
 //!    path and of its radio neighbours before the move (a relay flying away cuts others off);
@@ -29,22 +35,53 @@ pub struct ShieldReport {
     pub global: bool,
 }
 
-/// UAVs connected before the move that would lose their path after it.
+/// Which UAVs reach the sink over links of at most r_plan, and of at most r_c.
+#[derive(Debug, Clone, PartialEq)]
+struct Connected {
+    within_plan: Vec<bool>,
+    within_rc: Vec<bool>,
+}
+
+fn connected(world: &World, positions: &[Vec2], sink: usize) -> Connected {
+    let s = &world.scenario;
+    let at = |r: f64| -> Vec<bool> {
+        reach(positions, r, sink)
+            .iter()
+            .map(|r| r.connected)
+            .collect()
+    };
+    let within_rc = at(s.r_c);
+    let within_plan = if s.link_margin > 0.0 {
+        at(s.r_plan())
+    } else {
+        within_rc.clone()
+    };
+    Connected {
+        within_plan,
+        within_rc,
+    }
+}
+
+/// UAVs connected before the move (at either range) that would lose that connection after it.
 fn lost(
     world: &World,
     positions: &[Vec2],
-    before: &[bool],
+    before: &Connected,
     commands: &[Command],
     sink: usize,
 ) -> Vec<usize> {
     let moved = world.step(positions, commands, sink);
-    let after = reach(&moved.positions, world.scenario.r_c, sink);
+    let after = connected(world, &moved.positions, sink);
     (0..positions.len())
-        .filter(|&i| before[i] && !after[i].connected)
+        .filter(|&i| {
+            (before.within_plan[i] && !after.within_plan[i])
+                || (before.within_rc[i] && !after.within_rc[i])
+        })
         .collect()
 }
 
-/// Commands that keep every connected UAV connected, as close to `commands` as the repair finds.
+/// Commands that keep every connected UAV connected (at r_plan and at r_c, module docs), as
+/// close to `commands` as the repair finds.
 pub fn shield(
     world: &World,
     positions: &[Vec2],
@@ -52,10 +89,7 @@ pub fn shield(
     sink: usize,
 ) -> (Vec<Command>, ShieldReport) {
     let r_c = world.scenario.r_c;
-    let before: Vec<bool> = reach(positions, r_c, sink)
-        .iter()
-        .map(|r| r.connected)
-        .collect();
+    let before = connected(world, positions, sink);
     let mut out = commands.to_vec();
     let mut report = ShieldReport::default();
     let mut lost_now = lost(world, positions, &before, &out, sink);

@@ -50,12 +50,17 @@
 //! - trust region and speed limit: `||u_i|| <= t_i <= T`, `T = tau v_max (1 - 1e-9)` (one
 //!   second-order cone and one linear row per UAV).
 //! - area box: `0 <= p_i + u_i <= (W, H)` (linear).
-//! - connectivity: `||(p_i + u_i) - (p_j + u_j)|| <= r_c (1 - shrink)` on every edge of a spanning
-//!   tree toward the sink of the current radio graph (one second-order cone per edge). The tree is
+//! - connectivity: `||(p_i + u_i) - (p_j + u_j)|| <= b_ij (1 - shrink)` on every edge of a spanning
+//!   tree toward the sink of the current radio graph (one second-order cone per edge), with
+//!   `b_ij = max(r_plan, min(d_ij, r_c) - a T)`: links are planned to stay within the planning
+//!   radius `r_plan = r_c - link_margin`, and a tree edge now longer than that (after noise, or
+//!   at a loose start) is pulled back by `a T` a period (`a = margin_approach`) until it is
+//!   inside, never allowed to grow, and never beyond r_c. The tree is
 //!   the minimum spanning tree of the sink's component (Prim from the sink), which minimises the
 //!   longest tree edge and so leaves the most slack; a BFS tree is available
 //!   ([`TreeKind::Bfs`]), but it pins the swarm (coverage_interest 0.264 against 0.731 on
-//!   paper-n20). So a swarm connected before a period is connected after it.
+//!   paper-n20). So a swarm connected before a period is connected after it, and its links
+//!   end inside the margin once they are there.
 //!   Disconnected UAVs are not constrained (see the pull above).
 //! - the sink: `u_sink = 0` (zero cone) unless `scenario.sink_moves`.
 //! - no-fly zones, linearised: for a zone (c, R) with `|p_i - c| <= T + R + margin`, the half-plane
@@ -68,7 +73,7 @@
 //! `Solved` is used after verification; `AlmostSolved` likewise (the shrink margin on r_c absorbs
 //! the reduced accuracy). Verification: the solution is finite, and the positions the
 //! *commands* produce (speed and heading, clamped to the area, exactly as [`World::step`] moves)
-//! keep every tree edge within r_c (a fixed sink is always commanded to hover). No-fly zones
+//! keep every tree edge within its bound `b_ij` (a fixed sink is always commanded to hover). No-fly zones
 //! are not re-verified (a zone is a collision, not a safety invariant here). Anything else (`MaxTime`,
 //! `MaxIterations`, infeasible, numerical errors, failed verification) falls back to hover, which
 //! is always safe for connectivity, with [`Plan::fallback`] saying why.
@@ -127,6 +132,11 @@ pub struct ConvexConfig {
     /// Default 1e-5 (1.6 mm at r_c = 160 m; with the default tolerances the longest link after a
     /// period was measured 1.5 mm inside r_c, whereas with 1e-6 the margin was only 0.06 mm).
     pub r_c_shrink: f64,
+    /// a: how fast a tree edge longer than the planning radius `r_c - link_margin` is pulled
+    /// back inside it, as a share of the distance a UAV flies in a period (tau v_max). Default
+    /// 0.25 (5 m a period at 20 m/s): fast enough to restore a 10 m margin in two periods, slow
+    /// enough that a UAV with several such edges can meet them all.
+    pub margin_approach: f64,
     /// Clearance kept outside no-fly zones (m). Default 1.
     pub no_fly_margin: f64,
     /// Spanning tree for the connectivity cones. Default [`TreeKind::MinSpanning`].
@@ -153,6 +163,7 @@ impl Default for ConvexConfig {
             w_rejoin: 1.0,
             curvature: 1.0,
             r_c_shrink: 1e-5,
+            margin_approach: 0.25,
             no_fly_margin: 1.0,
             tree: TreeKind::MinSpanning,
             time_limit_s: 0.5,
@@ -360,11 +371,11 @@ impl Convex {
                 }
             }
         }
-        let r_eff = s.r_c * (1.0 - c.r_c_shrink);
-        for &(i, j) in &tree_edges {
+        let edge_bound = link_bounds(p, &tree_edges, s.r_c, s.r_plan(), c.margin_approach * trust);
+        for (&(i, j), bound) in tree_edges.iter().zip(&edge_bound) {
             let d = p[i] - p[j];
             let mut cone = Rows::default();
-            cone.push(&[], r_eff);
+            cone.push(&[], bound * (1.0 - c.r_c_shrink));
             cone.push(&[(3 * i, -1.0), (3 * j, 1.0)], d.x);
             cone.push(&[(3 * i + 1, -1.0), (3 * j + 1, 1.0)], d.y);
             socs.push(cone);
@@ -458,12 +469,12 @@ impl Convex {
                     .clamp(p[i] + commands[i].direction() * (s.tau * commands[i].speed))
             })
             .collect();
-        for &(i, j) in &tree_edges {
+        for (&(i, j), bound) in tree_edges.iter().zip(&edge_bound) {
             let d = (next[i] - next[j]).norm();
             // (A NaN distance fails too.)
-            if d.is_nan() || d > s.r_c {
+            if d.is_nan() || d > *bound {
                 report.plan = hover(format!(
-                    "convex: status {:?} but link {i}-{j} would be {d:.6} m > r_c = {} m; hovering",
+                    "convex: status {:?} but link {i}-{j} would be {d:.6} m > its bound {bound:.6} m (r_c = {} m); hovering",
                     sol.status, s.r_c
                 ));
                 return report;
@@ -475,6 +486,24 @@ impl Convex {
         };
         report
     }
+}
+
+/// The longest each tree edge (i, j) may be after the period (m): the planning radius `r_plan`,
+/// or for an edge already longer, its length (at most r_c) less `approach`, but not below r_plan.
+pub fn link_bounds(
+    positions: &[Vec2],
+    edges: &[(usize, usize)],
+    r_c: f64,
+    r_plan: f64,
+    approach: f64,
+) -> Vec<f64> {
+    edges
+        .iter()
+        .map(|&(i, j)| {
+            let d = (positions[i] - positions[j]).norm().min(r_c);
+            r_plan.max(d - approach).min(r_c)
+        })
+        .collect()
 }
 
 /// Displacements shorter than this (m) are sent as hover (solver noise, not a move).
