@@ -163,9 +163,9 @@ enum Command {
         /// Scenarios: bundled names or paths.
         #[arg(required = true)]
         scenarios: Vec<String>,
-        /// Planners, comma-separated: ddpg, convex, lloyd, hover (ddpg: every policy file in
-        /// --policies whose N fits; ddpg:<stem> for one file).
-        #[arg(long, default_value = "ddpg,convex,lloyd,hover", value_delimiter = ',')]
+        /// Planners, comma-separated: ddpg, convex, lloyd, lawnmower, hover (ddpg: every policy
+        /// file in --policies whose N fits; ddpg:<stem> for one file).
+        #[arg(long, default_value = "ddpg,convex,lloyd,lawnmower,hover", value_delimiter = ',')]
         planners: Vec<String>,
         /// Episodes per scenario and planner.
         #[arg(long, default_value_t = 3)]

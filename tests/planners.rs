@@ -469,7 +469,7 @@ fn check_commands(world: &World, planner: &dyn Planner, positions: &[Vec2]) {
 
 #[test]
 fn every_planner_gives_valid_commands() {
-    assert_eq!(BUILT_IN, &["hover", "lloyd", "convex"]);
+    assert_eq!(BUILT_IN, &["hover", "lloyd", "convex", "lawnmower"]);
     assert!(by_name("nope").is_none());
     for name in ["paper-n15", "paper-n20", "urban-nofly-n20"] {
         let world = World::new(Scenario::bundled(name).unwrap());
@@ -578,4 +578,92 @@ fn lloyd_sink_hovers_and_massless_cells_hover() {
     assert_eq!(plan.commands[6].speed, 0.0);
     let hover = Hover.plan(&world, &state(&world, &positions)).unwrap();
     assert!(hover.commands.iter().all(|c| c.speed == 0.0));
+}
+
+/// Fly `planner` in closed loop for `periods` periods from `start`; every position, start first.
+fn closed_loop(
+    world: &World,
+    planner: &dyn Planner,
+    start: &[Vec2],
+    periods: usize,
+) -> Vec<Vec<Vec2>> {
+    let mut positions = start.to_vec();
+    let mut out = vec![positions.clone()];
+    for _ in 0..periods {
+        let plan = planner.plan(world, &state(world, &positions)).unwrap();
+        positions = world
+            .step(&positions, &plan.commands, world.scenario.sink)
+            .positions;
+        out.push(positions.clone());
+    }
+    out
+}
+
+/// One surveying UAV on a 640 m x 640 m area with r_s = 80 m: one strip 640 m wide, so
+/// L = 2 ceil(640 / 320) = 4 lanes 160 m (= 2 r_s) apart at x = 80, 240, 400, 560, from y = 80 to
+/// 560, and the way back at y = 40. The loop: 4 lanes x 480 m + 3 turns x 160 m + 40 + 480 + 40 m
+/// back = 2960 m, flown at 20 m/s in 148 periods. Positions worked out by hand along it.
+#[test]
+fn lawnmower_flies_the_hand_computed_loop() {
+    let world = custom(
+        &[(320.0, 320.0), (80.0, 80.0)],
+        &[(320.0, 320.0, 100.0, 1.0)],
+        ", \"area\": {\"width\": 640, \"height\": 640}",
+    );
+    let start = world.scenario.start.clone();
+    let path = closed_loop(&world, &skycover::planner::Lawnmower, &start, 148);
+    for (t, x, y) in [
+        (10, 80.0, 280.0),   // 200 m up lane 0
+        (24, 80.0, 560.0),   // top of lane 0
+        (32, 240.0, 560.0),  // top of lane 1 after the 160 m turn
+        (56, 240.0, 80.0),   // bottom of lane 1
+        (100, 560.0, 480.0), // s = 2000 m: 80 m down lane 3
+        (122, 560.0, 40.0),  // bottom of lane 3 (s = 2400) and 40 m down
+        (146, 80.0, 40.0),   // s = 2920: the end of the way back west
+        (148, 80.0, 80.0),   // back at the start of the loop
+    ] {
+        assert_near(path[t][1], Vec2::new(x, y), 1e-6, &format!("period {t}"));
+    }
+    // The sink hovers.
+    assert!(path.iter().all(|p| p[0] == Vec2::new(320.0, 320.0)));
+}
+
+/// Three surveyors (the sink hovers) on 1 km x 1 km: strips 333.3 m wide, each flown with
+/// L = 2 ceil(333.3 / 320) = 4 lanes 83.3 m apart. Starting from the 10 m ring at the hub, each UAV
+/// flies to its own strip and, once there, never leaves it; its lanes are at 41.7, 125, 208.3 and
+/// 291.7 m into the strip.
+#[test]
+fn lawnmower_keeps_each_uav_in_its_strip() {
+    let world = World::new(
+        Scenario::from_json(
+            r#"{"name": "t", "uav_count": 4, "field": [{"x": 500, "y": 500, "sigma": 100, "beta": 1}]}"#,
+            "test",
+        )
+        .unwrap(),
+    );
+    let path = closed_loop(
+        &world,
+        &skycover::planner::Lawnmower,
+        &world.scenario.start.clone(),
+        400,
+    );
+    let w = 1000.0 / 3.0;
+    let lanes: Vec<f64> = (0..4).map(|k| (k as f64 + 0.5) * w / 4.0).collect();
+    for (strip, i) in [1usize, 2, 3].iter().enumerate() {
+        let x_west = strip as f64 * w;
+        // Within 40 periods (800 m) every UAV has reached its strip.
+        for p in &path[40..] {
+            let x = p[*i].x;
+            assert!(
+                x >= x_west - 1e-9 && x <= x_west + w + 1e-9,
+                "UAV {i} left strip {strip}: x = {x}"
+            );
+        }
+        // Where it flies north or south it does so on one of its lanes.
+        let on_lane = path[40..]
+            .windows(2)
+            .filter(|q| (q[0][*i].x - q[1][*i].x).abs() < 1e-9)
+            .all(|q| lanes.iter().any(|l| (q[0][*i].x - x_west - l).abs() < 1e-6));
+        assert!(on_lane, "UAV {i} flew north-south off its lanes");
+    }
 }

@@ -335,6 +335,7 @@ async fn planners_are_listed_with_fixed_n() {
             "ddpg:paper-n15",
             "ddpg:paper-n20",
             "hover",
+            "lawnmower",
             "lloyd"
         ],
         "{names:?}"

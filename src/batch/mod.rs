@@ -52,7 +52,7 @@ pub const JITTER_M: f64 = 5.0;
 
 /// Planner names `--planners` accepts, in the default order. `ddpg` expands to every bundled
 /// policy that fits the scenario; `ddpg:<stem>` selects one policy file.
-pub const PLANNER_NAMES: &[&str] = &["ddpg", "convex", "lloyd", "hover"];
+pub const PLANNER_NAMES: &[&str] = &["ddpg", "convex", "lloyd", "lawnmower", "hover"];
 
 /// Version of `manifest.json` and `results.json`.
 pub const FORMAT_VERSION: u32 = 1;

@@ -6,9 +6,11 @@
 
 pub mod convex;
 pub mod ddpg;
+pub mod lawnmower;
 pub mod lloyd;
 
 pub use convex::{Convex, ConvexConfig, ConvexReport, ConvexStatus, TreeKind};
+pub use lawnmower::Lawnmower;
 pub use lloyd::Lloyd;
 
 use crate::model::swarm::{normalize_heading, Command};
@@ -89,7 +91,7 @@ pub fn sanitize(c: Command, v_max: f64) -> Command {
 }
 
 /// Names of the built-in planners [`by_name`] constructs.
-pub const BUILT_IN: &[&str] = &["hover", "lloyd", "convex"];
+pub const BUILT_IN: &[&str] = &["hover", "lloyd", "convex", "lawnmower"];
 
 /// A built-in planner with its default configuration, by name; `None` for an unknown name.
 /// (Planners that need loaded state, such as a trained `ddpg` policy, are constructed by their
@@ -99,6 +101,7 @@ pub fn by_name(name: &str) -> Option<Box<dyn Planner>> {
         "hover" => Some(Box::new(Hover)),
         "lloyd" => Some(Box::new(Lloyd)),
         "convex" => Some(Box::new(Convex::default())),
+        "lawnmower" => Some(Box::new(Lawnmower)),
         _ => None,
     }
 }
