@@ -165,7 +165,11 @@ enum Command {
         scenarios: Vec<String>,
         /// Planners, comma-separated: ddpg, convex, lloyd, lawnmower, hover (ddpg: every policy
         /// file in --policies whose N fits; ddpg:<stem> for one file).
-        #[arg(long, default_value = "ddpg,convex,lloyd,lawnmower,hover", value_delimiter = ',')]
+        #[arg(
+            long,
+            default_value = "ddpg,convex,lloyd,lawnmower,hover",
+            value_delimiter = ','
+        )]
         planners: Vec<String>,
         /// Episodes per scenario and planner.
         #[arg(long, default_value_t = 3)]
@@ -182,6 +186,13 @@ enum Command {
         /// Do only shard I of N (0-based): runs j with j mod N == I.
         #[arg(long)]
         shard: Option<batch::Shard>,
+        /// Also write every episode's trajectories as GeoJSON (WGS84) and a QGroundControl
+        /// `.plan` per UAV under OUT/geo/ (the scenarios need a `geodetic` origin).
+        #[arg(long)]
+        export_geo: bool,
+        /// Time between two waypoints of the exported plans (s).
+        #[arg(long, default_value_t = 10.0, requires = "export_geo")]
+        waypoint_period: f64,
     },
     /// Combine the output directories of all shards of a batch into its reports.
     Merge {
@@ -368,6 +379,8 @@ fn run(cli: Cli) -> Result<()> {
             out,
             policies,
             shard,
+            export_geo,
+            waypoint_period,
         } => {
             let shard = match shard {
                 Some(s) => s,
@@ -386,6 +399,9 @@ fn run(cli: Cli) -> Result<()> {
                 policies,
                 shard,
                 progress: std::io::stderr().is_terminal(),
+                export_geo: export_geo.then_some(batch::GeoExport {
+                    waypoint_period_s: waypoint_period,
+                }),
             };
             let done = batch::run(&opts)?;
             if done.reports {

@@ -26,6 +26,7 @@
 //! reports an unsharded run writes. Reports hold no timing, so they are byte-identical; planning
 //! times are in `steps.csv` and `timing.csv` only.
 
+pub mod geo;
 pub mod plot;
 
 use crate::cli::files::{load_scenario, write_atomic};
@@ -121,6 +122,25 @@ pub struct BatchOptions {
     pub shard: Shard,
     /// Draw a progress bar (otherwise a line per finished run on stderr).
     pub progress: bool,
+    /// Write every episode's trajectories as GeoJSON and QGroundControl plans (`geo/`); every
+    /// scenario must then carry a geodetic origin. Default: none.
+    pub export_geo: Option<GeoExport>,
+}
+
+/// Options of the geodetic exports ([`geo`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GeoExport {
+    /// Time between two waypoints of a QGroundControl plan (s): a waypoint every
+    /// `max(1, round(waypoint_period_s / tau))` control periods, and one at the end. Default 10.
+    pub waypoint_period_s: f64,
+}
+
+impl Default for GeoExport {
+    fn default() -> Self {
+        GeoExport {
+            waypoint_period_s: 10.0,
+        }
+    }
 }
 
 // ------------------------------------------------------------------------------------------
@@ -800,12 +820,26 @@ pub fn run(opts: &BatchOptions) -> Result<BatchOutcome> {
         bail!("--episodes must be at least 1");
     }
     let requested = parse_planner_list(&opts.planners)?;
+    if let Some(g) = &opts.export_geo {
+        if !(g.waypoint_period_s.is_finite() && g.waypoint_period_s > 0.0) {
+            bail!(
+                "--waypoint-period must be a finite number of seconds > 0, got {}",
+                g.waypoint_period_s
+            );
+        }
+    }
     let mut worlds = Vec::new();
     let mut entries = Vec::new();
     let mut planner_objs = Vec::new();
     let mut warnings = Vec::new();
     for spec in &opts.scenarios {
         let s = load_scenario(Some(spec))?;
+        if opts.export_geo.is_some() && s.geodetic.is_none() {
+            bail!(
+                "--export-geo: scenario {:?} ({spec}) has no geodetic origin; add \"geodetic\": {{\"lat\": ..., \"lon\": ...}} to it (degrees, WGS84; optional \"alt\" and \"flight_altitude\" in m)",
+                s.name
+            );
+        }
         if entries.iter().any(|e: &ScenarioEntry| e.name == s.name) {
             bail!("scenario {:?} is listed twice", s.name);
         }
@@ -868,8 +902,28 @@ pub fn run(opts: &BatchOptions) -> Result<BatchOutcome> {
         let name = manifest.scenarios[si].planners[pi].name.clone();
         let seed = opts.seed.wrapping_add(k as u64);
         bar.set_message(format!("{} / {name} / episode {k}", world.scenario.name));
-        let (steps, trajectory) = run_episode(world, planner.as_ref(), seed, k == 0)
+        let keep = k == 0 || opts.export_geo.is_some();
+        let (steps, mut trajectory) = run_episode(world, planner.as_ref(), seed, keep)
             .map_err(|e| anyhow::anyhow!("{} / {name} / episode {k}: {e}", world.scenario.name))?;
+        if let (Some(g), Some(tr)) = (&opts.export_geo, &trajectory) {
+            let s = &world.scenario;
+            let every = ((g.waypoint_period_s / s.tau).round() as usize).max(1);
+            let dir = opts
+                .out
+                .join("geo")
+                .join(file_safe(&s.name))
+                .join(file_safe(&name));
+            let label = geo::EpisodeLabel {
+                planner: name.clone(),
+                episode: k,
+                seed,
+            };
+            let origin = s.geodetic.expect("checked before the runs");
+            geo::write_episode(&dir, s, &origin, &s.default_ids(), tr, &label, every)?;
+            if k != 0 {
+                trajectory = None;
+            }
+        }
         let r = RunResult {
             run: j,
             scenario: world.scenario.name.clone(),

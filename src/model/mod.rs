@@ -12,10 +12,12 @@
 //! - [`shield`]: the connectivity shield that keeps learned (or any) commands from cutting a
 //!   connected UAV off; planners and training both fly through it.
 //! - [`generate`]: seeded random scenarios in the style of the paper scenarios.
+//! - [`geodesy`]: the scenario's optional geodetic origin, and local positions in WGS84.
 
 pub mod connectivity;
 pub mod field;
 pub mod generate;
+pub mod geodesy;
 pub mod metrics;
 pub mod reward;
 pub mod scenario;

@@ -6,6 +6,7 @@
 //! `skycover scenario NAME` is itself a valid scenario file.
 
 use crate::model::field::{InterestField, Rbf, Vec2};
+use crate::model::geodesy::Geodetic;
 use crate::model::reward::{RewardMode, RewardWeights};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -219,6 +220,10 @@ pub struct ScenarioFile {
     /// Seed for anything random derived from this scenario (training, batch runs). Default 0.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub seed: Option<u64>,
+    /// Where the area lies on the Earth and the flight altitude (for geodetic exports).
+    /// Default: none (the scenario is not anchored; nothing else changes).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub geodetic: Option<Geodetic>,
 }
 
 /// A resolved, validated scenario: every docs/model.md parameter with its value.
@@ -264,6 +269,8 @@ pub struct Scenario {
     pub cell: f64,
     /// Seed.
     pub seed: u64,
+    /// Geodetic origin and flight altitude, when the scenario is anchored to the Earth.
+    pub geodetic: Option<Geodetic>,
 }
 
 /// A scenario that failed to parse or validate: where, which field, what was expected.
@@ -483,6 +490,10 @@ impl Scenario {
             ));
         }
 
+        if let Some(g) = &file.geodetic {
+            g.validate().map_err(|(path, m)| err(&path, m))?;
+        }
+
         // Swarm size, sink, hub and start positions.
         let start_spec = file
             .start
@@ -608,6 +619,7 @@ impl Scenario {
             weights,
             cell,
             seed: file.seed.unwrap_or(0),
+            geodetic: file.geodetic,
         })
     }
 
@@ -645,6 +657,7 @@ impl Scenario {
                 cell: Some(self.cell),
             }),
             seed: Some(self.seed),
+            geodetic: self.geodetic,
         }
     }
 }

@@ -1,0 +1,171 @@
+//! Geodetic anchoring: the scenario's local frame (x east, y north, metres) placed on the Earth.
+//!
+//! A scenario may carry a geodetic origin ([`Geodetic`]): the WGS84 latitude, longitude and
+//! ellipsoidal height of the local frame's origin (x = 0, y = 0, the area's south-west corner)
+//! at ground level, and the altitude the swarm flies at above it. A local position (x, y) at the
+//! flight altitude is the point (east, north, up) = (x, y, flight altitude) of the local
+//! east-north-up tangent frame at the origin; it is converted exactly (no flat-Earth
+//! approximation) through Earth-centred Earth-fixed coordinates (ECEF) to WGS84 latitude,
+//! longitude and ellipsoidal height:
+//!
+//! - geodetic to ECEF: `X = (N + h) cos(lat) cos(lon)`, `Y = (N + h) cos(lat) sin(lon)`,
+//!   `Z = (N (1 - e^2) + h) sin(lat)`, with `N = a / sqrt(1 - e^2 sin^2(lat))`;
+//! - ENU to ECEF: the origin's ECEF point plus `e * east + n * north + u * up`, where
+//!   `e = (-sin lon, cos lon, 0)`, `n = (-sin lat cos lon, -sin lat sin lon, cos lat)` and
+//!   `u = (cos lat cos lon, cos lat sin lon, sin lat)`;
+//! - ECEF to geodetic: Bowring's formula refined by fixed-point iteration until the latitude
+//!   changes by less than 1e-14 rad (well below a millimetre).
+
+use crate::model::field::Vec2;
+use serde::{Deserialize, Serialize};
+
+/// WGS84 semi-major axis a (m).
+pub const WGS84_A: f64 = 6_378_137.0;
+/// WGS84 flattening f.
+pub const WGS84_F: f64 = 1.0 / 298.257_223_563;
+
+/// Default flight altitude above the origin (m) when a scenario's `geodetic` gives none.
+pub const DEFAULT_FLIGHT_ALTITUDE: f64 = 50.0;
+
+/// Where a scenario lies on the Earth and how high its swarm flies (`geodetic` in a scenario).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Geodetic {
+    /// WGS84 latitude of the local origin (degrees north), in (-90, 90). Required.
+    pub lat: f64,
+    /// WGS84 longitude of the local origin (degrees east), in [-180, 180]. Required.
+    pub lon: f64,
+    /// Ellipsoidal height of the ground at the local origin (m above the WGS84 ellipsoid).
+    /// Default 0.
+    #[serde(default)]
+    pub alt: f64,
+    /// Altitude the swarm flies at, above the origin (m), > 0. Default 50.
+    #[serde(default = "default_flight_altitude")]
+    pub flight_altitude: f64,
+}
+
+fn default_flight_altitude() -> f64 {
+    DEFAULT_FLIGHT_ALTITUDE
+}
+
+/// A WGS84 position.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LatLonAlt {
+    /// Latitude (degrees north).
+    pub lat: f64,
+    /// Longitude (degrees east), in (-180, 180].
+    pub lon: f64,
+    /// Height above the WGS84 ellipsoid (m).
+    pub alt: f64,
+}
+
+impl Geodetic {
+    /// Check every value; the message names the field under `geodetic.`.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let bad = |f: &str, m: String| Err((format!("geodetic.{f}"), m));
+        if !(self.lat.is_finite() && self.lat > -90.0 && self.lat < 90.0) {
+            return bad(
+                "lat",
+                format!("expected a latitude in (-90, 90) degrees, got {}", self.lat),
+            );
+        }
+        if !(self.lon.is_finite() && (-180.0..=180.0).contains(&self.lon)) {
+            return bad(
+                "lon",
+                format!(
+                    "expected a longitude in [-180, 180] degrees, got {}",
+                    self.lon
+                ),
+            );
+        }
+        if !(self.alt.is_finite() && (-12_000.0..=100_000.0).contains(&self.alt)) {
+            return bad(
+                "alt",
+                format!(
+                    "expected an ellipsoidal height in [-12000, 100000] m, got {}",
+                    self.alt
+                ),
+            );
+        }
+        if !(self.flight_altitude.is_finite()
+            && self.flight_altitude > 0.0
+            && self.flight_altitude <= 100_000.0)
+        {
+            return bad(
+                "flight_altitude",
+                format!(
+                    "expected a flight altitude in (0, 100000] m above the origin, got {}",
+                    self.flight_altitude
+                ),
+            );
+        }
+        Ok(())
+    }
+
+    /// The WGS84 position of local point `p` at `up` metres above the origin's tangent plane.
+    pub fn to_wgs84_at(&self, p: Vec2, up: f64) -> LatLonAlt {
+        let (lat0, lon0) = (self.lat.to_radians(), self.lon.to_radians());
+        let o = ecef(lat0, lon0, self.alt);
+        let (sl, cl) = lat0.sin_cos();
+        let (so, co) = lon0.sin_cos();
+        let x = o[0] - so * p.x - sl * co * p.y + cl * co * up;
+        let y = o[1] + co * p.x - sl * so * p.y + cl * so * up;
+        let z = o[2] + cl * p.y + sl * up;
+        let (lat, lon, alt) = geodetic(x, y, z);
+        LatLonAlt {
+            lat: lat.to_degrees(),
+            lon: lon.to_degrees(),
+            alt,
+        }
+    }
+
+    /// The WGS84 position of local point `p` at the flight altitude.
+    pub fn to_wgs84(&self, p: Vec2) -> LatLonAlt {
+        self.to_wgs84_at(p, self.flight_altitude)
+    }
+}
+
+fn e2() -> f64 {
+    WGS84_F * (2.0 - WGS84_F)
+}
+
+/// ECEF coordinates (m) of a geodetic point (radians, m).
+fn ecef(lat: f64, lon: f64, h: f64) -> [f64; 3] {
+    let (sl, cl) = lat.sin_cos();
+    let n = WGS84_A / (1.0 - e2() * sl * sl).sqrt();
+    [
+        (n + h) * cl * lon.cos(),
+        (n + h) * cl * lon.sin(),
+        (n * (1.0 - e2()) + h) * sl,
+    ]
+}
+
+/// Geodetic latitude, longitude (radians) and ellipsoidal height (m) of an ECEF point.
+fn geodetic(x: f64, y: f64, z: f64) -> (f64, f64, f64) {
+    let e2 = e2();
+    let b = WGS84_A * (1.0 - WGS84_F);
+    let ep2 = (WGS84_A * WGS84_A - b * b) / (b * b);
+    let p = x.hypot(y);
+    let lon = y.atan2(x);
+    // Bowring's starting value, then fixed-point iteration on the latitude.
+    let th = (z * WGS84_A).atan2(p * b);
+    let (st, ct) = th.sin_cos();
+    let mut lat = (z + ep2 * b * st * st * st).atan2(p - e2 * WGS84_A * ct * ct * ct);
+    let mut h = 0.0;
+    for _ in 0..10 {
+        let sl = lat.sin();
+        let n = WGS84_A / (1.0 - e2 * sl * sl).sqrt();
+        h = if lat.cos().abs() > 1e-10 {
+            p / lat.cos() - n
+        } else {
+            z.abs() - b
+        };
+        let next = z.atan2(p * (1.0 - e2 * n / (n + h)));
+        let done = (next - lat).abs() < 1e-14;
+        lat = next;
+        if done {
+            break;
+        }
+    }
+    (lat, lon, h)
+}
