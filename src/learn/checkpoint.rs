@@ -265,6 +265,18 @@ pub fn encode_policy(
     b.finish()
 }
 
+/// Encode an actor network alone as a policy checkpoint (one trained elsewhere and converted,
+/// for example), with the caller's `metadata`. [`decode_policy`] reads it back.
+pub fn encode_actor(
+    actor: &Mlp,
+    metadata: &BTreeMap<String, String>,
+) -> Result<Vec<u8>, CheckpointError> {
+    let mut b = Builder::new(POLICY_FORMAT, metadata)?;
+    write_actor_meta(&mut b, actor);
+    b.mlp("actor", actor);
+    b.finish()
+}
+
 fn write_actor_meta(b: &mut Builder, actor: &Mlp) {
     b.meta("actor.sizes", sizes_str(actor.sizes()));
     b.meta("actor.output", actor.output_activation().name().to_string());
