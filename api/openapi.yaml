@@ -384,7 +384,7 @@ components:
           oneOf:
             - { type: string }
             - { $ref: '#/components/schemas/ScenarioFile' }
-        planner: { type: string, description: "A loaded planner's name (hover, lloyd, convex, ddpg...)." }
+        planner: { type: string, description: "A loaded planner's name (hover, lloyd, convex, lawnmower, ddpg...)." }
         uavs:
           type: array
           minItems: 1

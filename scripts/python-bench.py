@@ -96,6 +96,9 @@ class RefParallelEnv:
     def observation_space(self, agent):
         return self._obs
 
+    def close(self):
+        pass
+
     def action_space(self, agent):
         return self._act
 
