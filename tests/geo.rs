@@ -318,5 +318,26 @@ fn export_without_an_origin_is_a_clear_error() {
         e.contains("has no geodetic origin") && e.contains("\"geodetic\""),
         "{e}"
     );
+    // A waypoint period that is not a positive number of seconds.
+    std::fs::write(d.join("anchored.json"), ANCHORED).unwrap();
+    let o = Command::new(BIN)
+        .args([
+            "run",
+            "anchored.json",
+            "--planners",
+            "hover",
+            "--episodes",
+            "1",
+        ])
+        .args(["--export-geo", "--waypoint-period", "0"])
+        .current_dir(&d)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "exit status");
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("--waypoint-period must be a finite number of seconds > 0"),
+        "{e}"
+    );
     let _ = std::fs::remove_dir_all(&d);
 }
