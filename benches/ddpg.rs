@@ -12,6 +12,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use skycover::learn::ddpg::{Ddpg, DdpgConfig};
 use skycover::learn::nn::{Adam, Mlp, Workspace};
+use std::hint::black_box;
 use std::time::Instant;
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -203,5 +204,32 @@ fn main() {
         "  critic forward+backward alone (batch {batch}): {:.3} ms, {:.1} GFLOP/s",
         t_fb * 1e3,
         fb_flops / t_fb / 1e9
+    );
+
+    // The serving path: one row through the actor, sgemm (`forward`) against the in-place dot
+    // products of `forward_one`, interleaved.
+    let row: Vec<f32> = (0..obs_dim).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let mut ws1 = Workspace::new();
+    let mut scratch = skycover::learn::nn::InferenceScratch::default();
+    let (mut t_gemm, mut t_dot) = (Vec::new(), Vec::new());
+    for _ in 0..30 {
+        let t = Instant::now();
+        for _ in 0..50 {
+            black_box(actor.forward(black_box(&row), 1, &mut ws1));
+        }
+        t_gemm.push(t.elapsed().as_secs_f64() / 50.0);
+        let t = Instant::now();
+        for _ in 0..50 {
+            black_box(actor.forward_one(black_box(&row), &mut scratch));
+        }
+        t_dot.push(t.elapsed().as_secs_f64() / 50.0);
+    }
+    let (g1, d1) = (median(t_gemm), median(t_dot));
+    println!(
+        "  actor forward, one row: sgemm {:.1} us, forward_one {:.1} us ({:.2}x), {:.1} GFLOP/s",
+        g1 * 1e6,
+        d1 * 1e6,
+        g1 / d1,
+        2.0 * actor.macs_per_sample() as f64 / d1 / 1e9
     );
 }

@@ -1,5 +1,8 @@
 //! Control periods per second of the core model (step + reward terms, with and without the
-//! coverage metrics) at N = 20 (paper-n20) and N = 200 (large-n200).
+//! coverage metrics) at N = 20 (paper-n20) and N = 200 (large-n200), and the cost of scoring a
+//! configuration in one pass over the grid against the composition it replaced (a covered-cell
+//! mask for the coverage shares, a second mask for the connected coverage, then the Lloyd-cost
+//! search), interleaved in one run.
 //!
 //! Run: `cargo bench --bench model`. Prints medians over repeated batches; asserts nothing.
 
@@ -38,6 +41,47 @@ fn periods_per_second(world: &World, with_metrics: bool, periods: usize, batches
     median(rates)
 }
 
+/// Seconds per scoring of `positions` (median of interleaved rounds): the one-pass
+/// `CoverageGrid::coverage` (all UAVs connected, so it also gives Q_c), and the former
+/// composition of two masks and the Lloyd-cost search. Checks that both give the same numbers.
+fn scoring_times(world: &World, positions: &[skycover::model::field::Vec2]) -> (f64, f64) {
+    let (grid, r_s) = (&world.grid, world.scenario.r_s);
+    let one = grid.coverage(positions, r_s);
+    let mask = grid.covered_mask(positions, r_s);
+    let mass: f64 = mask
+        .iter()
+        .zip(grid.density())
+        .filter(|(c, _)| **c)
+        .map(|(_, d)| d)
+        .sum();
+    assert_eq!(one.coverage_interest, (mass / grid.total_mass()).min(1.0));
+    assert_eq!(one.coverage_interest, grid.interest_share(positions, r_s));
+    let reps = if positions.len() > 100 { 20 } else { 200 };
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for _ in 0..15 {
+        let t = Instant::now();
+        for _ in 0..reps {
+            black_box(grid.coverage(black_box(positions), r_s));
+        }
+        a.push(t.elapsed().as_secs_f64() / reps as f64);
+        let t = Instant::now();
+        for _ in 0..reps {
+            let m = grid.covered_mask(black_box(positions), r_s);
+            let covered: f64 = m
+                .iter()
+                .zip(grid.density())
+                .filter(|(c, _)| **c)
+                .map(|(_, d)| d)
+                .sum();
+            black_box(covered);
+            black_box(grid.interest_share(positions, r_s));
+            black_box(grid.lloyd_cost(positions));
+        }
+        b.push(t.elapsed().as_secs_f64() / reps as f64);
+    }
+    (median(a), median(b))
+}
+
 fn main() {
     println!("core model: control periods per second (median of 7 batches)");
     println!(
@@ -58,6 +102,35 @@ fn main() {
             fast,
             full,
             fast / full
+        );
+    }
+    println!();
+    println!("scoring one configuration (the scenario's start spread by 40 periods of wandering)");
+    println!(
+        "{:<12} {:>5} {:>14} {:>16} {:>8}",
+        "scenario", "N", "one pass", "masks + Lloyd", "speed-up"
+    );
+    for name in ["paper-n20", "large-n200"] {
+        let world = World::new(Scenario::bundled(name).unwrap());
+        let s = &world.scenario;
+        let commands: Vec<Command> = (0..s.n())
+            .map(|i| Command {
+                speed: 0.5 * s.v_max,
+                heading: (i as f64 * 2.399963).rem_euclid(std::f64::consts::TAU),
+            })
+            .collect();
+        let mut positions = s.start.clone();
+        for _ in 0..40 {
+            positions = world.step(&positions, &commands, s.sink).positions;
+        }
+        let (one, old) = scoring_times(&world, &positions);
+        println!(
+            "{:<12} {:>5} {:>11.1} us {:>13.1} us {:>7.2}x",
+            name,
+            s.n(),
+            one * 1e6,
+            old * 1e6,
+            old / one
         );
     }
 }

@@ -97,6 +97,32 @@ impl Workspace {
     }
 }
 
+/// Scratch space of [`Mlp::forward_one`]: two activation buffers, reused across calls.
+#[derive(Debug, Clone, Default)]
+pub struct InferenceScratch {
+    a: Vec<f32>,
+    b: Vec<f32>,
+}
+
+/// A dot product in eight independent lanes, so the compiler can keep them in one SIMD register
+/// (a single running sum is a dependency chain it may not reorder).
+fn dot(x: &[f32], y: &[f32]) -> f32 {
+    let mut lanes = [0.0f32; 8];
+    let (xc, yc) = (x.chunks_exact(8), y.chunks_exact(8));
+    let tail: f32 = xc
+        .remainder()
+        .iter()
+        .zip(yc.remainder())
+        .map(|(a, b)| a * b)
+        .sum();
+    for (a, b) in xc.zip(yc) {
+        for k in 0..8 {
+            lanes[k] += a[k] * b[k];
+        }
+    }
+    lanes.iter().sum::<f32>() + tail
+}
+
 /// `C[m x n] = alpha * A[m x k] * B[k x n] + beta * C`, with arbitrary (row, column) strides.
 #[allow(clippy::too_many_arguments)]
 #[inline]
@@ -288,6 +314,41 @@ impl Mlp {
             }
         }
         ws.output()
+    }
+
+    /// Forward pass of one input row for inference (the serving path): each output is the dot
+    /// product of a weight row with the input, read in place. sgemm packs both operands into
+    /// panels on every call, which for a single row costs more than the product itself. Agrees
+    /// with [`Mlp::forward`] up to f32 rounding (the sums run in another order), so training,
+    /// whose results are reproduced bit for bit, keeps using `forward`. `scratch` is reused
+    /// across calls; the output is returned as a slice of it.
+    pub fn forward_one<'s>(&self, x: &[f32], scratch: &'s mut InferenceScratch) -> &'s [f32] {
+        assert_eq!(
+            x.len(),
+            self.in_dim(),
+            "input is not one row of the net's input width"
+        );
+        let InferenceScratch { a, b } = scratch;
+        a.clear();
+        a.extend_from_slice(x);
+        let nl = self.layers.len();
+        for (l, lr) in self.layers.iter().enumerate() {
+            let w = &self.params[lr.weight..lr.bias];
+            let bias = &self.params[lr.bias..lr.bias + lr.fan_out];
+            b.clear();
+            b.extend(
+                w.chunks_exact(lr.fan_in)
+                    .zip(bias)
+                    .map(|(row, &bb)| dot(row, a) + bb),
+            );
+            if l + 1 < nl {
+                b.iter_mut().for_each(|y| *y = y.max(0.0));
+            } else if self.out_act == OutputActivation::Tanh {
+                b.iter_mut().for_each(|y| *y = y.tanh());
+            }
+            std::mem::swap(a, b);
+        }
+        a
     }
 
     /// Backward pass through the activations of the last [`Mlp::forward`] on `ws`.
@@ -546,6 +607,29 @@ mod tests {
             let xr: Vec<f64> = x[b * 5..(b + 1) * 5].iter().map(|&v| v as f64).collect();
             let r = forward_f64(&net, &p, &xr);
             assert!(max_rel_err(&y[b * 3..(b + 1) * 3], &r, 1e-3) < 1e-5);
+        }
+    }
+
+    #[test]
+    fn learn_nn_forward_one_matches_reference() {
+        // The small net (widths not multiples of the 8 dot-product lanes) and one of the
+        // served actors' size, both against the f64 definition.
+        let (small, x, _, _) = setup();
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let big = Mlp::new(&[60, 512, 512, 40], OutputActivation::Tanh, 1.0, &mut rng);
+        let xb: Vec<f32> = (0..60)
+            .map(|i| ((i * 37 % 17) as f32 - 8.0) / 8.0)
+            .collect();
+        let mut scratch = InferenceScratch::default();
+        for (net, row) in [(&small, &x[..5]), (&big, &xb[..])] {
+            let p: Vec<f64> = net.params.iter().map(|&v| v as f64).collect();
+            let xr: Vec<f64> = row.iter().map(|&v| v as f64).collect();
+            let want = forward_f64(net, &p, &xr);
+            let got = net.forward_one(row, &mut scratch).to_vec();
+            assert_eq!(got.len(), want.len());
+            assert!(max_rel_err(&got, &want, 1e-3) < 1e-5, "{got:?} vs {want:?}");
+            // The same result a second time from the reused scratch.
+            assert_eq!(net.forward_one(row, &mut scratch), &got[..]);
         }
     }
 

@@ -122,25 +122,35 @@ impl CoverageGrid {
 
     /// Coverage shares and Lloyd cost of a configuration. An empty swarm covers nothing and has
     /// Lloyd cost 0 (no UAV owns a cell).
+    ///
+    /// One pass over the grid: a cell lies within r_s of some UAV exactly when it lies within
+    /// r_s of its nearest UAV, so the nearest-UAV search that gives the Lloyd cost also decides
+    /// coverage, and no covered-cell mask is built.
     pub fn coverage(&self, positions: &[Vec2], r_s: f64) -> GridCoverage {
-        let covered = self.covered_mask(positions, r_s);
-        let mut mass = 0.0;
-        let mut count = 0usize;
-        for (c, d) in covered.iter().zip(&self.density) {
-            if *c {
+        let r2 = r_s * r_s;
+        let (mut mass, mut count, mut h) = (0.0, 0usize, 0.0);
+        self.for_each_nearest(positions, |cell, _, d2| {
+            let d = self.density[cell];
+            h += d2 * d;
+            if d2 <= r2 {
                 mass += d;
                 count += 1;
             }
-        }
+        });
         let cells = (self.nx * self.ny) as f64;
         GridCoverage {
-            coverage_interest: if self.total_mass > 0.0 {
-                (mass / self.total_mass).min(1.0)
-            } else {
-                0.0
-            },
+            coverage_interest: self.share_of_mass(mass),
             coverage_area: count as f64 / cells,
-            lloyd_cost: self.lloyd_cost(positions),
+            lloyd_cost: h * self.cell_w * self.cell_h,
+        }
+    }
+
+    /// `mass` as a share of the field's total mass, in [0, 1].
+    fn share_of_mass(&self, mass: f64) -> f64 {
+        if self.total_mass > 0.0 {
+            (mass / self.total_mass).min(1.0)
+        } else {
+            0.0
         }
     }
 
@@ -157,7 +167,7 @@ impl CoverageGrid {
             .filter(|(c, _)| **c)
             .map(|(_, d)| d)
             .sum();
-        (mass / self.total_mass).min(1.0)
+        self.share_of_mass(mass)
     }
 
     /// The Voronoi owner (nearest UAV) of every cell, row-major. Ties between equidistant UAVs

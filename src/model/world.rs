@@ -82,36 +82,42 @@ impl World {
             .map(|p| s.no_fly_zones.iter().any(|z| z.contains(*p)))
             .collect();
         let collisions = in_no_fly_zone.iter().filter(|c| **c).count() as f64;
-        let connected_positions: Vec<Vec2> = moved
-            .positions
-            .iter()
-            .zip(&reach)
-            .filter(|(_, r)| r.connected)
-            .map(|(p, _)| *p)
-            .collect();
+        let grid = with_metrics.then(|| self.grid.coverage(&moved.positions, s.r_s));
+        let all_connected = connected as usize == moved.positions.len();
+        // Q_c is the coverage of the connected UAVs: the whole swarm's when all are connected.
+        let coverage_connected = match grid {
+            Some(g) if all_connected => g.coverage_interest,
+            _ => {
+                let connected_positions: Vec<Vec2> = moved
+                    .positions
+                    .iter()
+                    .zip(&reach)
+                    .filter(|(_, r)| r.connected)
+                    .map(|(p, _)| *p)
+                    .collect();
+                self.grid.interest_share(&connected_positions, s.r_s)
+            }
+        };
         let terms = RewardTerms {
             interest: moved.sensed.iter().sum(),
             spread: spread_term(&moved.positions, s.d_th()),
-            coverage_connected: self.grid.interest_share(&connected_positions, s.r_s),
+            coverage_connected,
             connected,
             energy_j: moved.energy_j.iter().sum(),
             collisions,
         };
         let reward = terms.reward(s.reward_mode, &s.weights, moved.positions.len());
-        let metrics = with_metrics.then(|| {
-            let g = self.grid.coverage(&moved.positions, s.r_s);
-            CoverageMetrics {
-                coverage_interest: g.coverage_interest,
-                coverage_area: g.coverage_area,
-                connected_fraction: if moved.positions.is_empty() {
-                    0.0
-                } else {
-                    connected / moved.positions.len() as f64
-                },
-                lloyd_cost: g.lloyd_cost,
-                energy_j: terms.energy_j,
-                collisions,
-            }
+        let metrics = grid.map(|g| CoverageMetrics {
+            coverage_interest: g.coverage_interest,
+            coverage_area: g.coverage_area,
+            connected_fraction: if moved.positions.is_empty() {
+                0.0
+            } else {
+                connected / moved.positions.len() as f64
+            },
+            lloyd_cost: g.lloyd_cost,
+            energy_j: terms.energy_j,
+            collisions,
         });
         Assessment {
             reach,

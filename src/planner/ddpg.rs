@@ -5,7 +5,7 @@
 use super::{sanitize, Plan, PlanError, Planner};
 use crate::learn::checkpoint::decode_policy;
 use crate::learn::env::swarm::{decode_action, Normalisation};
-use crate::learn::nn::{Mlp, Workspace};
+use crate::learn::nn::{InferenceScratch, Mlp};
 use crate::model::SwarmState;
 use crate::model::World;
 use std::collections::BTreeMap;
@@ -157,10 +157,10 @@ impl Planner for DdpgPolicy {
         }
         // The policy knows UAVs by index; the sink's slot is the one it was trained with.
         let obs = self.norm.encode(&state.positions, &state.sensed);
-        let mut ws = Workspace::new();
-        let action = self.actor.forward(&obs, 1, &mut ws).to_vec();
+        let mut scratch = InferenceScratch::default();
+        let action = self.actor.forward_one(&obs, &mut scratch);
         let v_max = world.scenario.v_max;
-        let mut commands: Vec<_> = decode_action(&action, v_max)
+        let mut commands: Vec<_> = decode_action(action, v_max)
             .into_iter()
             .map(|c| sanitize(c, v_max))
             .collect();
