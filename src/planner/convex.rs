@@ -151,6 +151,14 @@ pub struct ConvexConfig {
     pub tol_feas: f64,
     /// Solver duality-gap tolerances, absolute and relative. Default 1e-6.
     pub tol_gap: f64,
+    /// Iterative refinement of clarabel's KKT solves (clarabel's own default is on: at most 10
+    /// rounds to 1e-13 relative). Default off: compared over whole episodes (`cargo bench
+    /// --bench convex_settings`, solving the same states both ways) it took 0.75x the solve
+    /// time at N = 20 and 0.79x at N = 200, with the same iteration counts, no fallbacks either
+    /// way, full connectivity, and `AlmostSolved` in 2 of 200 periods at N = 200 (1 with
+    /// refinement); the displacements agreed within 1 cm at N = 20 and in 194 of 200 periods at
+    /// N = 200.
+    pub iterative_refinement: bool,
 }
 
 impl Default for ConvexConfig {
@@ -170,6 +178,7 @@ impl Default for ConvexConfig {
             max_iter: 100,
             tol_feas: 1e-6,
             tol_gap: 1e-6,
+            iterative_refinement: false,
         }
     }
 }
@@ -418,6 +427,7 @@ impl Convex {
             .tol_feas(c.tol_feas)
             .tol_gap_abs(c.tol_gap)
             .tol_gap_rel(c.tol_gap)
+            .iterative_refinement_enable(c.iterative_refinement)
             .build()
         {
             Ok(s) => s,
