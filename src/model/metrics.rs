@@ -47,6 +47,8 @@ pub struct CoverageGrid {
     /// delta at each cell centre, row-major (y outer).
     density: Vec<f64>,
     total_mass: f64,
+    /// x of each column's cell centres, `(ix + 0.5) cell_w`.
+    xs: Vec<f64>,
 }
 
 impl CoverageGrid {
@@ -71,6 +73,7 @@ impl CoverageGrid {
             cell_h,
             density,
             total_mass,
+            xs: (0..nx).map(|ix| (ix as f64 + 0.5) * cell_w).collect(),
         }
     }
 
@@ -185,40 +188,49 @@ impl CoverageGrid {
         h * self.cell_w * self.cell_h
     }
 
-    /// Calls `visit(cell, nearest UAV, squared distance)` for every cell in row-major order.
+    /// Calls `visit(cell, nearest UAV, squared distance)` for every cell, in row-major order
+    /// (cell `iy * nx + ix`, centre [`CoverageGrid::centre`]; callers may count rows and columns
+    /// as the calls come).
     ///
     /// Exact nearest-site search exploiting the grid: along one row of cells the squared distance
     /// to UAV i is the parabola (x - x_i)^2 + (y - y_i)^2, so the row's nearest UAVs are the lower
     /// envelope of N parabolas (Felzenszwalb and Huttenlocher's distance transform), built in
     /// O(N) per row from the UAVs sorted by x. A period costs O(ny (N + nx)), not O(cells N).
-    fn for_each_nearest(&self, positions: &[Vec2], mut visit: impl FnMut(usize, usize, f64)) {
+    pub fn for_each_nearest(&self, positions: &[Vec2], mut visit: impl FnMut(usize, usize, f64)) {
         if positions.is_empty() {
             return;
         }
         let mut order: Vec<usize> = (0..positions.len()).collect();
         order.sort_by(|&a, &b| positions[a].x.total_cmp(&positions[b].x).then(a.cmp(&b)));
-        let mut hull: Vec<usize> = Vec::with_capacity(positions.len());
-        let mut starts: Vec<f64> = Vec::with_capacity(positions.len());
-        let mut h = vec![0.0; positions.len()];
+        // The sites in x order, in contiguous arrays: the envelope is rebuilt for every row.
+        let sx: Vec<f64> = order.iter().map(|&i| positions[i].x).collect();
+        let sy: Vec<f64> = order.iter().map(|&i| positions[i].y).collect();
+        let sxx: Vec<f64> = sx.iter().map(|x| x * x).collect();
+        let mut h = vec![0.0; order.len()];
+        // f = h + x^2: the parabola (x' - x)^2 + h is x'^2 - 2 x x' + f.
+        let mut f = vec![0.0; order.len()];
+        let mut hull: Vec<usize> = Vec::with_capacity(order.len());
+        let mut starts: Vec<f64> = Vec::with_capacity(order.len());
         for iy in 0..self.ny {
             let y = (iy as f64 + 0.5) * self.cell_h;
-            for (i, p) in positions.iter().enumerate() {
-                h[i] = (y - p.y) * (y - p.y);
+            for j in 0..order.len() {
+                h[j] = (y - sy[j]) * (y - sy[j]);
+                f[j] = h[j] + sxx[j];
             }
             hull.clear();
             starts.clear();
-            for &q in &order {
-                let (xq, hq) = (positions[q].x, h[q]);
+            for q in 0..order.len() {
+                let (xq, hq) = (sx[q], h[q]);
                 loop {
                     let Some(&t) = hull.last() else {
                         hull.push(q);
                         starts.push(f64::NEG_INFINITY);
                         break;
                     };
-                    let (xt, ht) = (positions[t].x, h[t]);
+                    let xt = sx[t];
                     if xq == xt {
                         // Same column: the one nearer this row dominates the other everywhere.
-                        if hq < ht {
+                        if hq < h[t] {
                             hull.pop();
                             starts.pop();
                             continue;
@@ -226,7 +238,7 @@ impl CoverageGrid {
                         break;
                     }
                     // Where q's parabola drops below t's.
-                    let s = ((hq + xq * xq) - (ht + xt * xt)) / (2.0 * (xq - xt));
+                    let s = (f[q] - f[t]) / (2.0 * (xq - xt));
                     if s <= *starts.last().expect("starts has one entry per hull site") {
                         hull.pop();
                         starts.pop();
@@ -237,17 +249,46 @@ impl CoverageGrid {
                     break;
                 }
             }
-            let mut k = 0;
-            for ix in 0..self.nx {
-                let x = (ix as f64 + 0.5) * self.cell_w;
-                while k + 1 < hull.len() && starts[k + 1] < x {
-                    k += 1;
+            // Site hull[k] owns the cells with starts[k] < x <= starts[k + 1]: walk the hull's
+            // segments and visit each one's run of cells without a comparison per cell.
+            let row = iy * self.nx;
+            let mut ix = 0;
+            for (k, &i) in hull.iter().enumerate() {
+                let end = match starts.get(k + 1) {
+                    Some(&s) => self.first_column_right_of(s, ix),
+                    None => self.nx,
+                };
+                let (px, hi, owner) = (sx[i], h[i], order[i]);
+                for (jx, &x) in self.xs[ix..end].iter().enumerate() {
+                    let dx = x - px;
+                    visit(row + ix + jx, owner, dx * dx + hi);
                 }
-                let i = hull[k];
-                let dx = x - positions[i].x;
-                visit(iy * self.nx + ix, i, dx * dx + h[i]);
+                ix = end;
+                if ix == self.nx {
+                    break;
+                }
             }
         }
+    }
+
+    /// The first column at or after `from` whose centre lies strictly right of `s` (or `nx`):
+    /// an estimate from the cell width, corrected by exact comparisons with the centres.
+    fn first_column_right_of(&self, s: f64, from: usize) -> usize {
+        let guess = (s / self.cell_w + 0.5).floor();
+        let mut e = if guess.is_finite() {
+            (guess.max(0.0) as usize).clamp(from, self.nx)
+        } else if s > 0.0 {
+            self.nx
+        } else {
+            from
+        };
+        while e > from && self.xs[e - 1] > s {
+            e -= 1;
+        }
+        while e < self.nx && self.xs[e] <= s {
+            e += 1;
+        }
+        e
     }
 
     fn index_range(&self, lo: f64, hi: f64, size: f64, n: usize) -> (usize, usize) {

@@ -3,7 +3,7 @@
 //! `H(P) = sum_i int_{V_i} ||q - p_i||^2 delta(q) dq` (the `lloyd_cost` metric).
 //!
 //! The Voronoi cells and the centroids are computed on the scenario's metrics grid: each cell
-//! centre belongs to its nearest UAV ([`CoverageGrid::voronoi_owners`]) and weighs
+//! centre belongs to its nearest UAV ([`CoverageGrid::for_each_nearest`]) and weighs
 //! `delta(centre)`, so the centroid of UAV i is `sum_{q in V_i} delta(q) q / sum_{q in V_i}
 //! delta(q)`. The command covers the distance to the centroid at bounded speed,
 //! `min(dist / tau, v_max)` along it ([`Command::toward`]). The sink hovers unless the scenario
@@ -12,7 +12,7 @@
 //! Lloyd ignores connectivity and no-fly zones: it is the classical coverage baseline, not a safe
 //! planner.
 //!
-//! [`CoverageGrid::voronoi_owners`]: crate::model::metrics::CoverageGrid::voronoi_owners
+//! [`CoverageGrid::for_each_nearest`]: crate::model::metrics::CoverageGrid::for_each_nearest
 
 use super::{sanitize, Plan, PlanError, Planner};
 use crate::model::field::Vec2;
@@ -39,19 +39,21 @@ impl Lloyd {
     pub fn centroids_and_masses(world: &World, positions: &[Vec2]) -> Vec<(Option<Vec2>, f64)> {
         let n = positions.len();
         let grid = &world.grid;
-        let owners = grid.voronoi_owners(positions);
         let density = grid.density();
-        let (nx, ny) = grid.dims();
+        let (nx, _) = grid.dims();
         let mut mass = vec![0.0; n];
         let mut moment = vec![Vec2::zeros(); n];
-        for iy in 0..ny {
-            for ix in 0..nx {
-                let k = iy * nx + ix;
-                let (o, d) = (owners[k], density[k]);
-                mass[o] += d;
-                moment[o] += grid.centre(ix, iy) * d;
+        // Cells come in row-major order: count the column and row instead of dividing.
+        let (mut ix, mut iy) = (0, 0);
+        grid.for_each_nearest(positions, |k, o, _| {
+            let d = density[k];
+            mass[o] += d;
+            moment[o] += grid.centre(ix, iy) * d;
+            ix += 1;
+            if ix == nx {
+                (ix, iy) = (0, iy + 1);
             }
-        }
+        });
         (0..n)
             .map(|i| ((mass[i] > 0.0).then(|| moment[i] / mass[i]), mass[i]))
             .collect()
