@@ -13,10 +13,12 @@ use serde::{Deserialize, Serialize};
 // because they are part of the request bodies.
 pub use crate::model::state::{RequestError, SwarmState, UavCommand, UavState, MAX_ID_LEN};
 
+pub mod cost;
 mod plan;
 pub use plan::{
-    evaluate_response_is_finite, non_finite_error, plan_swarm, prepare_inline, PlanMetrics,
-    PlanRequest, PlanResponse, Planned, ScenarioSpec, ServiceEvaluateRequest, MAX_INLINE_WORK,
+    check_budget, evaluate_response_is_finite, non_finite_error, plan_swarm, prepare_inline,
+    prepare_inline_within, PlanMetrics, PlanRequest, PlanResponse, Planned, ScenarioSpec,
+    ServiceEvaluateRequest, MAX_INLINE_WORK,
 };
 
 /// Body of `skycover evaluate` and `POST /v1/evaluate`.

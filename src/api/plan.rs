@@ -15,12 +15,9 @@ use crate::planner::{sanitize, Planner};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::time::Instant;
 
-/// Largest cost of an inline scenario, in grid cells x (basis functions + UAVs in the request):
-/// preparing the grid ([`World::new`]) costs cells x bases, scoring a swarm costs up to
-/// cells x UAVs. The body limit bounds the bases and UAVs but not the grid, so this bounds the
-/// work one request can ask for. The bundled `large-n200` (90,000 cells, 40 bases, 200 UAVs)
-/// needs about 2.2e7 of it.
-pub const MAX_INLINE_WORK: f64 = 4.0e7;
+/// The default budget of one request (work units of [`super::cost`]); kept under this name for
+/// callers of [`prepare_inline`].
+pub const MAX_INLINE_WORK: f64 = super::cost::DEFAULT_WORK_BUDGET;
 
 /// The scenario a request plans in: a name the service knows, or a whole scenario inline.
 #[derive(Debug, Clone, PartialEq)]
@@ -203,8 +200,21 @@ impl ServiceEvaluateRequest {
 }
 
 /// Validate an inline scenario and prepare it for a swarm of `uav_count` UAVs, refusing one whose
-/// cost exceeds [`MAX_INLINE_WORK`]. Errors name the field under `scenario.`.
+/// estimated work (planning like hover) exceeds [`MAX_INLINE_WORK`]. Errors name the field under
+/// `scenario.`.
 pub fn prepare_inline(value: serde_json::Value, uav_count: usize) -> Result<World, RequestError> {
+    prepare_inline_within(value, uav_count, MAX_INLINE_WORK, |_| Some(0.0))
+}
+
+/// Validate an inline scenario, estimate the request's work (with the planner's own estimate
+/// `plan_work` of the validated scenario) and refuse it over `budget` work units before
+/// preparing anything (422 `scenario_too_large`, naming the budget); otherwise prepare it.
+pub fn prepare_inline_within(
+    value: serde_json::Value,
+    uav_count: usize,
+    budget: f64,
+    plan_work: impl FnOnce(&Scenario) -> Option<f64>,
+) -> Result<World, RequestError> {
     let s = Scenario::from_value(value, "inline").map_err(|e| {
         let field = if e.path.is_empty() {
             "scenario".to_string()
@@ -217,20 +227,22 @@ pub fn prepare_inline(value: serde_json::Value, uav_count: usize) -> Result<Worl
             format!("inline scenario: {}", e.message),
         )
     })?;
-    let cells =
-        (s.area.width / s.cell).round().max(1.0) * (s.area.height / s.cell).round().max(1.0);
-    let bases = s.field.bases().len();
-    let work = cells * (bases + uav_count) as f64;
-    if work > MAX_INLINE_WORK {
-        return Err(RequestError::at(
-            "scenario_too_large",
-            "scenario",
-            format!(
-                "inline scenario: {cells:.0} grid cells x ({bases} basis functions + {uav_count} UAVs) = {work:.0} exceeds the limit of {MAX_INLINE_WORK:.0}; use a larger metrics.cell or fewer bases",
-            ),
-        ));
-    }
+    let work = super::cost::estimate(&s, uav_count, true, plan_work(&s));
+    check_budget(&work, &s, uav_count, budget)?;
     Ok(World::new(s))
+}
+
+/// The 422 for a request whose estimate exceeds `budget`.
+pub fn check_budget(
+    w: &super::cost::WorkEstimate,
+    s: &Scenario,
+    n: usize,
+    budget: f64,
+) -> Result<(), RequestError> {
+    match w.over_budget(s, n, budget) {
+        Some(msg) => Err(RequestError::at("scenario_too_large", "scenario", msg)),
+        None => Ok(()),
+    }
 }
 
 /// A plan and the swarm it was made for.

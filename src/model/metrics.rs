@@ -37,6 +37,14 @@ pub struct GridCoverage {
     pub lloyd_cost: f64,
 }
 
+/// Cells along x and y of the grid of about `cell` metres over `area`: round(W / cell) x
+/// round(H / cell), at least 1 x 1.
+pub fn grid_dims(area: &Area, cell: f64) -> (usize, usize) {
+    let nx = ((area.width / cell).round() as usize).max(1);
+    let ny = ((area.height / cell).round() as usize).max(1);
+    (nx, ny)
+}
+
 /// A grid of square-ish cells tiling the area, with the field precomputed at each centre.
 #[derive(Debug, Clone)]
 pub struct CoverageGrid {
@@ -53,12 +61,16 @@ impl CoverageGrid {
     /// Cells of about `cell` metres: round(W / cell) x round(H / cell) cells that tile the area
     /// exactly, each valued at its centre.
     pub fn new(area: &Area, cell: f64, field: &InterestField) -> Self {
-        let nx = ((area.width / cell).round() as usize).max(1);
-        let ny = ((area.height / cell).round() as usize).max(1);
+        let (nx, ny) = grid_dims(area, cell);
         let cell_w = area.width / nx as f64;
         let cell_h = area.height / ny as f64;
         let mut density = Vec::with_capacity(nx * ny);
         for iy in 0..ny {
+            // A cancelled job fills the rest with zeros (the grid is discarded with the job).
+            if crate::model::cancel::requested() {
+                density.resize(nx * ny, 0.0);
+                break;
+            }
             for ix in 0..nx {
                 density.push(field.value(centre(ix, iy, cell_w, cell_h)));
             }
@@ -104,6 +116,9 @@ impl CoverageGrid {
         let mut covered = vec![false; self.nx * self.ny];
         let r2 = r_s * r_s;
         for p in positions {
+            if crate::model::cancel::requested() {
+                break;
+            }
             let (x0, x1) = self.index_range(p.x - r_s, p.x + r_s, self.cell_w, self.nx);
             let (y0, y1) = self.index_range(p.y - r_s, p.y + r_s, self.cell_h, self.ny);
             for iy in y0..y1 {

@@ -1,6 +1,7 @@
 //! The core model: everything about a swarm over an interest field that does no I/O and knows
 //! nothing of planners, learning, requests or the shells. It imports nothing above itself.
 //!
+//! - [`cancel`]: cooperative cancellation: a flag the shell sets, which long loops poll.
 //! - [`field`]: the interest field delta(p) and its gradient (Eq. 1-2).
 //! - [`scenario`]: the scenario file format, defaults, validation and the bundled scenarios.
 //! - [`swarm`]: one control period of motion, path sampling (Eq. 7) and energy (Eq. 5-6).
@@ -13,6 +14,7 @@
 //!   connected UAV off; planners and training both fly through it.
 //! - [`generate`]: seeded random scenarios in the style of the paper scenarios.
 
+pub mod cancel;
 pub mod connectivity;
 pub mod field;
 pub mod generate;

@@ -368,7 +368,10 @@ impl Scenario {
         {
             return Err(err(
                 "name",
-                format!("expected 1-64 characters of A-Z a-z 0-9 . _ -, got {name:?}"),
+                format!(
+                    "expected 1-64 characters of A-Z a-z 0-9 . _ -, got {}",
+                    crate::model::state::quote(&name, 64)
+                ),
             ));
         }
 

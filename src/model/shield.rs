@@ -65,6 +65,10 @@ pub fn shield(
     let graph = radio_graph(positions, r_c);
     let mut slowed = vec![false; out.len()];
     for _ in 0..PER_UAV_ROUNDS {
+        if crate::model::cancel::requested() {
+            // The job is being cancelled: hovering is safe and the answer is discarded anyway.
+            return (vec![Command::HOVER; out.len()], report);
+        }
         let mut targets = lost_now.clone();
         for &i in &lost_now {
             targets.extend(graph.edges(petgraph::graph::NodeIndex::new(i)).map(|e| {
@@ -88,6 +92,9 @@ pub fn shield(
     report.global = true;
     let mut scale = 0.5;
     for _ in 0..8 {
+        if crate::model::cancel::requested() {
+            break;
+        }
         let trial: Vec<Command> = out
             .iter()
             .map(|c| Command {

@@ -156,7 +156,7 @@ impl SwarmState {
         }
         let sink = match sink {
             Some(id) => *seen.get(id).ok_or_else(|| {
-                RequestError::at("unknown_id", "sink", format!("sink {id:?} is not one of the listed UAV ids"))
+                RequestError::at("unknown_id", "sink", format!("sink {} is not one of the listed UAV ids", quote(id, MAX_ID_LEN)))
             })?,
             None if s.sink < uavs.len() => s.sink,
             None => {
@@ -200,8 +200,8 @@ impl SwarmState {
                     "unknown_id",
                     format!("commands[{k}].id"),
                     format!(
-                        "command for {:?}, which is not one of the listed UAV ids",
-                        c.id
+                        "command for {}, which is not one of the listed UAV ids",
+                        quote(&c.id, MAX_ID_LEN)
                     ),
                 )
             })?;
@@ -258,8 +258,24 @@ fn check_id(id: &str, field: &str) -> Result<(), RequestError> {
         return Err(RequestError::at(
             "invalid_value",
             field,
-            format!("a UAV id must be 1-{MAX_ID_LEN} printable characters, got {id:?}"),
+            format!(
+                "a UAV id must be 1-{MAX_ID_LEN} printable characters, got {}",
+                quote(id, MAX_ID_LEN)
+            ),
         ));
     }
     Ok(())
+}
+
+/// `s` quoted (with Rust's string escapes) for an error message, at most `max` characters of it:
+/// a longer value is cut and the message says how long it was, so errors never echo a large
+/// input back.
+pub fn quote(s: &str, max: usize) -> String {
+    let n = s.chars().count();
+    if n <= max {
+        format!("{s:?}")
+    } else {
+        let head: String = s.chars().take(max).collect();
+        format!("{head:?}... ({n} characters)")
+    }
 }

@@ -92,10 +92,16 @@ pub fn step(
         energy_j: Vec::with_capacity(n),
     };
     let m = kin.samples.max(1);
+    // A cancelled job skips the sampling (the values are discarded) but keeps one entry per UAV.
+    let cancel = crate::model::cancel::current();
+    let cancelled = || cancel.as_ref().is_some_and(|c| c.is_cancelled());
     for (p, c) in positions.iter().zip(commands) {
         let travel = c.direction() * (kin.tau * c.speed);
         let mut phi = 0.0;
         for k in 1..=m {
+            if k % 64 == 1 && cancelled() {
+                break;
+            }
             phi += field.value(kin.area.clamp(p + travel * (k as f64 / m as f64)));
         }
         out.positions.push(kin.area.clamp(p + travel));

@@ -422,6 +422,10 @@ impl Convex {
                 return report;
             }
         };
+        if let Some(cancel) = crate::model::cancel::current() {
+            // A cancelled job stops the iterations (then it hovers; the answer is discarded).
+            solver.set_termination_callback(move |_| cancel.is_cancelled());
+        }
         solver.solve();
         let sol = &solver.solution;
         report.status = Some(sol.status);
@@ -491,6 +495,17 @@ impl Planner for Convex {
 
     fn plan(&self, world: &World, state: &SwarmState) -> Result<Plan, PlanError> {
         Ok(self.solve(world, state).plan)
+    }
+
+    fn work(&self, s: &crate::model::scenario::Scenario, n: usize) -> Option<f64> {
+        // Gradients and curvature bounds, pairs and tree, the Lloyd partition, the zones, and
+        // the solver (fitted to the planners bench: 0.7 ms at N = 20, 12 ms at N = 200).
+        let (nx, ny) = crate::model::metrics::grid_dims(&s.area, s.cell);
+        let (nf, b) = (n as f64, s.field.bases().len() as f64);
+        let z = s.no_fly_zones.len() as f64;
+        Some(
+            2.0 * nf * b + nf * nf + (2 * nx * ny + ny * n) as f64 + nf * z + 4000.0 * nf.powf(1.2),
+        )
     }
 }
 

@@ -143,6 +143,14 @@ impl Planner for DdpgPolicy {
         Some(self.n)
     }
 
+    fn work(&self, s: &crate::model::scenario::Scenario, n: usize) -> Option<f64> {
+        // The actor's multiply-adds, and the shield's checks: at worst 1 + 6 + 8 steps and
+        // Dijkstras.
+        let step = n as f64 * (s.samples_per_period() * s.field.bases().len()) as f64;
+        let checks = (1 + crate::model::shield::PER_UAV_ROUNDS + 8) as f64;
+        Some(self.actor.num_params() as f64 + checks * (step + (n * n) as f64))
+    }
+
     fn plan(&self, world: &World, state: &SwarmState) -> Result<Plan, PlanError> {
         if state.ids.len() != self.n {
             return Err(PlanError {
@@ -240,5 +248,9 @@ impl Planner for DdpgSelector {
     fn plan(&self, world: &World, state: &SwarmState) -> Result<Plan, PlanError> {
         self.choose(&world.scenario.name, state.ids.len())?
             .plan(world, state)
+    }
+
+    fn work(&self, s: &crate::model::scenario::Scenario, n: usize) -> Option<f64> {
+        self.choose(&s.name, n).ok()?.work(s, n)
     }
 }

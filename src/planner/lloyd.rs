@@ -67,6 +67,16 @@ impl Planner for Lloyd {
         "Lloyd / centroidal-Voronoi coverage weighted by the interest field (Cortes et al. 2004); ignores connectivity".into()
     }
 
+    fn work(&self, scenario: &crate::model::scenario::Scenario, n: usize) -> Option<f64> {
+        // The Voronoi partition (cells + rows x N) and one pass over the cells for the centroids.
+        let (nx, ny) = crate::model::metrics::grid_dims(&scenario.area, scenario.cell);
+        Some((2 * nx * ny + ny * n) as f64)
+    }
+
+    fn is_cheap(&self) -> bool {
+        true
+    }
+
     fn plan(&self, world: &World, state: &SwarmState) -> Result<Plan, PlanError> {
         let s = &world.scenario;
         let centroids = Lloyd::centroids(world, &state.positions);

@@ -11,6 +11,7 @@ pub mod lloyd;
 pub use convex::{Convex, ConvexConfig, ConvexReport, ConvexStatus, TreeKind};
 pub use lloyd::Lloyd;
 
+use crate::model::scenario::Scenario;
 use crate::model::swarm::{normalize_heading, Command};
 use crate::model::SwarmState;
 use crate::model::World;
@@ -53,6 +54,23 @@ pub trait Planner: Send + Sync {
     fn swarm_size(&self) -> Option<usize> {
         None
     }
+
+    /// The estimated work of one [`Planner::plan`] call for `n` UAVs in `scenario`, in the work
+    /// units of the service's cost estimate (`api::cost`: about one evaluation of one basis
+    /// function of the field),
+    /// or `None` when the planner cannot say. The service refuses requests over its budget and
+    /// runs those it cannot estimate in its costly lane. Default: `None`.
+    fn work(&self, scenario: &Scenario, n: usize) -> Option<f64> {
+        let _ = (scenario, n);
+        None
+    }
+
+    /// Whether a plan costs no more than scoring it (no solver, no network): the service runs
+    /// such planners in a lane of their own, so they stay fast while costly planners are
+    /// saturated. Default: `false`.
+    fn is_cheap(&self) -> bool {
+        false
+    }
 }
 
 /// Every UAV hovers: the baseline that spends nothing.
@@ -73,6 +91,14 @@ impl Planner for Hover {
             commands: vec![Command::HOVER; state.ids.len()],
             fallback: None,
         })
+    }
+
+    fn work(&self, _scenario: &Scenario, _n: usize) -> Option<f64> {
+        Some(0.0)
+    }
+
+    fn is_cheap(&self) -> bool {
+        true
     }
 }
 

@@ -67,6 +67,35 @@ impl ApiError {
         Self::new(StatusCode::INTERNAL_SERVER_ERROR, "internal", message)
     }
 
+    /// The 503 sent while the costly lane (solvers, networks, inline scenarios) is full.
+    pub fn overloaded_lane() -> Self {
+        Self::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "overloaded",
+            format!(
+                "the service is at its limit of costly requests (convex, DDPG, inline scenarios) in flight; retry after {RETRY_AFTER_S} s"
+            ),
+        )
+    }
+
+    /// The 503 of a job stopped because the service is shutting down.
+    pub fn shutting_down() -> Self {
+        Self::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "shutting_down",
+            "the service is shutting down; retry on another instance",
+        )
+    }
+
+    /// The 413 of a body over `limit` bytes.
+    pub fn body_too_large(limit: usize) -> Self {
+        Self::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            "body_too_large",
+            format!("the request body exceeds the service's body limit of {limit} bytes"),
+        )
+    }
+
     /// The 503 sent while the service is overloaded.
     pub fn overloaded() -> Self {
         Self::new(
@@ -91,13 +120,91 @@ impl From<RequestError> for ApiError {
     }
 }
 
+/// Longest quotation of a client's value in an error message (characters).
+pub const QUOTE_CHARS: usize = 40;
+/// Longest error message sent (bytes); longer ones are cut (the bounded quotes keep them far
+/// shorter; this is the backstop).
+pub const MAX_MESSAGE_BYTES: usize = 2048;
+/// Longest `field` path sent (bytes).
+pub const MAX_FIELD_BYTES: usize = 256;
+
+/// A client's value quoted for an error message: at most [`QUOTE_CHARS`] characters, then how
+/// much was left out, so an error never echoes a large input back.
+pub fn quote(s: &str) -> String {
+    crate::model::state::quote(s, QUOTE_CHARS)
+}
+
+/// Shorten every quoted segment of a message (between backticks, as serde quotes a key, or
+/// between double quotes, as `{:?}` quotes a string) to [`QUOTE_CHARS`] characters.
+pub fn shorten_quotes(msg: &str) -> String {
+    let chars: Vec<char> = msg.chars().collect();
+    let mut out = String::with_capacity(msg.len().min(4 * MAX_MESSAGE_BYTES));
+    let mut i = 0;
+    while i < chars.len() {
+        let c = chars[i];
+        if c == '`' || c == '"' {
+            // Find the closing quote (a double-quoted segment may hold \" escapes).
+            let mut j = i + 1;
+            while j < chars.len() && chars[j] != c {
+                if c == '"' && chars[j] == '\\' {
+                    j += 1;
+                }
+                j += 1;
+            }
+            if j < chars.len() {
+                let inner = &chars[i + 1..j];
+                out.push(c);
+                if inner.len() > QUOTE_CHARS {
+                    let mut end = QUOTE_CHARS;
+                    // Never cut an escape in two.
+                    if c == '"'
+                        && inner[..end]
+                            .iter()
+                            .rev()
+                            .take_while(|&&x| x == '\\')
+                            .count()
+                            % 2
+                            == 1
+                    {
+                        end -= 1;
+                    }
+                    out.extend(&inner[..end]);
+                    out.push(c);
+                    out.push_str(&format!("... ({} characters)", inner.len()));
+                } else {
+                    out.extend(inner);
+                    out.push(c);
+                }
+                i = j + 1;
+                continue;
+            }
+        }
+        out.push(c);
+        i += 1;
+    }
+    out
+}
+
+/// Cut `s` to at most `max` bytes at a character boundary, marking the cut.
+fn bounded(mut s: String, max: usize) -> String {
+    if s.len() > max {
+        let mut end = max.saturating_sub(3);
+        while !s.is_char_boundary(end) {
+            end -= 1;
+        }
+        s.truncate(end);
+        s.push_str("...");
+    }
+    s
+}
+
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
         let body = ErrorBody {
             error: ErrorDetail {
                 code: self.code.into_owned(),
-                message: self.message,
-                field: self.field,
+                message: bounded(shorten_quotes(&self.message), MAX_MESSAGE_BYTES),
+                field: self.field.map(|f| bounded(f, MAX_FIELD_BYTES)),
             },
         };
         let mut resp = (self.status, axum::Json(body)).into_response();
@@ -138,7 +245,8 @@ impl<S: Send + Sync, T: DeserializeOwned> FromRequest<S> for ApiJson<T> {
                 match ct {
                     None => "missing Content-Type: send the body as application/json".to_string(),
                     Some(c) => format!(
-                        "Content-Type {c:?} is not accepted: send the body as application/json"
+                        "Content-Type {} is not accepted: send the body as application/json",
+                        quote(&c)
                     ),
                 },
             ));

@@ -1,12 +1,13 @@
 //! The route handlers: parse, look up, run the library off the async threads, answer.
 
-use super::error::{ApiError, ApiJson};
+use super::admission::{run_job, Lane};
+use super::error::{quote, ApiError, ApiJson};
 use super::state::{AppState, Catalog};
 use super::swarms::{SwarmRecord, SwarmView, MAX_LINKS, MAX_ZONES};
 use super::telemetry;
 use crate::api::{
-    evaluate, evaluate_response_is_finite, non_finite_error, plan_swarm, prepare_inline,
-    EvaluateResponse, PlanRequest, PlanResponse, RequestError, ScenarioSpec,
+    check_budget, cost, evaluate, evaluate_response_is_finite, non_finite_error, plan_swarm,
+    prepare_inline_within, EvaluateResponse, PlanRequest, PlanResponse, RequestError, ScenarioSpec,
     ServiceEvaluateRequest, SwarmState, UavCommand, UavState, MAX_ID_LEN,
 };
 use crate::model::connectivity;
@@ -124,7 +125,8 @@ fn catalog(st: &AppState) -> Result<Arc<Catalog>, ApiError> {
 
 fn unknown_scenario(cat: &Catalog, name: &str, field: Option<&str>) -> ApiError {
     let msg = format!(
-        "unknown scenario {name:?}; known scenarios: {}",
+        "unknown scenario {}; known scenarios: {}",
+        quote(name),
         cat.scenario_names().join(", ")
     );
     match field {
@@ -140,28 +142,13 @@ fn named_world(cat: &Catalog, name: &str, field: &str) -> Result<Arc<World>, Api
         .ok_or_else(|| unknown_scenario(cat, name, Some(field)))
 }
 
-/// Run `f` on a blocking thread, holding one planning permit. A panic inside is resumed on
-/// this task so the panic layer answers a JSON 500.
-async fn blocking<T: Send + 'static>(
+/// Run `f` on a blocking thread of the costly lane (see [`super::admission::run_job`]): for
+/// routes whose work the service cannot estimate.
+pub async fn blocking<T: Send + 'static>(
     st: &AppState,
     f: impl FnOnce() -> T + Send + 'static,
 ) -> Result<T, ApiError> {
-    let permit = st
-        .planning
-        .clone()
-        .acquire_owned()
-        .await
-        .map_err(|_| ApiError::internal("the planning pool is closed"))?;
-    match tokio::task::spawn_blocking(move || {
-        let _permit = permit;
-        f()
-    })
-    .await
-    {
-        Ok(v) => Ok(v),
-        Err(e) if e.is_panic() => std::panic::resume_unwind(e.into_panic()),
-        Err(_) => Err(ApiError::internal("a planning task was cancelled")),
-    }
+    run_job(st, Lane::Costly, f).await
 }
 
 fn now_ms() -> u64 {
@@ -176,7 +163,10 @@ fn check_swarm_id(id: &str) -> Result<(), ApiError> {
         return Err(RequestError::at(
             "invalid_value",
             "swarm_id",
-            format!("a swarm_id must be 1-{MAX_ID_LEN} printable characters, got {id:?}"),
+            format!(
+                "a swarm_id must be 1-{MAX_ID_LEN} printable characters, got {}",
+                quote(id)
+            ),
         )
         .into());
     }
@@ -203,8 +193,8 @@ pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanRe
             "unknown_planner",
             "planner",
             format!(
-                "unknown planner {:?}; loaded planners: {}",
-                req.planner,
+                "unknown planner {}; loaded planners: {}",
+                quote(&req.planner),
                 cat.planners.names().join(", ")
             ),
         ))
@@ -223,9 +213,19 @@ pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanRe
             .into());
         }
     }
-    let named = match &req.scenario {
-        ScenarioSpec::Name(n) => Some(named_world(&cat, n, "scenario")?),
-        ScenarioSpec::Inline(_) => None,
+    let n = req.uavs.len();
+    let budget = st.config.max_request_work;
+    // A loaded scenario is estimated here, before queueing; an inline one once it is validated
+    // on the costly lane, before its grid is prepared.
+    let (named, lane) = match &req.scenario {
+        ScenarioSpec::Name(name) => {
+            let w = named_world(&cat, name, "scenario")?;
+            let est = cost::estimate(&w.scenario, n, false, entry.planner.work(&w.scenario, n));
+            check_budget(&est, &w.scenario, n, budget)?;
+            let lane = Lane::of(entry.planner.is_cheap() && est.is_cheap());
+            (Some(w), lane)
+        }
+        ScenarioSpec::Inline(_) => (None, Lane::Costly),
     };
     let planner = entry.planner.clone();
     let PlanRequest {
@@ -236,10 +236,13 @@ pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanRe
         sink,
     } = req;
     let record_view = swarm_id.is_some();
-    let (planned, uavs, view) = blocking(st, move || {
+    let (planned, uavs, view) = run_job(st, lane, move || {
         let world = match (named, scenario) {
             (Some(w), _) => w,
-            (None, ScenarioSpec::Inline(v)) => Arc::new(prepare_inline(v, uavs.len())?),
+            (None, ScenarioSpec::Inline(v)) => {
+                let n = uavs.len();
+                Arc::new(prepare_inline_within(v, n, budget, |s| planner.work(s, n))?)
+            }
             (None, ScenarioSpec::Name(_)) => unreachable!("named scenarios are looked up first"),
         };
         let p = plan_swarm(&world, planner.as_ref(), &uavs, sink.as_deref())?;
@@ -310,7 +313,13 @@ pub async fn evaluate_route(
         name.as_deref().unwrap_or(&cat.default_scenario),
         "scenario",
     )?;
-    let resp = blocking(&st, move || evaluate(&world, &body)).await??;
+    let n = body.uavs.len();
+    let est = cost::estimate(&world.scenario, n, false, Some(0.0));
+    check_budget(&est, &world.scenario, n, st.config.max_request_work)?;
+    let resp = run_job(&st, Lane::of(est.is_cheap()), move || {
+        evaluate(&world, &body)
+    })
+    .await??;
     if !evaluate_response_is_finite(&resp) {
         return Err(non_finite_error().into());
     }
@@ -448,7 +457,10 @@ fn unknown_swarm(id: &str) -> ApiError {
     ApiError::new(
         StatusCode::NOT_FOUND,
         "unknown_swarm",
-        format!("no plan call has been recorded for swarm_id {id:?} (or it was evicted)"),
+        format!(
+            "no plan call has been recorded for swarm_id {} (or it was evicted)",
+            quote(id)
+        ),
     )
 }
 
@@ -565,7 +577,21 @@ pub async fn scenario_field(
         .get(&name)
         .cloned()
         .ok_or_else(|| unknown_scenario(&cat, &name, None))?;
-    let grid = blocking(&st, move || field_grid(&w, cells)).await?;
+    let work = cost::field_work(&w.scenario, cells * cells);
+    if work > st.config.max_request_work {
+        return Err(RequestError::at(
+            "invalid_value",
+            "cells",
+            format!(
+                "{cells} x {cells} cells of a field of {} basis functions is {work:.3e} work units, above the service's budget of {:.3e}; ask for fewer cells",
+                w.scenario.field.bases().len(),
+                st.config.max_request_work
+            ),
+        )
+        .into());
+    }
+    let lane = Lane::of(work <= cost::CHEAP_WORK);
+    let grid = run_job(&st, lane, move || field_grid(&w, cells)).await?;
     if !(grid.max.is_finite() && grid.values.iter().all(|v| v.is_finite())) {
         return Err(non_finite_error().into());
     }

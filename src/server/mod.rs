@@ -14,9 +14,11 @@
 //! threads, at most [`ServerConfig::planning_threads`] at once.
 
 #![warn(missing_docs)]
+pub mod admission;
 pub mod demo;
 pub mod error;
 pub mod handlers;
+pub mod protocol;
 pub mod registry;
 pub mod state;
 pub mod swarms;
@@ -97,6 +99,10 @@ pub fn app(state: Arc<AppState>) -> Router {
         .route("/openapi.yaml", get(handlers::openapi))
         .merge(api)
         .fallback(handlers::not_found)
+        .layer(middleware::from_fn_with_state(
+            state.clone(),
+            admission::read_body,
+        ))
         .with_state(state)
         .layer(CatchPanicLayer::custom(error::panic_response))
         .layer(TimeoutLayer::with_status_code(
@@ -116,12 +122,15 @@ pub async fn run(
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<()> {
     let cfg = state.config.clone();
+    let shutdown_flag = state.shutdown.clone();
     let router = app(state);
     let graceful = hyper_util::server::graceful::GracefulShutdown::new();
     let mut http = hyper::server::conn::http1::Builder::new();
     http.timer(TokioTimer::new())
         .header_read_timeout(cfg.header_read_timeout)
-        .keep_alive(true);
+        .keep_alive(true)
+        // A client that shuts its sending side after the request still gets the response.
+        .half_close(true);
     tokio::pin!(shutdown);
     loop {
         tokio::select! {
@@ -136,7 +145,8 @@ pub async fn run(
                 };
                 let _ = stream.set_nodelay(true);
                 let svc = TowerToHyperService::new(router.clone());
-                let conn = http.serve_connection(TokioIo::new(stream), svc);
+                let io = TokioIo::new(protocol::JsonProtocolErrors::new(stream));
+                let conn = http.serve_connection(io, svc);
                 let conn = graceful.watch(conn);
                 tokio::spawn(async move {
                     let _ = conn.await;
@@ -147,6 +157,8 @@ pub async fn run(
     }
     drop(listener);
     let _ = tokio::time::timeout(cfg.shutdown_grace, graceful.shutdown()).await;
+    // The grace is over: whatever still computes stops at its next poll.
+    shutdown_flag.cancel();
     Ok(())
 }
 
@@ -196,7 +208,7 @@ pub fn serve(opts: ServeOptions) -> anyhow::Result<()> {
         .max_blocking_threads(opts.config.planning_threads.max(1) + 4)
         .build()
         .context("cannot start the async runtime")?;
-    rt.block_on(async move {
+    let served = rt.block_on(async move {
         let listener = TcpListener::bind(opts.addr)
             .await
             .with_context(|| format!("cannot listen on {}", opts.addr))?;
@@ -250,5 +262,8 @@ pub fn serve(opts: ServeOptions) -> anyhow::Result<()> {
         served.context("the server task failed")??;
         println!("skycover: shut down");
         Ok(())
-    })
+    });
+    // Jobs were cancelled when the grace ended; do not wait on a blocking thread for long.
+    rt.shutdown_timeout(std::time::Duration::from_secs(2));
+    served
 }

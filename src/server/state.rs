@@ -3,6 +3,7 @@
 
 use super::registry::PlannerRegistry;
 use super::swarms::SwarmStore;
+use crate::model::cancel::CancelFlag;
 use crate::model::scenario::{Scenario, BUNDLED, DEFAULT_SCENARIO};
 use crate::model::World;
 use crate::planner::ddpg::{DdpgPolicy, DdpgSelector, BUNDLED_POLICIES};
@@ -36,8 +37,28 @@ pub struct ServerConfig {
     pub max_swarms: usize,
     /// Most recent swarms that get per-swarm gauges in `/metrics`. Default 32.
     pub gauge_swarms: usize,
-    /// How long graceful shutdown waits for requests in flight. Default 30 s.
+    /// How long graceful shutdown waits for requests in flight; then every job still running
+    /// is cancelled and the process exits. Default 30 s.
     pub shutdown_grace: Duration,
+    /// Longest a client may take to send a request's body, once its headers are in. Default
+    /// 5 s; then 408 `body_timeout` and the connection is closed. The body is read whole before
+    /// the request takes an in-flight slot.
+    pub body_read_timeout: Duration,
+    /// Jobs of the cheap lane (hover and Lloyd within `api::cost::CHEAP_WORK`, evaluations,
+    /// small field grids) run at once, on threads of their own. Default: as
+    /// `planning_threads`.
+    pub cheap_threads: usize,
+    /// Costly requests (convex, DDPG, inline scenarios, unknown planners) queued or running at
+    /// once; beyond it they are shed with 503 `overloaded`, so they never fill the in-flight
+    /// limit. Default 16.
+    pub costly_in_flight: usize,
+    /// Largest estimated work of one request, in the work units of `api::cost` (about one
+    /// evaluation of one basis function). Default 1e8 (`api::cost::DEFAULT_WORK_BUDGET`);
+    /// beyond it 422 `scenario_too_large` naming the budget.
+    pub max_request_work: f64,
+    /// Bytes the swarm store may hold (estimated: ids, positions, commands, links, history);
+    /// beyond it the least recently used swarms are evicted. Default 64 MiB.
+    pub swarm_store_bytes: usize,
 }
 
 impl Default for ServerConfig {
@@ -55,6 +76,14 @@ impl Default for ServerConfig {
             max_swarms: 1024,
             gauge_swarms: 32,
             shutdown_grace: Duration::from_secs(30),
+            body_read_timeout: Duration::from_secs(5),
+            cheap_threads: std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(2)
+                .max(2),
+            costly_in_flight: 16,
+            max_request_work: crate::api::cost::DEFAULT_WORK_BUDGET,
+            swarm_store_bytes: 64 << 20,
         }
     }
 }
@@ -192,8 +221,14 @@ pub struct AppState {
     catalog: OnceLock<Arc<Catalog>>,
     /// The swarms' histories.
     pub swarms: Mutex<SwarmStore>,
-    /// Permits for planning jobs on blocking threads.
+    /// Permits for the costly lane's jobs on blocking threads (`planning_threads`).
     pub planning: Arc<Semaphore>,
+    /// Permits for the cheap lane's jobs (`cheap_threads`).
+    pub cheap_planning: Arc<Semaphore>,
+    /// Places for costly requests queued or running (`costly_in_flight`).
+    pub costly_waiting: Arc<Semaphore>,
+    /// Set when the drain grace after a shutdown signal is over: every job still running stops.
+    pub shutdown: CancelFlag,
 }
 
 impl AppState {
@@ -201,8 +236,15 @@ impl AppState {
     /// [`AppState::set_catalog`].
     pub fn new(config: ServerConfig) -> Arc<AppState> {
         Arc::new(AppState {
-            swarms: Mutex::new(SwarmStore::new(config.max_swarms, config.swarm_history)),
+            swarms: Mutex::new(SwarmStore::with_byte_budget(
+                config.max_swarms,
+                config.swarm_history,
+                config.swarm_store_bytes,
+            )),
             planning: Arc::new(Semaphore::new(config.planning_threads.max(1))),
+            cheap_planning: Arc::new(Semaphore::new(config.cheap_threads.max(1))),
+            costly_waiting: Arc::new(Semaphore::new(config.costly_in_flight.max(1))),
+            shutdown: CancelFlag::new(),
             catalog: OnceLock::new(),
             config,
         })

@@ -1,10 +1,11 @@
 //! Recent plan calls of each client swarm, bounded in memory: a ring of the last
-//! `history_len` calls per swarm, and at most `max_swarms` swarms, the least recently used
-//! evicted first.
+//! `history_len` calls per swarm, at most `max_swarms` swarms, and at most `byte_budget` bytes
+//! in all (an estimate of every allocation an entry holds: ids, positions, commands, links,
+//! history); the least recently used swarms are evicted first.
 
 use crate::api::{UavCommand, UavState};
 use serde::{Deserialize, Serialize};
-use std::collections::{HashMap, VecDeque};
+use std::collections::{BTreeMap, HashMap, VecDeque};
 
 /// One plan call, as a dashboard plots it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -70,14 +71,59 @@ pub struct SwarmEntry {
     /// Calls recorded since the swarm was first seen (or last evicted).
     pub calls: u64,
     touched: u64,
+    bytes: usize,
+}
+
+/// Bytes of bookkeeping per heap allocation (allocator header and rounding), in estimates.
+const ALLOC_OVERHEAD: usize = 16;
+
+fn string_bytes(s: &str) -> usize {
+    if s.is_empty() {
+        0
+    } else {
+        s.len() + ALLOC_OVERHEAD
+    }
+}
+
+fn vec_bytes<T>(capacity: usize) -> usize {
+    if capacity == 0 {
+        0
+    } else {
+        capacity * std::mem::size_of::<T>() + ALLOC_OVERHEAD
+    }
+}
+
+impl SwarmEntry {
+    /// Estimated bytes this entry and its key hold on the heap.
+    fn estimate_bytes(&self, id: &str) -> usize {
+        let v = &self.view;
+        // The key is held twice (the map and the recency index).
+        2 * (string_bytes(id) + std::mem::size_of::<String>())
+            + std::mem::size_of::<SwarmEntry>()
+            + 64 // the map's and the index's own slots
+            + string_bytes(&self.scenario)
+            + vec_bytes::<SwarmRecord>(self.history.capacity())
+            + self.history.iter().map(|r| string_bytes(&r.planner)).sum::<usize>()
+            + vec_bytes::<UavState>(self.last_positions.capacity())
+            + self.last_positions.iter().map(|u| string_bytes(&u.id)).sum::<usize>()
+            + vec_bytes::<UavCommand>(self.last_commands.capacity())
+            + self.last_commands.iter().map(|c| string_bytes(&c.id)).sum::<usize>()
+            + vec_bytes::<bool>(v.connected.capacity())
+            + vec_bytes::<(u32, u32)>(v.links.capacity())
+            + vec_bytes::<crate::model::scenario::NoFlyZone>(v.no_fly_zones.capacity())
+    }
 }
 
 /// The swarms' histories.
 #[derive(Debug, Clone)]
 pub struct SwarmStore {
     swarms: HashMap<String, SwarmEntry>,
+    /// Swarm ids by last use (the `touched` clock), oldest first.
+    recency: BTreeMap<u64, String>,
     max_swarms: usize,
     history_len: usize,
+    byte_budget: usize,
+    bytes: usize,
     clock: u64,
     evicted: u64,
 }
@@ -86,13 +132,33 @@ impl SwarmStore {
     /// An empty store for at most `max_swarms` swarms (at least 1) of `history_len` calls each
     /// (at least 1).
     pub fn new(max_swarms: usize, history_len: usize) -> Self {
+        Self::with_byte_budget(max_swarms, history_len, usize::MAX)
+    }
+
+    /// [`SwarmStore::new`] that also holds at most `byte_budget` bytes (estimated); the swarm
+    /// just recorded is kept even when it alone is larger.
+    pub fn with_byte_budget(max_swarms: usize, history_len: usize, byte_budget: usize) -> Self {
         SwarmStore {
             swarms: HashMap::new(),
+            recency: BTreeMap::new(),
             max_swarms: max_swarms.max(1),
             history_len: history_len.max(1),
+            byte_budget,
+            bytes: 0,
             clock: 0,
             evicted: 0,
         }
+    }
+
+    fn evict_oldest(&mut self) -> bool {
+        let Some((_, id)) = self.recency.pop_first() else {
+            return false;
+        };
+        if let Some(e) = self.swarms.remove(&id) {
+            self.bytes -= e.bytes;
+            self.evicted += 1;
+        }
+        true
     }
 
     /// Record a call; evicts the least recently used swarm when a new one would exceed the cap.
@@ -133,15 +199,7 @@ impl SwarmStore {
         view.no_fly_zones.truncate(MAX_ZONES);
         self.clock += 1;
         if !self.swarms.contains_key(swarm_id) && self.swarms.len() >= self.max_swarms {
-            if let Some(oldest) = self
-                .swarms
-                .iter()
-                .min_by_key(|(_, e)| e.touched)
-                .map(|(k, _)| k.clone())
-            {
-                self.swarms.remove(&oldest);
-                self.evicted += 1;
-            }
+            self.evict_oldest();
         }
         let history_len = self.history_len;
         let e = self
@@ -155,17 +213,31 @@ impl SwarmStore {
                 view: SwarmView::default(),
                 calls: 0,
                 touched: 0,
+                bytes: 0,
             });
         if e.history.len() >= history_len {
             e.history.pop_front();
         }
         e.history.push_back(record);
-        e.scenario = scenario.to_string();
+        if e.scenario != scenario {
+            e.scenario = scenario.to_string();
+        }
         e.last_positions = positions;
         e.last_commands = commands;
         e.view = view;
         e.calls += 1;
-        e.touched = self.clock;
+        let old_touched = std::mem::replace(&mut e.touched, self.clock);
+        let old_bytes = e.bytes;
+        e.bytes = e.estimate_bytes(swarm_id);
+        self.bytes = self.bytes - old_bytes + e.bytes;
+        if old_touched != 0 {
+            self.recency.remove(&old_touched);
+        }
+        self.recency.insert(self.clock, swarm_id.to_string());
+        // Over the byte budget: evict the least recently used, never the swarm just recorded.
+        while self.bytes > self.byte_budget && self.recency.len() > 1 {
+            self.evict_oldest();
+        }
     }
 
     /// One swarm.
@@ -175,11 +247,13 @@ impl SwarmStore {
 
     /// The `k` most recently used swarms, most recent first.
     pub fn recent(&self, k: usize) -> Vec<(&str, &SwarmEntry)> {
-        let mut v: Vec<(&str, &SwarmEntry)> =
-            self.swarms.iter().map(|(k, e)| (k.as_str(), e)).collect();
-        v.sort_by_key(|(_, e)| std::cmp::Reverse(e.touched));
-        v.truncate(k);
-        v
+        self.recency
+            .values()
+            .rev()
+            .take(k)
+            .filter_map(|id| self.swarms.get_key_value(id))
+            .map(|(k, e)| (k.as_str(), e))
+            .collect()
     }
 
     /// Number of swarms held.
@@ -205,5 +279,15 @@ impl SwarmStore {
     /// Swarms evicted so far.
     pub fn evicted(&self) -> u64 {
         self.evicted
+    }
+
+    /// Estimated bytes held now.
+    pub fn bytes(&self) -> usize {
+        self.bytes
+    }
+
+    /// The cap on bytes held.
+    pub fn byte_budget(&self) -> usize {
+        self.byte_budget
     }
 }

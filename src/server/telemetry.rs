@@ -8,7 +8,8 @@
 //! - `http_requests_in_flight`: requests being handled.
 //! - `planning_duration_seconds{planner}` (histogram): time inside `Planner::plan`.
 //! - `plan_fallbacks_total{planner}`: plans that fell back to a safe command.
-//! - `swarms_tracked`, `swarms_evicted_total`: the swarm store.
+//! - `swarms_tracked`, `swarms_evicted_total`: the swarm store; `swarm_store_bytes` and
+//!   `swarm_store_budget_bytes`: its estimated size and its byte budget.
 //! - `swarm_coverage_interest`, `swarm_connected_fraction`, `swarm_energy_joules`,
 //!   `swarm_reward` `{swarm_id}`: the last call of each of the `gauge_swarms` most recently
 //!   used swarms only (default 32), so client-invented ids cannot grow the label set.
@@ -162,6 +163,21 @@ pub fn render(store: &SwarmStore, gauge_swarms: usize) -> String {
     let _ = writeln!(out, "# HELP skycover_swarms_evicted_total Swarms evicted from the history (least recently used first).");
     let _ = writeln!(out, "# TYPE skycover_swarms_evicted_total counter");
     let _ = writeln!(out, "skycover_swarms_evicted_total {}", store.evicted());
+    let _ = writeln!(out, "# HELP skycover_swarm_store_bytes Estimated bytes the swarm store holds (ids, positions, commands, links, history).");
+    let _ = writeln!(out, "# TYPE skycover_swarm_store_bytes gauge");
+    let _ = writeln!(out, "skycover_swarm_store_bytes {}", store.bytes());
+    let _ = writeln!(out, "# HELP skycover_swarm_store_budget_bytes Bytes the swarm store may hold before it evicts the least recently used swarms.");
+    let _ = writeln!(out, "# TYPE skycover_swarm_store_budget_bytes gauge");
+    let budget = store.byte_budget();
+    let _ = writeln!(
+        out,
+        "skycover_swarm_store_budget_bytes {}",
+        if budget == usize::MAX {
+            "+Inf".to_string()
+        } else {
+            budget.to_string()
+        }
+    );
     let recent = store.recent(gauge_swarms);
     type Get = fn(&super::swarms::SwarmRecord) -> f64;
     let families: [(&str, &str, Get); 4] = [

@@ -1,0 +1,101 @@
+//! What a request will cost before it runs: an estimate of its work from the swarm size N, the
+//! metrics grid, the field and the samples per period, in **work units** (about one evaluation
+//! of one Gaussian basis function of the field: an `exp`, a few multiplications). The service
+//! refuses a request whose estimate exceeds its budget ([`DEFAULT_WORK_BUDGET`]) before any of
+//! the work is done, and sends cheap requests to a lane of their own.
+//!
+//! Terms (docs/model.md for the symbols; `cells` = grid cells, `B` = basis functions, `M` =
+//! samples per period, `Z` = no-fly zones, `ny` = grid rows):
+//! - preparing an inline scenario's grid: cells x B;
+//! - validating the swarm (a missing `sensed` is computed as a hover): N x B;
+//! - one period of motion and sampling (scoring the plan): N x M x B;
+//! - coverage shares (twice: the metrics and the connected coverage): 2 N min(cells, disc cells);
+//! - the Lloyd cost: cells + ny x N; connectivity and links: 2 N^2; collisions: N x Z;
+//! - the planner's own work, from [`crate::planner::Planner::work`].
+
+use crate::model::scenario::Scenario;
+
+/// Default budget of one request, in work units: about 1 s of one core of the build machine
+/// (measured: `scripts/attack-bench.sh` prints the rate). The bundled scenarios need at most
+/// about 1e6 (`large-n200`, convex, N = 200); an inline scenario of 4 million cells and 100
+/// basis functions needs 4e8 and is refused.
+pub const DEFAULT_WORK_BUDGET: f64 = 1.0e8;
+
+/// Requests estimated at or below this many work units (and whose planner can say what it
+/// costs) run in the service's cheap lane: hover and Lloyd on the bundled scenarios need
+/// 1e4-2e5; convex and DDPG plans are above it.
+pub const CHEAP_WORK: f64 = 3.0e5;
+
+/// A request's estimated work, by part (work units).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WorkEstimate {
+    /// Preparing an inline scenario's grid (0 for a loaded scenario).
+    pub prepare: f64,
+    /// Validating, stepping and scoring the swarm.
+    pub score: f64,
+    /// The planner's own work; `None` when the planner cannot estimate it.
+    pub plan: Option<f64>,
+}
+
+impl WorkEstimate {
+    /// Everything that is known (an unknown planner counts 0 here and runs in the costly lane).
+    pub fn total(&self) -> f64 {
+        self.prepare + self.score + self.plan.unwrap_or(0.0)
+    }
+
+    /// Whether the request belongs in the cheap lane.
+    pub fn is_cheap(&self) -> bool {
+        self.plan.is_some() && self.total() <= CHEAP_WORK
+    }
+
+    /// The refusal of a request over `budget`: which parts, and the budget.
+    pub fn over_budget(&self, s: &Scenario, n: usize, budget: f64) -> Option<String> {
+        let total = self.total();
+        (total > budget).then(|| {
+            let (nx, ny) = grid_dims(s);
+            format!(
+                "the request's estimated work is {total:.3e} units (N = {n} UAVs, {} grid cells, {} basis functions, M = {} samples a period: preparing {:.3e}, scoring {:.3e}, planning {:.3e}), above the service's budget of {budget:.3e} units a request; use fewer UAVs, basis functions or samples a period (f tau), or a larger metrics.cell",
+                nx * ny,
+                s.field.bases().len(),
+                s.samples_per_period(),
+                self.prepare,
+                self.score,
+                self.plan.unwrap_or(0.0),
+            )
+        })
+    }
+}
+
+/// Cells along x and y of the scenario's metrics grid.
+pub fn grid_dims(s: &Scenario) -> (usize, usize) {
+    crate::model::metrics::grid_dims(&s.area, s.cell)
+}
+
+/// Work of validating, stepping and scoring a swarm of `n` UAVs in `s` (and, when `inline`,
+/// preparing its grid first), with the planner's own estimate `plan`.
+pub fn estimate(s: &Scenario, n: usize, inline: bool, plan: Option<f64>) -> WorkEstimate {
+    let (nx, ny) = grid_dims(s);
+    let cells = (nx * ny) as f64;
+    let bases = s.field.bases().len() as f64;
+    let nf = n as f64;
+    let m = s.samples_per_period() as f64;
+    let (cw, ch) = (s.area.width / nx as f64, s.area.height / ny as f64);
+    let disc = ((2.0 * s.r_s / cw + 2.0) * (2.0 * s.r_s / ch + 2.0)).min(cells);
+    let score = nf * bases
+        + nf * m * bases
+        + 2.0 * nf * disc
+        + cells
+        + ny as f64 * nf
+        + 2.0 * nf * nf
+        + nf * s.no_fly_zones.len() as f64;
+    WorkEstimate {
+        prepare: if inline { cells * bases } else { 0.0 },
+        score,
+        plan,
+    }
+}
+
+/// Work of the field endpoint: `cells` cells of the field.
+pub fn field_work(s: &Scenario, cells: usize) -> f64 {
+    cells as f64 * s.field.bases().len() as f64
+}

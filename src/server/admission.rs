@@ -1,0 +1,181 @@
+//! Admission: what a request must get through before it may compute, so a few slow or costly
+//! clients cannot shut everyone else out.
+//!
+//! 1. [`read_body`] (middleware, outside the in-flight limit): the whole body is read, bounded in
+//!    size ([`ServerConfig::body_limit`], 413) and time ([`ServerConfig::body_read_timeout`],
+//!    408), before the request takes an in-flight slot. A client trickling its body holds a
+//!    connection, never a slot. A `Content-Encoding` other than `identity` is refused (415).
+//! 2. The handler estimates the request's work ([`crate::api::cost`]) and refuses it over
+//!    [`ServerConfig::max_request_work`] (422 `scenario_too_large`, naming the budget).
+//! 3. [`run_job`] runs the work in one of two lanes, each with its own threads: **cheap**
+//!    (hover and Lloyd within [`crate::api::cost::CHEAP_WORK`], evaluations, small field
+//!    grids) and **costly** (everything else: convex, DDPG, inline scenarios, unknown planners).
+//!    The costly lane queues at most [`ServerConfig::costly_in_flight`] requests and sheds the
+//!    rest at once (503 `overloaded`), so a saturated solver never fills the in-flight limit.
+//! 4. Every job runs under a [`CancelFlag`] (a child of the service's shutdown flag) that is set
+//!    when the request's deadline passes or its client is gone, and that the planning loops poll
+//!    ([`crate::model::cancel`]): a timed-out request frees its thread in bounded time.
+//!
+//! [`ServerConfig::body_limit`]: super::ServerConfig::body_limit
+//! [`ServerConfig::body_read_timeout`]: super::ServerConfig::body_read_timeout
+//! [`ServerConfig::max_request_work`]: super::ServerConfig::max_request_work
+//! [`ServerConfig::costly_in_flight`]: super::ServerConfig::costly_in_flight
+
+use super::error::ApiError;
+use super::state::AppState;
+use crate::model::cancel::{self, CancelFlag};
+use axum::body::Body;
+use axum::extract::{Request, State};
+use axum::http::{header, HeaderValue, Method, StatusCode};
+use axum::middleware::Next;
+use axum::response::{IntoResponse, Response};
+use http_body_util::BodyExt;
+use std::sync::Arc;
+
+/// Where a job runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Lane {
+    /// Work about as costly as scoring a plan: its own threads, never behind a solver.
+    Cheap,
+    /// Solvers, networks, inline scenarios, anything the service cannot estimate.
+    Costly,
+}
+
+impl Lane {
+    /// The lane of a request with this estimate.
+    pub fn of(cheap: bool) -> Lane {
+        if cheap {
+            Lane::Cheap
+        } else {
+            Lane::Costly
+        }
+    }
+}
+
+/// Sets its flag when dropped: a request future dropped by the timeout (or by a client that went
+/// away) cancels its job.
+struct CancelOnDrop(CancelFlag);
+
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        self.0.cancel();
+    }
+}
+
+/// Run `f` on a blocking thread of `lane`, under a cancel flag that is set when the request is
+/// dropped (its deadline passed) or the service shuts down. A panic inside is resumed on this
+/// task so the panic layer answers a JSON 500.
+pub async fn run_job<T: Send + 'static>(
+    st: &AppState,
+    lane: Lane,
+    f: impl FnOnce() -> T + Send + 'static,
+) -> Result<T, ApiError> {
+    let queued = match lane {
+        Lane::Cheap => None,
+        Lane::Costly => Some(
+            Arc::clone(&st.costly_waiting)
+                .try_acquire_owned()
+                .map_err(|_| ApiError::overloaded_lane())?,
+        ),
+    };
+    let threads = match lane {
+        Lane::Cheap => &st.cheap_planning,
+        Lane::Costly => &st.planning,
+    };
+    let permit = Arc::clone(threads)
+        .acquire_owned()
+        .await
+        .map_err(|_| ApiError::internal("the planning pool is closed"))?;
+    let flag = st.shutdown.child();
+    let _cancel_on_drop = CancelOnDrop(flag.clone());
+    let job_flag = flag.clone();
+    let joined = tokio::task::spawn_blocking(move || {
+        // The permits are held until the job really ends, cancelled or not.
+        let _held = (permit, queued);
+        cancel::scope(&job_flag, f)
+    })
+    .await;
+    match joined {
+        Ok(_) if flag.is_cancelled() => Err(ApiError::shutting_down()),
+        Ok(v) => Ok(v),
+        Err(e) if e.is_panic() => std::panic::resume_unwind(e.into_panic()),
+        Err(_) => Err(ApiError::internal("a planning task was cancelled")),
+    }
+}
+
+/// Middleware: read the whole request body, bounded in size and time, before the request goes
+/// on to the in-flight limit and its handler; refuse encoded bodies.
+pub async fn read_body(State(st): State<Arc<AppState>>, req: Request, next: Next) -> Response {
+    if matches!(*req.method(), Method::GET | Method::HEAD) {
+        return next.run(req).await;
+    }
+    if let Some(enc) = req.headers().get(header::CONTENT_ENCODING) {
+        let enc = enc.to_str().unwrap_or("?").trim().to_ascii_lowercase();
+        if enc != "identity" {
+            return ApiError::new(
+                StatusCode::UNSUPPORTED_MEDIA_TYPE,
+                "unsupported_content_encoding",
+                format!(
+                    "Content-Encoding {} is not accepted: send the body unencoded (identity)",
+                    super::error::quote(&enc)
+                ),
+            )
+            .into_response();
+        }
+    }
+    let limit = st.config.body_limit;
+    let declared = req
+        .headers()
+        .get(header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.trim().parse::<u64>().ok());
+    if declared.is_some_and(|n| n > limit as u64) {
+        return with_close(ApiError::body_too_large(limit).into_response());
+    }
+    let (parts, body) = req.into_parts();
+    let read = tokio::time::timeout(
+        st.config.body_read_timeout,
+        http_body_util::Limited::new(body, limit).collect(),
+    )
+    .await;
+    let bytes = match read {
+        Ok(Ok(collected)) => collected.to_bytes(),
+        Ok(Err(e)) => {
+            let resp = if e
+                .downcast_ref::<http_body_util::LengthLimitError>()
+                .is_some()
+            {
+                ApiError::body_too_large(limit)
+            } else {
+                ApiError::new(
+                    StatusCode::BAD_REQUEST,
+                    "unreadable_body",
+                    "the request body could not be read (broken framing or a closed connection)",
+                )
+            };
+            return with_close(resp.into_response());
+        }
+        Err(_) => {
+            return with_close(
+                ApiError::new(
+                    StatusCode::REQUEST_TIMEOUT,
+                    "body_timeout",
+                    format!(
+                        "the request body did not arrive within {} s; send it at once",
+                        st.config.body_read_timeout.as_secs_f64()
+                    ),
+                )
+                .into_response(),
+            )
+        }
+    };
+    next.run(Request::from_parts(parts, Body::from(bytes)))
+        .await
+}
+
+/// The connection is closed after this response (the rest of a refused body is never read).
+fn with_close(mut resp: Response) -> Response {
+    resp.headers_mut()
+        .insert(header::CONNECTION, HeaderValue::from_static("close"));
+    resp
+}
