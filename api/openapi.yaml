@@ -7,7 +7,8 @@ info:
     docs/model.md — metres, seconds, headings in radians counter-clockwise from east).
     Every error body is `{"error": {"code", "message", "field"?}}`. Requests beyond the
     service's in-flight limit are shed with 503 `overloaded` and a `Retry-After` header;
-    requests that run past the request timeout get 503 `timeout`.
+    requests that run past the request timeout get 503 `timeout`. Requests hyper cannot parse
+    get JSON errors too: 400 `bad_request`, 414 `uri_too_long`, 431 `headers_too_large`.
 servers:
   - url: http://127.0.0.1:8080
 paths:
@@ -31,6 +32,7 @@ paths:
               schema: { $ref: '#/components/schemas/PlanResponse' }
         '400': { $ref: '#/components/responses/BadRequest' }
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
+        '408': { $ref: '#/components/responses/BodyTimeout' }
         '413': { $ref: '#/components/responses/TooLarge' }
         '415': { $ref: '#/components/responses/UnsupportedMediaType' }
         '422': { $ref: '#/components/responses/Unprocessable' }
@@ -53,6 +55,7 @@ paths:
               schema: { $ref: '#/components/schemas/EvaluateResponse' }
         '400': { $ref: '#/components/responses/BadRequest' }
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
+        '408': { $ref: '#/components/responses/BodyTimeout' }
         '413': { $ref: '#/components/responses/TooLarge' }
         '415': { $ref: '#/components/responses/UnsupportedMediaType' }
         '422': { $ref: '#/components/responses/Unprocessable' }
@@ -266,13 +269,22 @@ components:
       content:
         application/json:
           schema: { $ref: '#/components/schemas/ErrorBody' }
+    BodyTimeout:
+      description: |
+        The body did not arrive within the body-read timeout (5 s by default; `body_timeout`).
+        Bodies are read whole before a request takes an in-flight slot; the connection is closed.
+      content:
+        application/json:
+          schema: { $ref: '#/components/schemas/ErrorBody' }
     TooLarge:
       description: The body exceeds the limit (2 MiB by default).
       content:
         application/json:
           schema: { $ref: '#/components/schemas/ErrorBody' }
     UnsupportedMediaType:
-      description: The body is not sent as application/json.
+      description: |
+        The body is not sent as application/json (`unsupported_media_type`), or is sent with a
+        Content-Encoding other than identity (`unsupported_content_encoding`).
       content:
         application/json:
           schema: { $ref: '#/components/schemas/ErrorBody' }
@@ -280,7 +292,11 @@ components:
       description: |
         Well-formed JSON that cannot be served: wrong types, missing or unknown fields,
         out-of-area or negative values, duplicate or missing ids, an empty or oversized swarm, a
-        swarm size a policy was not trained for (`swarm_size`), an unknown scenario or planner.
+        swarm size a policy was not trained for (`swarm_size`), an unknown scenario or planner,
+        duplicate keys in an inline scenario, or a request whose estimated work (from N, the
+        grid, the field and the samples per period) exceeds the service's budget
+        (`scenario_too_large`; the message gives the estimate and the budget, 1e8 work units
+        by default). Quoted values are cut to 40 characters.
       content:
         application/json:
           schema: { $ref: '#/components/schemas/ErrorBody' }
@@ -290,7 +306,10 @@ components:
         application/json:
           schema: { $ref: '#/components/schemas/ErrorBody' }
     Unavailable:
-      description: Overloaded (`overloaded`), timed out (`timeout`) or still loading (`not_ready`).
+      description: |
+        Overloaded (`overloaded`: the in-flight limit, or the costly lane's queue for convex,
+        DDPG and inline scenarios), timed out (`timeout`: the work is cancelled), shutting down
+        (`shutting_down`) or still loading (`not_ready`).
       headers:
         Retry-After:
           description: Seconds to wait before retrying (on `overloaded` and `timeout`).

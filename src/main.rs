@@ -46,6 +46,10 @@ enum Command {
         /// Requests handled at once; more are shed with 503.
         #[arg(long, default_value_t = 64)]
         max_in_flight: usize,
+        /// Largest estimated work of one request (work units: about one evaluation of one
+        /// basis function of the field); costlier requests get 422 `scenario_too_large`.
+        #[arg(long, default_value_t = skycover::api::cost::DEFAULT_WORK_BUDGET)]
+        max_request_work: f64,
         /// Fly a demo swarm (swarm_id `demo`) in the background so the dashboard at `/` shows a
         /// swarm moving.
         #[arg(long)]
@@ -69,16 +73,22 @@ enum Command {
         list: bool,
     },
     /// Train a DDPG policy on a scenario (progress bar, CSV, plot, atomic checkpoints).
+    ///
+    /// The reward mode is `coverage` unless --reward-mode says otherwise (the paper's reward as
+    /// printed pays the swarm to break apart). An existing policy or training logs are never
+    /// overwritten without --force. With --resume, every learner option not given is read from
+    /// the checkpoint, and one given with another value is refused by name.
     Train {
         /// Scenario: a bundled name or a path.
         scenario: String,
         /// Episodes in all (a resumed run continues up to this count).
         #[arg(long, default_value_t = 500)]
         episodes: u64,
-        /// Seed of all randomness.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// The policy file to write (safetensors). Default: policies/<scenario>.safetensors.
+        /// Seed of all randomness [default: 0].
+        #[arg(long)]
+        seed: Option<u64>,
+        /// The policy file to write (safetensors). Default: runs/train/<scenario>.safetensors
+        /// (outside the bundled policies/ folder; `serve --policies runs/train` serves it).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Directory for the checkpoint, episodes.csv, reward.svg and summary.json.
@@ -88,41 +98,47 @@ enum Command {
         /// Continue from the run directory's checkpoint.
         #[arg(long)]
         resume: bool,
+        /// Overwrite an existing policy file and the run directory's logs (a fresh run).
+        #[arg(long)]
+        force: bool,
         /// Checkpoint every this many episodes.
         #[arg(long, default_value_t = 10)]
         checkpoint_every: u64,
-        /// Multiplier of the reward the learner sees (logs stay unscaled).
-        #[arg(long, default_value_t = 0.01)]
-        reward_scale: f64,
+        /// Multiplier of the reward the learner sees (logs stay unscaled) [default: 0.01].
+        #[arg(long)]
+        reward_scale: Option<f64>,
         /// Ornstein-Uhlenbeck exploration noise (theta 0.15, sigma 0.2) instead of Gaussian 0.1.
         #[arg(long)]
         ou_noise: bool,
-        /// Override the scenario's reward mode (`paper` or `coverage`).
+        /// Reward mode: `coverage` (connected coverage; keeps the swarm together) or `paper`
+        /// (Eq. 9 as printed, whose spread term pays for breaking the swarm apart)
+        /// [default: coverage].
         #[arg(long)]
         reward_mode: Option<String>,
         /// Scale of the actor's and critic's output-layer init (Xavier x this). Small values
         /// start the swarm near hover, which keeps it connected while it learns (Lillicrap et
-        /// al. use U(-3e-3, 3e-3), about 0.03 here).
-        #[arg(long, default_value_t = 0.03)]
-        init_scale: f32,
+        /// al. use U(-3e-3, 3e-3), about 0.03 here) [default: 0.03].
+        #[arg(long)]
+        init_scale: Option<f32>,
         /// Environment steps of uniformly random actions before the actor acts and learning
-        /// starts.
-        #[arg(long, default_value_t = 1000)]
-        warmup_steps: u64,
+        /// starts [default: 1000].
+        #[arg(long)]
+        warmup_steps: Option<u64>,
         /// Adam learning rate of the actor. Without --actor-preact-penalty, Adam's coherent
-        /// steps saturate the tanh outputs within episodes (1e-5 and below only delay it).
-        #[arg(long, default_value_t = 1e-4)]
-        actor_lr: f32,
-        /// Adam learning rate of the critic.
-        #[arg(long, default_value_t = 1e-3)]
-        critic_lr: f32,
+        /// steps saturate the tanh outputs within episodes (1e-5 and below only delay it)
+        /// [default: 1e-4].
+        #[arg(long)]
+        actor_lr: Option<f32>,
+        /// Adam learning rate of the critic [default: 1e-3].
+        #[arg(long)]
+        critic_lr: Option<f32>,
         /// Train without the connectivity shield (the policy's commands fly unchecked).
         #[arg(long)]
         no_shield: bool,
         /// Weight of a penalty on the actor's pre-tanh outputs, which keeps the tanh from
-        /// saturating (0 = plain DDPG).
-        #[arg(long, default_value_t = 0.1)]
-        actor_preact_penalty: f32,
+        /// saturating (0 = plain DDPG) [default: 0.1].
+        #[arg(long)]
+        actor_preact_penalty: Option<f32>,
     },
     /// Write a new random scenario (docs/model.md's paper style) to standard output.
     NewScenario {
@@ -221,24 +237,33 @@ fn run(cli: Cli) -> Result<()> {
             scenarios,
             policies,
             max_in_flight,
+            max_request_work,
             demo,
             demo_planner,
             demo_scenario,
             demo_period_ms,
-        } => skycover::server::serve(skycover::server::ServeOptions {
-            addr,
-            scenarios,
-            policies,
-            demo: demo.then(|| skycover::server::demo::DemoOptions {
-                planner: demo_planner,
-                scenario: demo_scenario,
-                period: std::time::Duration::from_millis(demo_period_ms),
-            }),
-            config: skycover::server::ServerConfig {
-                max_in_flight,
-                ..Default::default()
-            },
-        })?,
+        } => {
+            if !(max_request_work.is_finite() && max_request_work > 0.0) {
+                anyhow::bail!(
+                    "--max-request-work must be a finite number > 0, got {max_request_work}"
+                );
+            }
+            skycover::server::serve(skycover::server::ServeOptions {
+                addr,
+                scenarios,
+                policies,
+                demo: demo.then(|| skycover::server::demo::DemoOptions {
+                    planner: demo_planner,
+                    scenario: demo_scenario,
+                    period: std::time::Duration::from_millis(demo_period_ms),
+                }),
+                config: skycover::server::ServerConfig {
+                    max_in_flight,
+                    max_request_work,
+                    ..Default::default()
+                },
+            })?
+        }
         Command::Evaluate { scenario, input } => {
             let world = World::new(load_scenario(scenario.as_deref())?);
             let text = read_input(&input)?;
@@ -272,6 +297,7 @@ fn run(cli: Cli) -> Result<()> {
             out,
             run_dir,
             resume,
+            force,
             checkpoint_every,
             reward_scale,
             ou_noise,
@@ -284,45 +310,66 @@ fn run(cli: Cli) -> Result<()> {
             actor_preact_penalty,
         } => {
             let mut sc = load_scenario(Some(&scenario))?;
-            if let Some(mode) = reward_mode {
-                sc.reward_mode = serde_json::from_value(serde_json::Value::String(mode.clone()))
-                    .map_err(|_| {
-                        anyhow::anyhow!("unknown reward mode {mode:?}: expected paper or coverage")
-                    })?;
-            }
+            let out =
+                out.unwrap_or_else(|| PathBuf::from(format!("runs/train/{}.safetensors", sc.name)));
+            let run_dir = run_dir.unwrap_or_else(|| train::default_run_dir(&out));
+            // A resumed run starts from the checkpoint's options; those given must agree
+            // (the library refuses, naming each that differs).
+            let ckpt = run_dir.join("checkpoint.safetensors");
+            let base = if resume && ckpt.exists() {
+                Some(train::checkpoint_options(&ckpt)?)
+            } else {
+                None
+            };
+            let d = DdpgConfig {
+                final_layer_scale: 0.03,
+                actor_preact_penalty: 0.1,
+                ..DdpgConfig::default()
+            };
+            let start = base.as_ref().map(|b| b.ddpg.clone()).unwrap_or(d);
+            let mode = reward_mode
+                .or_else(|| base.as_ref().and_then(|b| b.reward_mode.clone()))
+                .unwrap_or_else(|| "coverage".into());
+            sc.reward_mode = serde_json::from_value(serde_json::Value::String(mode.clone()))
+                .map_err(|_| {
+                    anyhow::anyhow!("unknown reward mode {mode:?}: expected coverage or paper")
+                })?;
+            let reward_scale = reward_scale
+                .or(base.as_ref().map(|b| b.reward_scale))
+                .unwrap_or(0.01);
             if !(reward_scale.is_finite() && reward_scale > 0.0) {
                 anyhow::bail!("--reward-scale must be a finite number > 0, got {reward_scale}");
             }
-            let out =
-                out.unwrap_or_else(|| PathBuf::from(format!("policies/{}.safetensors", sc.name)));
-            let run_dir = run_dir.unwrap_or_else(|| train::default_run_dir(&out));
+            let actor_preact_penalty = actor_preact_penalty.unwrap_or(start.actor_preact_penalty);
             if !(actor_preact_penalty.is_finite() && actor_preact_penalty >= 0.0) {
                 anyhow::bail!("--actor-preact-penalty must be a finite number >= 0, got {actor_preact_penalty}");
             }
+            let init_scale = init_scale.unwrap_or(start.final_layer_scale);
             if !(init_scale.is_finite() && init_scale > 0.0) {
                 anyhow::bail!("--init-scale must be a finite number > 0, got {init_scale}");
             }
             let mut ddpg = DdpgConfig {
                 final_layer_scale: init_scale,
-                warmup_steps,
-                actor_lr,
-                critic_lr,
+                warmup_steps: warmup_steps.unwrap_or(start.warmup_steps),
+                actor_lr: actor_lr.unwrap_or(start.actor_lr),
+                critic_lr: critic_lr.unwrap_or(start.critic_lr),
                 actor_preact_penalty,
-                ..DdpgConfig::default()
+                ..start.clone()
             };
             if ou_noise {
                 ddpg.noise = NoiseConfig::ou_default();
             }
+            train::check_outputs(&out, &run_dir, resume, force)?;
             let opts = train::TrainOptions {
                 episodes,
-                seed,
+                seed: seed.or(base.as_ref().map(|b| b.seed)).unwrap_or(0),
                 out: out.clone(),
                 run_dir: run_dir.clone(),
                 checkpoint_every,
                 reward_scale,
                 resume,
                 progress: std::io::stderr().is_terminal(),
-                shield: !no_shield,
+                shield: !no_shield && base.as_ref().is_none_or(|b| b.shield),
                 ddpg,
             };
             let report = train::train(sc, &opts)?;
@@ -441,6 +488,10 @@ fn read_input(input: &str) -> Result<String> {
             .context("cannot read standard input")?;
         Ok(s)
     } else {
-        std::fs::read_to_string(input).with_context(|| format!("cannot read {input}"))
+        skycover::cli::files::read_text(
+            std::path::Path::new(input),
+            skycover::cli::files::MAX_SCENARIO_BYTES,
+            "input",
+        )
     }
 }

@@ -314,3 +314,184 @@ fn the_preactivation_penalty_pulls_a_saturated_actor_out_of_saturation() {
         "penalty: mean |z| {before} -> {with}; without {without}"
     );
 }
+
+// ---------------------------------------------------------------------------------------------
+// Training safety: options on resume, content hashes, identical bytes, defaults, progress.
+
+#[test]
+fn resume_refuses_changed_learner_options_by_name() {
+    let d = tmp("changed");
+    train(small(), &opts(&d, 2, false)).unwrap();
+    let mut changed = opts(&d, 4, true);
+    changed.ddpg.actor_lr = 1e-3;
+    changed.ddpg.warmup_steps = 7;
+    let e = train(small(), &changed).unwrap_err().to_string();
+    assert!(
+        e.contains("--actor-lr is 0.001 but the checkpoint was made with 0.0001"),
+        "{e}"
+    );
+    assert!(
+        e.contains("--warmup-steps is 7 but the checkpoint was made with 20"),
+        "{e}"
+    );
+    let mut mode = small();
+    mode.reward_mode = skycover::model::reward::RewardMode::Paper;
+    let e = train(mode, &opts(&d, 4, true)).unwrap_err().to_string();
+    assert!(
+        e.contains("--reward-mode is paper but the checkpoint was made with coverage"),
+        "{e}"
+    );
+    // Unchanged options resume.
+    train(small(), &opts(&d, 4, true)).unwrap();
+}
+
+#[test]
+fn a_flipped_byte_in_a_checkpoint_or_policy_is_refused() {
+    let d = tmp("flip");
+    train(small(), &opts(&d, 2, false)).unwrap();
+    for (f, is_state) in [
+        ("run/checkpoint.safetensors", true),
+        ("policy.safetensors", false),
+    ] {
+        let good = std::fs::read(d.join(f)).unwrap();
+        assert!(skycover::learn::checkpoint::has_content_hash(&good), "{f}");
+        // Flip one bit in the tensor data (the last byte) and one in the middle.
+        for pos in [good.len() - 1, good.len() / 2] {
+            let mut bad = good.clone();
+            bad[pos] ^= 0x01;
+            let err = if is_state {
+                decode_state(&bad).err().map(|e| e.to_string())
+            } else {
+                DdpgPolicy::from_bytes("p", &bad).err()
+            };
+            let err = err.unwrap_or_else(|| panic!("{f}: a flipped byte at {pos} loaded"));
+            assert!(
+                err.contains("hash") || err.contains("safetensors"),
+                "{f}: {err}"
+            );
+        }
+    }
+    // The bundled policies predate the hash and still load.
+    for (stem, bytes) in skycover::planner::ddpg::BUNDLED_POLICIES {
+        DdpgPolicy::from_bytes(stem, bytes).unwrap();
+    }
+}
+
+#[test]
+fn identical_training_runs_give_byte_identical_policy_files() {
+    let (a, b) = (tmp("same-a"), tmp("same-b"));
+    train(small(), &opts(&a, 3, false)).unwrap();
+    train(small(), &opts(&b, 3, false)).unwrap();
+    let (x, y) = (
+        std::fs::read(a.join("policy.safetensors")).unwrap(),
+        std::fs::read(b.join("policy.safetensors")).unwrap(),
+    );
+    assert!(x == y, "same options, different policy bytes");
+}
+
+fn cli(dir: &Path, args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_skycover"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn resume_without_options_reads_them_from_the_checkpoint() {
+    let d = tmp("resume-cli");
+    std::fs::write(
+        d.join("small.json"),
+        serde_json::to_string(&small().to_file()).unwrap(),
+    )
+    .unwrap();
+    let base = [
+        "train",
+        "small.json",
+        "--out",
+        "p.safetensors",
+        "--checkpoint-every",
+        "1",
+    ];
+    let first = [
+        &base[..],
+        &[
+            "--episodes",
+            "2",
+            "--reward-mode",
+            "paper",
+            "--actor-lr",
+            "0.001",
+            "--warmup-steps",
+            "10",
+            "--seed",
+            "4",
+        ],
+    ]
+    .concat();
+    let o = cli(&d, &first);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Without repeating a single option.
+    let o = cli(&d, &[&base[..], &["--episodes", "3", "--resume"]].concat());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("resuming at episode 3 of 3"), "{err}");
+    let meta = DdpgPolicy::from_bytes("p", &std::fs::read(d.join("p.safetensors")).unwrap())
+        .unwrap()
+        .metadata()
+        .clone();
+    assert_eq!(meta["reward_mode"], "paper");
+    assert_eq!(meta["seed"], "4");
+    assert_eq!(meta["episodes"], "3");
+    // One option given with another value: refused, naming it.
+    let o = cli(
+        &d,
+        &[
+            &base[..],
+            &["--episodes", "4", "--resume", "--actor-lr", "0.0001"],
+        ]
+        .concat(),
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        err.contains("--actor-lr is 0.0001 but the checkpoint was made with 0.001"),
+        "{err}"
+    );
+}
+
+#[test]
+fn train_defaults_to_the_coverage_reward_and_says_so() {
+    let d = tmp("default-mode");
+    let mut sc = small();
+    sc.reward_mode = skycover::model::reward::RewardMode::Paper; // the scenario says paper
+    std::fs::write(
+        d.join("s.json"),
+        serde_json::to_string(&sc.to_file()).unwrap(),
+    )
+    .unwrap();
+    let o = cli(
+        &d,
+        &["train", "s.json", "--episodes", "1", "--warmup-steps", "5"],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bytes = std::fs::read(d.join("runs/train/small.safetensors")).unwrap();
+    let p = DdpgPolicy::from_bytes("p", &bytes).unwrap();
+    assert_eq!(p.metadata()["reward_mode"], "coverage");
+    let help = String::from_utf8_lossy(&cli(&d, &["train", "--help"]).stdout).into_owned();
+    assert!(help.contains("[default: coverage]"), "{help}");
+}
+
+#[test]
+fn time_left_is_estimated_from_recent_episodes() {
+    use skycover::cli::train::time_left;
+    // Five quick warm-up episodes, then slow learning ones: 10 left at the recent pace.
+    let mut recent = std::collections::VecDeque::new();
+    for t in [0.1, 0.1, 0.1, 0.1, 0.1, 1.0, 1.0, 1.0, 1.0, 1.0] {
+        recent.push_back(t);
+    }
+    assert!((time_left(&recent, 10) - 5.5).abs() < 1e-9);
+    recent.drain(..5);
+    assert!((time_left(&recent, 10) - 10.0).abs() < 1e-9);
+    assert_eq!(time_left(&recent, 0), 0.0);
+}

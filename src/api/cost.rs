@@ -16,15 +16,15 @@
 use crate::model::scenario::Scenario;
 
 /// Default budget of one request, in work units: about 1 s of one core of the build machine
-/// (measured: `scripts/attack-bench.sh` prints the rate). The bundled scenarios need at most
-/// about 1e6 (`large-n200`, convex, N = 200); an inline scenario of 4 million cells and 100
+/// (`scripts/attack-bench.sh` times a request of 9e7 units). The bundled scenarios need at most
+/// about 3e6 (`large-n200`, convex, N = 200); an inline scenario of 4 million cells and 100
 /// basis functions needs 4e8 and is refused.
 pub const DEFAULT_WORK_BUDGET: f64 = 1.0e8;
 
-/// Requests estimated at or below this many work units (and whose planner can say what it
-/// costs) run in the service's cheap lane: hover and Lloyd on the bundled scenarios need
-/// 1e4-2e5; convex and DDPG plans are above it.
-pub const CHEAP_WORK: f64 = 3.0e5;
+/// Plans of a cheap planner (`Planner::is_cheap`: hover, Lloyd) and evaluations estimated at or
+/// below this many work units run in the service's cheap lane (about 10 ms here): hover and
+/// Lloyd need about 5e4 at N = 20 (`paper-n20`) and 1e6 at N = 200 (`large-n200`).
+pub const CHEAP_WORK: f64 = 2.0e6;
 
 /// A request's estimated work, by part (work units).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -43,7 +43,7 @@ impl WorkEstimate {
         self.prepare + self.score + self.plan.unwrap_or(0.0)
     }
 
-    /// Whether the request belongs in the cheap lane.
+    /// Whether the work is small enough for the cheap lane (and known: the planner could say).
     pub fn is_cheap(&self) -> bool {
         self.plan.is_some() && self.total() <= CHEAP_WORK
     }
@@ -98,4 +98,47 @@ pub fn estimate(s: &Scenario, n: usize, inline: bool, plan: Option<f64>) -> Work
 /// Work of the field endpoint: `cells` cells of the field.
 pub fn field_work(s: &Scenario, cells: usize) -> f64 {
     cells as f64 * s.field.bases().len() as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn estimates_of_the_bundled_scenarios_match_a_count_by_hand() {
+        // paper-n20: 10 bases, 100 x 100 cells of 10 m, r_s 80 m (a disc spans 18 x 18 cells
+        // at most), M = 4, no zones, N = 20:
+        // N B + N M B + 2 N 324 + cells + ny N + 2 N^2 = 200 + 800 + 12960 + 10000 + 2000 + 800.
+        let s = Scenario::bundled("paper-n20").unwrap();
+        let e = estimate(&s, 20, false, Some(0.0));
+        assert_eq!(e.score, 26_760.0);
+        assert_eq!(e.prepare, 0.0);
+        assert!(e.is_cheap());
+        // Inline, the grid costs cells x bases more.
+        assert_eq!(estimate(&s, 20, true, Some(0.0)).prepare, 100_000.0);
+        // large-n200: 40 bases, 300 x 300 cells, N = 200:
+        // 8000 + 32000 + 129600 + 90000 + 60000 + 80000.
+        let l = Scenario::bundled("large-n200").unwrap();
+        assert_eq!(estimate(&l, 200, false, None).score, 399_600.0);
+        assert!(
+            !estimate(&l, 200, false, None).is_cheap(),
+            "an unknown planner is costly"
+        );
+        let over = estimate(&l, 200, false, Some(1e9));
+        let msg = over.over_budget(&l, 200, DEFAULT_WORK_BUDGET).unwrap();
+        assert!(msg.contains("budget of 1.000e8"), "{msg}");
+        assert!(estimate(&l, 200, false, Some(0.0))
+            .over_budget(&l, 200, DEFAULT_WORK_BUDGET)
+            .is_none());
+        // The planners' own parts: Lloyd's partition and centroids (2 cells + ny N), convex's
+        // gradients, pairs, partition and solver.
+        let lloyd = crate::planner::by_name("lloyd").unwrap();
+        assert_eq!(lloyd.work(&s, 20), Some(22_000.0));
+        assert!(lloyd.is_cheap());
+        let convex = crate::planner::by_name("convex").unwrap();
+        let c = convex.work(&l, 200).unwrap();
+        let by_hand = 16_000.0 + 40_000.0 + 240_000.0 + 4000.0 * 200f64.powf(1.2);
+        assert!((c - by_hand).abs() < 1e-6 * by_hand, "{c} vs {by_hand}");
+        assert!(!convex.is_cheap());
+    }
 }

@@ -724,8 +724,11 @@ fn resolve_planners(
                 if wanted.is_some_and(|w| w != stem) {
                     continue;
                 }
-                let bytes = std::fs::read(&path)
-                    .with_context(|| format!("cannot read policy {}", path.display()))?;
+                let bytes = crate::cli::files::read_regular(
+                    &path,
+                    crate::cli::files::MAX_POLICY_BYTES,
+                    "policy",
+                )?;
                 let pname = format!("ddpg:{stem}");
                 let policy = match DdpgPolicy::from_bytes(&pname, &bytes) {
                     Ok(p) => p,
@@ -995,10 +998,13 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<BatchOutcome> {
     if dirs.is_empty() {
         bail!("no shard directory given");
     }
-    if dirs.iter().any(|d| d == out) {
+    // Compared once resolved: `./s1/`, an absolute spelling, `../x/s1` or a link to a shard
+    // is that shard.
+    if let Some(d) = dirs.iter().find(|d| crate::cli::files::same_path(d, out)) {
         bail!(
-            "--out {} is one of the shard directories: merge into a new directory",
-            out.display()
+            "--out {} is one of the shard directories ({}, once both are resolved): merge into a new directory",
+            out.display(),
+            d.display()
         );
     }
     let mut shards: Vec<(PathBuf, Manifest, Vec<RunResult>)> = Vec::new();

@@ -7,7 +7,7 @@
 //! rows so far. The CSV and the plot are rewritten from those rows at every checkpoint, so after
 //! a kill they always agree with the checkpoint that `--resume` continues from.
 
-use crate::cli::files::write_atomic;
+use crate::cli::files::{read_regular, write_atomic, MAX_CHECKPOINT_BYTES};
 use crate::learn::checkpoint::{decode_state, encode_policy, encode_state};
 use crate::learn::ddpg::{Ddpg, DdpgConfig, Env};
 use crate::learn::env::swarm::{EpisodeSummary, SwarmEnv};
@@ -250,25 +250,29 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
         .with_context(|| format!("cannot create {}", opts.run_dir.display()))?;
 
     let (mut agent, mut rows) = if opts.resume && ckpt_path.exists() {
-        let bytes = std::fs::read(&ckpt_path)
-            .with_context(|| format!("cannot read {}", ckpt_path.display()))?;
-        let (agent, meta) = decode_state(&bytes)
-            .with_context(|| format!("{} is not a training checkpoint", ckpt_path.display()))?;
+        let bytes = read_regular(&ckpt_path, MAX_CHECKPOINT_BYTES, "checkpoint")?;
+        let (agent, meta) = decode_state(&bytes).with_context(|| {
+            format!(
+                "{} is not a usable training checkpoint",
+                ckpt_path.display()
+            )
+        })?;
+        if !crate::learn::checkpoint::has_content_hash(&bytes) {
+            eprintln!(
+                "warning: {} has no content hash (written by an older skycover): loaded unchecked",
+                ckpt_path.display()
+            );
+        }
+        let differ = changed_options(opts, &s.reward_mode, &meta, agent.config());
+        if !differ.is_empty() {
+            bail!(
+                "cannot resume {}: {}; resume without these options (they are read from the checkpoint), or train into a new --run-dir",
+                ckpt_path.display(),
+                differ.join("; ")
+            );
+        }
         if meta.get("train.scenario").map(String::as_str) != Some(scenario_json.as_str()) {
             bail!("{} was made for another scenario (or one since edited); train into a new --run-dir", ckpt_path.display());
-        }
-        let same = |k: &str, v: String| meta.get(k) == Some(&v);
-        if !same("train.seed", opts.seed.to_string())
-            || !same("train.reward_scale", opts.reward_scale.to_string())
-            || !same("train.shield", opts.shield.to_string())
-        {
-            bail!(
-                "{} was made with seed {}, reward scale {} and shield {}; resume with the same options",
-                ckpt_path.display(),
-                meta.get("train.seed").map(String::as_str).unwrap_or("?"),
-                meta.get("train.reward_scale").map(String::as_str).unwrap_or("?"),
-                meta.get("train.shield").map(String::as_str).unwrap_or("?")
-            );
         }
         let rows: Vec<String> = meta
             .get("train.csv")
@@ -314,10 +318,21 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
         );
         b.set_prefix(format!("train {}", s.name));
         b.set_position(start_episode);
+        // The time left is estimated from this invocation's episodes only.
+        b.reset_eta();
         b
     } else {
         indicatif::ProgressBar::hidden()
     };
+    if start_episode > 0 {
+        eprintln!(
+            "train {}: resuming at episode {} of {} from {}",
+            s.name,
+            start_episode + 1,
+            opts.episodes,
+            ckpt_path.display()
+        );
+    }
 
     let write_outputs = |agent: &Ddpg, rows: &[String], env: &SwarmEnv| -> Result<()> {
         let mut meta = BTreeMap::new();
@@ -348,10 +363,16 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
     };
 
     let t0 = Instant::now();
+    let mut recent = std::collections::VecDeque::with_capacity(RECENT_EPISODES);
     while agent.episodes() < opts.episodes {
         let t = Instant::now();
         let stats = agent.train_episode(&mut env);
-        let sps = stats.steps as f64 / t.elapsed().as_secs_f64().max(1e-9);
+        let took = t.elapsed().as_secs_f64();
+        let sps = stats.steps as f64 / took.max(1e-9);
+        if recent.len() == RECENT_EPISODES {
+            recent.pop_front();
+        }
+        recent.push_back(took);
         let summary = env.summary();
         rows.push(csv_row(
             stats.episode,
@@ -371,11 +392,9 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
             write_outputs(&agent, &rows, &env)?;
             if !opts.progress {
                 // No terminal to draw a bar on (logs, CI): one line per checkpoint instead.
-                let done = agent.episodes() - start_episode;
-                let rate = done as f64 / t0.elapsed().as_secs_f64().max(1e-9);
-                let left = (opts.episodes - agent.episodes()) as f64 / rate.max(1e-9);
+                let left = time_left(&recent, opts.episodes - agent.episodes());
                 eprintln!(
-                    "train {}: episode {}/{}: reward {:.1}, connected {:.2}, coverage {:.3}, {:.0} steps/s, about {:.0} s left",
+                    "train {}: episode {}/{}: reward {:.1}, connected {:.2}, coverage {:.3}, {:.0} steps/s, about {:.0} s of training left",
                     s.name,
                     agent.episodes(),
                     opts.episodes,
@@ -387,6 +406,13 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
                 );
             }
         }
+    }
+    if agent.episodes() > start_episode {
+        eprintln!(
+            "train {}: {} episodes done; evaluating the policy and hovering (one episode each)",
+            s.name,
+            agent.episodes()
+        );
     }
     if agent.episodes() == start_episode {
         // Nothing to train (already at the requested count): still leave consistent outputs.
@@ -450,4 +476,172 @@ pub fn reward_plot_svg(title: &str, rewards: &[f64]) -> String {
 /// Default run directory of a policy file: `<out without extension>.train`.
 pub fn default_run_dir(out: &Path) -> PathBuf {
     out.with_extension("train")
+}
+
+/// Episodes the time-left estimate averages over (the latest ones: early episodes of random
+/// warm-up actions are faster than learning ones).
+pub const RECENT_EPISODES: usize = 10;
+
+/// Seconds of training left: `remaining` episodes at the mean duration of the `recent` ones.
+pub fn time_left(recent: &std::collections::VecDeque<f64>, remaining: u64) -> f64 {
+    if recent.is_empty() {
+        return 0.0;
+    }
+    remaining as f64 * recent.iter().sum::<f64>() / recent.len() as f64
+}
+
+/// The learner options a resumed run would change, each named as its command-line option with
+/// the checkpoint's value and the given one (empty when they all agree).
+pub fn changed_options(
+    opts: &TrainOptions,
+    reward_mode: &crate::model::reward::RewardMode,
+    meta: &BTreeMap<String, String>,
+    made_with: &DdpgConfig,
+) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut check = |flag: &str, was: String, now: String| {
+        if was != now {
+            out.push(format!(
+                "{flag} is {now} but the checkpoint was made with {was}"
+            ));
+        }
+    };
+    let stored = |k: &str| meta.get(k).cloned().unwrap_or_else(|| "?".into());
+    check("--seed", stored("train.seed"), opts.seed.to_string());
+    check(
+        "--reward-scale",
+        stored("train.reward_scale"),
+        opts.reward_scale.to_string(),
+    );
+    check(
+        "--no-shield",
+        (stored("train.shield") == "false").to_string(),
+        (!opts.shield).to_string(),
+    );
+    if let Some(mode) = checkpoint_reward_mode(meta) {
+        check("--reward-mode", mode, reward_mode.name().to_string());
+    }
+    let (c, d) = (made_with, &opts.ddpg);
+    check(
+        "--init-scale",
+        c.final_layer_scale.to_string(),
+        d.final_layer_scale.to_string(),
+    );
+    check(
+        "--warmup-steps",
+        c.warmup_steps.to_string(),
+        d.warmup_steps.to_string(),
+    );
+    check("--actor-lr", c.actor_lr.to_string(), d.actor_lr.to_string());
+    check(
+        "--critic-lr",
+        c.critic_lr.to_string(),
+        d.critic_lr.to_string(),
+    );
+    check(
+        "--actor-preact-penalty",
+        c.actor_preact_penalty.to_string(),
+        d.actor_preact_penalty.to_string(),
+    );
+    let ou = |n: &crate::learn::ddpg::NoiseConfig| {
+        matches!(n, crate::learn::ddpg::NoiseConfig::OrnsteinUhlenbeck { .. }).to_string()
+    };
+    check("--ou-noise", ou(&c.noise), ou(&d.noise));
+    // Anything else of the learner (network sizes, batch, buffer, gamma ...), set by a library
+    // caller rather than a flag.
+    let rest = |x: &DdpgConfig| DdpgConfig {
+        final_layer_scale: 0.0,
+        warmup_steps: 0,
+        actor_lr: 0.0,
+        critic_lr: 0.0,
+        actor_preact_penalty: 0.0,
+        noise: crate::learn::ddpg::NoiseConfig::None,
+        seed: 0,
+        ..x.clone()
+    };
+    if rest(c) != rest(d) {
+        out.push("the learner's configuration (network sizes, batch, buffer, discount) differs from the checkpoint's".into());
+    }
+    out
+}
+
+/// The reward mode a checkpoint's scenario was trained with.
+pub fn checkpoint_reward_mode(meta: &BTreeMap<String, String>) -> Option<String> {
+    let v: serde_json::Value = serde_json::from_str(meta.get("train.scenario")?).ok()?;
+    Some(v["reward"]["mode"].as_str()?.to_string())
+}
+
+/// The options of the run a checkpoint holds, as a resumed run starts from: learner options
+/// and the reward mode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckpointOptions {
+    /// `--seed`.
+    pub seed: u64,
+    /// `--reward-scale`.
+    pub reward_scale: f64,
+    /// Whether the run flies through the shield (`--no-shield` absent).
+    pub shield: bool,
+    /// `--reward-mode`.
+    pub reward_mode: Option<String>,
+    /// The learner's configuration (init scale, warm-up, learning rates, penalty, noise).
+    pub ddpg: DdpgConfig,
+}
+
+/// Read the options a checkpoint was made with (the file's content hash is checked).
+pub fn checkpoint_options(path: &Path) -> Result<CheckpointOptions> {
+    let bytes = read_regular(path, MAX_CHECKPOINT_BYTES, "checkpoint")?;
+    let (agent, meta) = decode_state(&bytes)
+        .with_context(|| format!("{} is not a usable training checkpoint", path.display()))?;
+    let parse = |k: &str| -> Result<&String> {
+        meta.get(k)
+            .with_context(|| format!("{} lacks {k}", path.display()))
+    };
+    Ok(CheckpointOptions {
+        seed: parse("train.seed")?.parse()?,
+        reward_scale: parse("train.reward_scale")?.parse()?,
+        shield: parse("train.shield")? != "false",
+        reward_mode: checkpoint_reward_mode(&meta),
+        ddpg: agent.config().clone(),
+    })
+}
+
+/// Refuse to overwrite what a user has: an existing policy at `out`, or training logs in
+/// `run_dir`, unless `force` (or `resume` with a checkpoint to continue). With `force`, a
+/// fresh run's old checkpoint is removed so the new run can start.
+pub fn check_outputs(out: &Path, run_dir: &Path, resume: bool, force: bool) -> Result<()> {
+    let ckpt = run_dir.join("checkpoint.safetensors");
+    if resume && ckpt.exists() {
+        return Ok(());
+    }
+    let logs: Vec<PathBuf> = [
+        "checkpoint.safetensors",
+        "episodes.csv",
+        "reward.svg",
+        "summary.json",
+    ]
+    .iter()
+    .map(|f| run_dir.join(f))
+    .filter(|p| p.exists())
+    .collect();
+    if force {
+        if ckpt.exists() {
+            std::fs::remove_file(&ckpt)
+                .with_context(|| format!("cannot remove {}", ckpt.display()))?;
+        }
+        return Ok(());
+    }
+    if out.exists() || std::fs::symlink_metadata(out).is_ok() {
+        bail!(
+            "{} already exists: pass --force to overwrite it, --out to write elsewhere, or --resume to continue the run that wrote it",
+            out.display()
+        );
+    }
+    if let Some(p) = logs.first() {
+        bail!(
+            "{} already holds training logs ({}): pass --force to overwrite them, --run-dir to write elsewhere, or --resume to continue",
+            run_dir.display(),
+            p.display()
+        );
+    }
+    Ok(())
 }

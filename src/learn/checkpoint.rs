@@ -24,12 +24,16 @@
 //!
 //! Metadata (string to string): the caller's entries (scenario name, N, normalisation, ...) are
 //! stored as given; keys starting with `skycover.` are reserved for this module:
-//! `skycover.format` (`skycover.policy.v1` / `skycover.ddpg_state.v1`),
+//! `skycover.format` (`skycover.policy.v1` / `skycover.ddpg_state.v1`), `skycover.sha256`
+//! (the content hash, [`HASH_KEY`], checked on load when present),
 //! `skycover.actor.sizes` (e.g. `"3,400,300,1"`), `skycover.actor.output` (`tanh`), and in a
 //! state also `skycover.config` (JSON), `skycover.obs_dim`, `skycover.act_dim`,
 //! `skycover.total_steps`, `skycover.episodes`, `skycover.actor_adam.t`,
 //! `skycover.critic_adam.t`, `skycover.replay.head`, `skycover.rng`, `skycover.env_rng`
 //! (ChaCha8 as `seed_hex:stream:word_pos`).
+//!
+//! The header is written in a fixed order (metadata keys sorted), so the same content gives the
+//! same bytes.
 //!
 //! Python: `safetensors.numpy.load(data)` gives the arrays; `safe_open(...).metadata()` the map.
 
@@ -61,6 +65,9 @@ pub enum CheckpointError {
     /// An entry is present but has the wrong format, dtype or shape.
     #[error("malformed {0}")]
     Malformed(String),
+    /// The content does not match the recorded content hash.
+    #[error("corrupt: {0}")]
+    Corrupt(String),
     /// A caller metadata key uses the reserved `skycover.` prefix.
     #[error("metadata key {0:?} uses the reserved prefix \"skycover.\"")]
     ReservedKey(String),
@@ -124,7 +131,15 @@ impl Builder {
         }
     }
 
-    fn finish(self) -> Result<Vec<u8>, CheckpointError> {
+    fn finish(mut self) -> Result<Vec<u8>, CheckpointError> {
+        let hash = {
+            let tensors = self
+                .tensors
+                .iter()
+                .map(|(n, s, d)| (n.as_str(), s.as_slice(), d.as_slice()));
+            content_hash(tensors, &self.meta)
+        };
+        self.meta.insert(HASH_KEY.to_string(), hash);
         let views = self
             .tensors
             .iter()
@@ -134,8 +149,103 @@ impl Builder {
                     .map_err(st_err)
             })
             .collect::<Result<Vec<_>, _>>()?;
-        safetensors::serialize(views, Some(self.meta)).map_err(st_err)
+        let bytes = safetensors::serialize(views, Some(self.meta)).map_err(st_err)?;
+        canonical_header(&bytes)
     }
+}
+
+/// Metadata key of the content hash: SHA-256 (hex) over every tensor (name, shape, data, in
+/// name order) and every other metadata entry (key and value, in key order), each piece
+/// prefixed by its length. It names the content, not the container: a file re-encoded with the
+/// same tensors and metadata has the same hash.
+pub const HASH_KEY: &str = "skycover.sha256";
+
+/// The content hash of tensors `(name, shape, little-endian data)` and metadata (the
+/// [`HASH_KEY`] entry itself left out).
+fn content_hash<'a>(
+    tensors: impl Iterator<Item = (&'a str, &'a [usize], &'a [u8])>,
+    meta: &HashMap<String, String>,
+) -> String {
+    use sha2::{Digest, Sha256};
+    let mut h = Sha256::new();
+    let mut piece = |b: &[u8]| {
+        h.update((b.len() as u64).to_le_bytes());
+        h.update(b);
+    };
+    let mut tensors: Vec<_> = tensors.collect();
+    tensors.sort_by(|a, b| a.0.cmp(b.0));
+    piece(b"tensors");
+    for (name, shape, data) in tensors {
+        piece(name.as_bytes());
+        let dims: Vec<u8> = shape
+            .iter()
+            .flat_map(|d| (*d as u64).to_le_bytes())
+            .collect();
+        piece(&dims);
+        piece(data);
+    }
+    piece(b"metadata");
+    let sorted: BTreeMap<&String, &String> = meta.iter().filter(|(k, _)| *k != HASH_KEY).collect();
+    for (k, v) in sorted {
+        piece(k.as_bytes());
+        piece(v.as_bytes());
+    }
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// `bytes` (a safetensors container) with its JSON header rewritten in a fixed order
+/// (`__metadata__` first with its keys sorted, then the tensors in data order), so the same
+/// content always gives the same bytes; safetensors writes the metadata in hash-map order.
+fn canonical_header(bytes: &[u8]) -> Result<Vec<u8>, CheckpointError> {
+    let (header_len, md) = SafeTensors::read_metadata(bytes).map_err(st_err)?;
+    let data = &bytes[8 + header_len..];
+    let mut json = String::from("{");
+    let q = |s: &str| serde_json::to_string(s).expect("a string serialises");
+    if let Some(meta) = md.metadata() {
+        json.push_str("\"__metadata__\":{");
+        let sorted: BTreeMap<&String, &String> = meta.iter().collect();
+        let entries: Vec<String> = sorted
+            .iter()
+            .map(|(k, v)| format!("{}:{}", q(k), q(v)))
+            .collect();
+        json.push_str(&entries.join(","));
+        json.push('}');
+    }
+    let mut tensors: Vec<_> = md.tensors().into_iter().collect();
+    tensors.sort_by_key(|(_, info)| info.data_offsets);
+    for (name, info) in tensors {
+        if json.len() > 1 {
+            json.push(',');
+        }
+        let shape: Vec<String> = info.shape.iter().map(|d| d.to_string()).collect();
+        json.push_str(&format!(
+            "{}:{{\"dtype\":\"{:?}\",\"shape\":[{}],\"data_offsets\":[{},{}]}}",
+            q(&name),
+            info.dtype,
+            shape.join(","),
+            info.data_offsets.0,
+            info.data_offsets.1
+        ));
+    }
+    json.push('}');
+    let mut header = json.into_bytes();
+    header.resize(header.len().next_multiple_of(8), b' ');
+    let mut out = Vec::with_capacity(8 + header.len() + data.len());
+    out.extend_from_slice(&(header.len() as u64).to_le_bytes());
+    out.extend_from_slice(&header);
+    out.extend_from_slice(data);
+    // What we wrote must read back as the same container.
+    SafeTensors::deserialize(&out).map_err(st_err)?;
+    Ok(out)
+}
+
+/// Whether `bytes` carry a content hash ([`HASH_KEY`]); files written before hashes were
+/// added (the bundled policies among them) do not, and load unchecked.
+pub fn has_content_hash(bytes: &[u8]) -> bool {
+    SafeTensors::read_metadata(bytes)
+        .ok()
+        .and_then(|(_, md)| md.metadata().as_ref().map(|m| m.contains_key(HASH_KEY)))
+        .unwrap_or(false)
 }
 
 /// A parsed container: tensors plus metadata.
@@ -149,6 +259,26 @@ impl<'a> Reader<'a> {
         let (_, md) = SafeTensors::read_metadata(bytes).map_err(st_err)?;
         let meta = md.metadata().clone().unwrap_or_default();
         let st = SafeTensors::deserialize(bytes).map_err(st_err)?;
+        if let Some(expected) = meta.get(HASH_KEY) {
+            let names = st.names();
+            let views: Vec<_> = names
+                .iter()
+                .map(|n| (&**n, st.tensor(n)))
+                .collect::<Vec<_>>();
+            let mut parts = Vec::with_capacity(views.len());
+            for (n, v) in &views {
+                let v = v
+                    .as_ref()
+                    .map_err(|e| CheckpointError::Safetensors(e.to_string()))?;
+                parts.push((*n, v.shape(), v.data()));
+            }
+            let actual = content_hash(parts.into_iter(), &meta);
+            if &actual != expected {
+                return Err(CheckpointError::Corrupt(format!(
+                    "content hash {actual} differs from the recorded {expected}: the file is damaged or was edited"
+                )));
+            }
+        }
         let r = Reader { st, meta };
         let f = r.meta("format")?;
         if f != format {

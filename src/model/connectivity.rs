@@ -53,12 +53,17 @@ pub fn radio_graph(positions: &[Vec2], r_c: f64) -> UnGraph<(), f64> {
     for _ in 0..n {
         g.add_node(());
     }
-    let r2 = r_c * r_c;
     for i in 0..n {
         for j in i + 1..n {
-            let d2 = (positions[i] - positions[j]).norm_squared();
-            if d2 <= r2 {
-                g.add_edge(NodeIndex::new(i), NodeIndex::new(j), d2.sqrt());
+            let d = positions[i] - positions[j];
+            if crate::model::field::within(d.x, d.y, r_c, false) {
+                let d2 = d.norm_squared();
+                let len = if d2.is_finite() {
+                    d2.sqrt()
+                } else {
+                    d.x.hypot(d.y)
+                };
+                g.add_edge(NodeIndex::new(i), NodeIndex::new(j), len);
             }
         }
     }

@@ -6,6 +6,23 @@ use serde::{Deserialize, Serialize};
 /// A point or displacement in the area, metres (x east, y north).
 pub type Vec2 = Vector2<f64>;
 
+/// Whether the offset (dx, dy) lies within distance `r` (strictly inside when `strict`), for any
+/// finite inputs: the squares are compared while they are finite, and the lengths themselves
+/// (`hypot`, which does not overflow) when a square would be infinite.
+pub fn within(dx: f64, dy: f64, r: f64, strict: bool) -> bool {
+    let (d2, r2) = (dx * dx + dy * dy, r * r);
+    let (d, r) = if d2.is_finite() && r2.is_finite() {
+        (d2, r2)
+    } else {
+        (dx.hypot(dy), r)
+    };
+    if strict {
+        d < r
+    } else {
+        d <= r
+    }
+}
+
 /// One Gaussian radial basis function `beta * exp(-||p - q||^2 / (2 sigma^2))`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -96,9 +96,7 @@ pub struct NoFlyZone {
 impl NoFlyZone {
     /// Whether p lies strictly inside the circle.
     pub fn contains(&self, p: Vec2) -> bool {
-        let dx = p.x - self.x;
-        let dy = p.y - self.y;
-        dx * dx + dy * dy < self.radius * self.radius
+        crate::model::field::within(p.x - self.x, p.y - self.y, self.radius, true)
     }
 }
 

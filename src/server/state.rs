@@ -139,8 +139,11 @@ pub fn load_scenario_dir(dir: &Path) -> Result<Vec<Scenario>> {
     paths
         .iter()
         .map(|p| {
-            let text = std::fs::read_to_string(p)
-                .with_context(|| format!("cannot read scenario file {}", p.display()))?;
+            let text = crate::cli::files::read_text(
+                p,
+                crate::cli::files::MAX_SCENARIO_BYTES,
+                "scenario file",
+            )?;
             Ok(Scenario::from_json(&text, &p.display().to_string())?)
         })
         .collect()
@@ -153,8 +156,11 @@ pub fn load_policies(dir: &Path) -> Result<Vec<DdpgPolicy>> {
     paths
         .iter()
         .map(|p| {
-            let bytes = std::fs::read(p)
-                .with_context(|| format!("cannot read policy file {}", p.display()))?;
+            let bytes = crate::cli::files::read_regular(
+                p,
+                crate::cli::files::MAX_POLICY_BYTES,
+                "policy file",
+            )?;
             let stem = p
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
