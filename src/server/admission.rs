@@ -7,7 +7,8 @@
 //!    connection, never a slot. A `Content-Encoding` other than `identity` is refused (415).
 //! 2. The handler estimates the request's work ([`crate::api::cost`]) and refuses it over
 //!    [`ServerConfig::max_request_work`] (422 `scenario_too_large`, naming the budget).
-//! 3. [`run_job`] runs the work in one of two lanes, each with its own threads: **cheap**
+//! 3. [`run_job`] runs the work in one of two lanes, each with its own threads (the costly
+//!    lane's at a lower scheduling priority): **cheap**
 //!    (hover and Lloyd within [`crate::api::cost::CHEAP_WORK`], evaluations, small field
 //!    grids) and **costly** (everything else: convex, DDPG, inline scenarios, unknown planners).
 //!    The costly lane queues at most [`ServerConfig::costly_in_flight`] requests and sheds the
@@ -78,28 +79,104 @@ pub async fn run_job<T: Send + 'static>(
                 .map_err(|_| ApiError::overloaded_lane())?,
         ),
     };
-    let threads = match lane {
-        Lane::Cheap => &st.cheap_planning,
-        Lane::Costly => &st.planning,
-    };
-    let permit = Arc::clone(threads)
-        .acquire_owned()
-        .await
-        .map_err(|_| ApiError::internal("the planning pool is closed"))?;
     let flag = st.shutdown.child();
     let _cancel_on_drop = CancelOnDrop(flag.clone());
     let job_flag = flag.clone();
-    let joined = tokio::task::spawn_blocking(move || {
-        // The permits are held until the job really ends, cancelled or not.
-        let _held = (permit, queued);
-        cancel::scope(&job_flag, f)
-    })
-    .await;
+    let joined = match lane {
+        Lane::Cheap => {
+            let permit = Arc::clone(&st.cheap_planning)
+                .acquire_owned()
+                .await
+                .map_err(|_| ApiError::internal("the planning pool is closed"))?;
+            tokio::task::spawn_blocking(move || {
+                let _held = permit;
+                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    cancel::scope(&job_flag, f)
+                }))
+            })
+            .await
+            .map_err(|_| ApiError::internal("a planning task was lost"))?
+        }
+        Lane::Costly => {
+            let (tx, rx) = tokio::sync::oneshot::channel();
+            st.costly_pool.submit(Box::new(move || {
+                // The queue place is held until the job really ends, cancelled or not.
+                let _held = queued;
+                let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    cancel::scope(&job_flag, f)
+                }));
+                let _ = tx.send(r);
+            }))?;
+            rx.await
+                .map_err(|_| ApiError::internal("a planning task was lost"))?
+        }
+    };
     match joined {
         Ok(_) if flag.is_cancelled() => Err(ApiError::shutting_down()),
         Ok(v) => Ok(v),
-        Err(e) if e.is_panic() => std::panic::resume_unwind(e.into_panic()),
-        Err(_) => Err(ApiError::internal("a planning task was cancelled")),
+        Err(panic) => std::panic::resume_unwind(panic),
+    }
+}
+
+type Job = Box<dyn FnOnce() + Send>;
+
+/// The costly lane's threads: `threads` of them, started at a lower scheduling priority
+/// (nice +10 on Linux), so on a busy machine the cheap lane and the async workers run first.
+/// They end when the pool is dropped.
+pub struct CostlyPool {
+    tx: std::sync::Mutex<std::sync::mpsc::Sender<Job>>,
+}
+
+impl std::fmt::Debug for CostlyPool {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("CostlyPool")
+    }
+}
+
+impl CostlyPool {
+    /// Start `threads` (at least 1) worker threads.
+    pub fn new(threads: usize) -> Self {
+        let (tx, rx) = std::sync::mpsc::channel::<Job>();
+        let rx = Arc::new(std::sync::Mutex::new(rx));
+        for i in 0..threads.max(1) {
+            let rx = Arc::clone(&rx);
+            let spawned = std::thread::Builder::new()
+                .name(format!("skycover-costly-{i}"))
+                .spawn(move || {
+                    lower_priority();
+                    loop {
+                        let job = rx.lock().unwrap_or_else(|p| p.into_inner()).recv();
+                        match job {
+                            Ok(job) => job(),
+                            Err(_) => break,
+                        }
+                    }
+                });
+            if spawned.is_err() {
+                break;
+            }
+        }
+        CostlyPool {
+            tx: std::sync::Mutex::new(tx),
+        }
+    }
+
+    fn submit(&self, job: Job) -> Result<(), ApiError> {
+        self.tx
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .send(job)
+            .map_err(|_| ApiError::internal("the costly planning pool is closed"))
+    }
+}
+
+/// Nice +10 for the calling thread (Linux threads have their own nice value); best effort.
+fn lower_priority() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: plain system calls on the calling thread's own id.
+    unsafe {
+        let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
+        let _ = libc::setpriority(libc::PRIO_PROCESS, tid, 10);
     }
 }
 

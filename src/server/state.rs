@@ -227,7 +227,7 @@ pub struct AppState {
     catalog: OnceLock<Arc<Catalog>>,
     /// The swarms' histories.
     pub swarms: Mutex<SwarmStore>,
-    /// Permits for the costly lane's jobs on blocking threads (`planning_threads`).
+    /// Permits sized `planning_threads` (the costly lane's threads are `costly_pool`'s).
     pub planning: Arc<Semaphore>,
     /// Permits for the cheap lane's jobs (`cheap_threads`).
     pub cheap_planning: Arc<Semaphore>,
@@ -235,6 +235,8 @@ pub struct AppState {
     pub costly_waiting: Arc<Semaphore>,
     /// Set when the drain grace after a shutdown signal is over: every job still running stops.
     pub shutdown: CancelFlag,
+    /// The costly lane's threads (`planning_threads` of them).
+    pub costly_pool: super::admission::CostlyPool,
 }
 
 impl AppState {
@@ -251,6 +253,7 @@ impl AppState {
             cheap_planning: Arc::new(Semaphore::new(config.cheap_threads.max(1))),
             costly_waiting: Arc::new(Semaphore::new(config.costly_in_flight.max(1))),
             shutdown: CancelFlag::new(),
+            costly_pool: super::admission::CostlyPool::new(config.planning_threads),
             catalog: OnceLock::new(),
             config,
         })
