@@ -10,9 +10,10 @@
 //!   budget, and the 1e11-evaluation request of the original finding);
 //! - convex plans at N = 200 (large-n200) offered at 3x the capacity measured first.
 //!
-//! `attack_bench rss --addr A --requests K --pid P`: K valid hover plans with random swarm ids
-//! and N log-uniform in 1..=1000 (paper-n20), 8 at a time; prints the server's peak RSS
-//! (VmHWM of /proc/P/status) every 100 000 requests and at the end.
+//! `attack_bench rss --addr A --requests K --pid P [--fixed-n N]`: K valid hover plans with
+//! random swarm ids and N log-uniform in 1..=1000 (or N = `--fixed-n` with 64-character UAV
+//! ids), paper-n20, 8 at a time; prints the server's peak RSS (VmHWM of /proc/P/status) every
+//! 100 000 requests and at the end.
 
 use http_body_util::{BodyExt, Full};
 use hyper::body::Bytes;
@@ -330,16 +331,22 @@ fn peak_rss_kib(pid: u32) -> Option<u64> {
     line.split_whitespace().nth(1)?.parse().ok()
 }
 
-async fn rss(addr: SocketAddr, requests: u64, pid: u32) {
+async fn rss(addr: SocketAddr, requests: u64, pid: u32, fixed_n: Option<usize>) {
     let s = skycover::model::scenario::Scenario::bundled("paper-n20").unwrap();
     let (w, h) = (s.area.width, s.area.height);
     // Bodies with a placeholder swarm id, for 400 swarm sizes log-uniform in 1..=1000.
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     let templates: Vec<(String, String, usize)> = (0..400)
         .map(|_| {
-            let n = (1000f64.powf(rng.random::<f64>()).round() as usize).clamp(1, 1000);
+            let n = fixed_n.unwrap_or_else(|| {
+                (1000f64.powf(rng.random::<f64>()).round() as usize).clamp(1, 1000)
+            });
+            // With a fixed N, 64-character UAV ids (the largest the service accepts).
             let uavs: Vec<Value> = (0..n)
-                .map(|i| json!({"id": format!("uav-{i:05}"), "x": rng.random::<f64>() * w, "y": rng.random::<f64>() * h}))
+                .map(|i| {
+                    let id = if fixed_n.is_some() { format!("{i:064}") } else { format!("uav-{i:05}") };
+                    json!({"id": id, "x": rng.random::<f64>() * w, "y": rng.random::<f64>() * h})
+                })
                 .collect();
             let text = json!({"swarm_id": "@@", "scenario": "paper-n20", "planner": "hover", "uavs": uavs})
                 .to_string();
@@ -429,7 +436,8 @@ async fn main() {
         Some("rss") => {
             let n = arg(&args, "--requests").map_or(1_000_000, |s| s.parse().unwrap());
             let pid = arg(&args, "--pid").expect("--pid").parse().unwrap();
-            rss(addr, n, pid).await
+            let fixed_n = arg(&args, "--fixed-n").map(|s| s.parse().unwrap());
+            rss(addr, n, pid, fixed_n).await
         }
         _ => eprintln!("usage: attack_bench attacks|rss --addr 127.0.0.1:PORT [...]"),
     }

@@ -42,7 +42,7 @@ impl Planner for Slow {
 fn state(cfg: ServerConfig) -> Arc<AppState> {
     let mut c = load_catalog(None, None).unwrap();
     c.planners
-        .add(Arc::new(Slow(Duration::from_millis(600))))
+        .add(Arc::new(Slow(Duration::from_millis(1500))))
         .unwrap();
     AppState::with_catalog(cfg, c)
 }
@@ -229,7 +229,9 @@ fn sigterm_exits_within_the_drain_grace() {
     let mut line = String::new();
     let addr: SocketAddr = loop {
         line.clear();
-        std::io::BufRead::read_line(&mut out, &mut line).unwrap();
+        if std::io::BufRead::read_line(&mut out, &mut line).unwrap() == 0 {
+            panic!("skycover serve exited before listening");
+        }
         if let Some(rest) = line.strip_prefix("skycover listening on http://") {
             break rest.split_whitespace().next().unwrap().parse().unwrap();
         }
@@ -306,10 +308,11 @@ async fn cheap_planners_have_capacity_of_their_own() {
         let r = post(&app, "/v1/plan", &hover_body()).await;
         assert_eq!(r.status, StatusCode::OK, "{}", r.text);
     }
-    // The shed ones finished at once; the admitted ones are still asleep.
+    // The shed ones finished at once; the 3 admitted ones are all still asleep: hover did not
+    // wait for any of them.
     let running = slow.iter().filter(|t| !t.is_finished()).count();
-    assert!(
-        running >= 2,
+    assert_eq!(
+        running, 3,
         "hover was answered while the costly lane was busy"
     );
     let mut statuses = Vec::new();

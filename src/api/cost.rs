@@ -15,8 +15,9 @@
 
 use crate::model::scenario::Scenario;
 
-/// Default budget of one request, in work units: about 1 s of one core of the build machine
-/// (`scripts/attack-bench.sh` times a request of 9e7 units). The bundled scenarios need at most
+/// Default budget of one request, in work units: a request of 9e7 units (inline hover, N =
+/// 1000, M = 900, 100 bases) took a median 1.7-4.4 s on the build machine shared with other
+/// jobs (load 10-13; `scripts/attack-bench.sh`). The bundled scenarios need at most
 /// about 3e6 (`large-n200`, convex, N = 200); an inline scenario of 4 million cells and 100
 /// basis functions needs 4e8 and is refused.
 pub const DEFAULT_WORK_BUDGET: f64 = 1.0e8;
