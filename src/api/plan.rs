@@ -15,12 +15,9 @@ use crate::planner::{sanitize, Planner};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::time::Instant;
 
-/// Largest cost of an inline scenario, in grid cells x (basis functions + UAVs in the request):
-/// preparing the grid ([`World::new`]) costs cells x bases, scoring a swarm costs up to
-/// cells x UAVs. The body limit bounds the bases and UAVs but not the grid, so this bounds the
-/// work one request can ask for. The bundled `large-n200` (90,000 cells, 40 bases, 200 UAVs)
-/// needs about 2.2e7 of it.
-pub const MAX_INLINE_WORK: f64 = 4.0e7;
+/// The default budget of one request (work units of [`super::cost`]); kept under this name for
+/// callers of [`prepare_inline`].
+pub const MAX_INLINE_WORK: f64 = super::cost::DEFAULT_WORK_BUDGET;
 
 /// The scenario a request plans in: a name the service knows, or a whole scenario inline.
 #[derive(Debug, Clone, PartialEq)]
@@ -33,7 +30,7 @@ pub enum ScenarioSpec {
 
 impl<'de> Deserialize<'de> for ScenarioSpec {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        match serde_json::Value::deserialize(d)? {
+        match d.deserialize_any(StrictValue)? {
             serde_json::Value::String(s) => Ok(ScenarioSpec::Name(s)),
             v @ serde_json::Value::Object(_) => Ok(ScenarioSpec::Inline(v)),
             other => Err(serde::de::Error::custom(format!(
@@ -41,6 +38,74 @@ impl<'de> Deserialize<'de> for ScenarioSpec {
                 json_kind(&other)
             ))),
         }
+    }
+}
+
+/// Builds a [`serde_json::Value`] like its own `Deserialize`, except that a key given twice in
+/// one object is an error (as everywhere else in a request) instead of the last one winning.
+struct StrictValue;
+
+impl<'de> serde::de::Visitor<'de> for StrictValue {
+    type Value = serde_json::Value;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("any JSON value")
+    }
+    fn visit_bool<E>(self, v: bool) -> Result<Self::Value, E> {
+        Ok(v.into())
+    }
+    fn visit_i64<E>(self, v: i64) -> Result<Self::Value, E> {
+        Ok(v.into())
+    }
+    fn visit_u64<E>(self, v: u64) -> Result<Self::Value, E> {
+        Ok(v.into())
+    }
+    fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Self::Value, E> {
+        serde_json::Number::from_f64(v)
+            .map(serde_json::Value::Number)
+            .ok_or_else(|| E::custom("a number must be finite"))
+    }
+    fn visit_str<E>(self, v: &str) -> Result<Self::Value, E> {
+        Ok(v.into())
+    }
+    fn visit_string<E>(self, v: String) -> Result<Self::Value, E> {
+        Ok(v.into())
+    }
+    fn visit_unit<E>(self) -> Result<Self::Value, E> {
+        Ok(serde_json::Value::Null)
+    }
+    fn visit_none<E>(self) -> Result<Self::Value, E> {
+        Ok(serde_json::Value::Null)
+    }
+    fn visit_some<D: Deserializer<'de>>(self, d: D) -> Result<Self::Value, D::Error> {
+        d.deserialize_any(StrictValue)
+    }
+    fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut a: A) -> Result<Self::Value, A::Error> {
+        let mut v = Vec::new();
+        while let Some(x) = a.next_element_seed(StrictValue)? {
+            v.push(x);
+        }
+        Ok(serde_json::Value::Array(v))
+    }
+    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut a: A) -> Result<Self::Value, A::Error> {
+        let mut m = serde_json::Map::new();
+        while let Some(k) = a.next_key::<String>()? {
+            if m.contains_key(&k) {
+                return Err(serde::de::Error::custom(format!(
+                    "duplicate field `{k}`: give each key once"
+                )));
+            }
+            let v = a.next_value_seed(StrictValue)?;
+            m.insert(k, v);
+        }
+        Ok(serde_json::Value::Object(m))
+    }
+}
+
+impl<'de> serde::de::DeserializeSeed<'de> for StrictValue {
+    type Value = serde_json::Value;
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<Self::Value, D::Error> {
+        d.deserialize_any(self)
     }
 }
 
@@ -203,8 +268,21 @@ impl ServiceEvaluateRequest {
 }
 
 /// Validate an inline scenario and prepare it for a swarm of `uav_count` UAVs, refusing one whose
-/// cost exceeds [`MAX_INLINE_WORK`]. Errors name the field under `scenario.`.
+/// estimated work (planning like hover) exceeds [`MAX_INLINE_WORK`]. Errors name the field under
+/// `scenario.`.
 pub fn prepare_inline(value: serde_json::Value, uav_count: usize) -> Result<World, RequestError> {
+    prepare_inline_within(value, uav_count, MAX_INLINE_WORK, |_| Some(0.0))
+}
+
+/// Validate an inline scenario, estimate the request's work (with the planner's own estimate
+/// `plan_work` of the validated scenario) and refuse it over `budget` work units before
+/// preparing anything (422 `scenario_too_large`, naming the budget); otherwise prepare it.
+pub fn prepare_inline_within(
+    value: serde_json::Value,
+    uav_count: usize,
+    budget: f64,
+    plan_work: impl FnOnce(&Scenario) -> Option<f64>,
+) -> Result<World, RequestError> {
     let s = Scenario::from_value(value, "inline").map_err(|e| {
         let field = if e.path.is_empty() {
             "scenario".to_string()
@@ -217,20 +295,22 @@ pub fn prepare_inline(value: serde_json::Value, uav_count: usize) -> Result<Worl
             format!("inline scenario: {}", e.message),
         )
     })?;
-    let cells =
-        (s.area.width / s.cell).round().max(1.0) * (s.area.height / s.cell).round().max(1.0);
-    let bases = s.field.bases().len();
-    let work = cells * (bases + uav_count) as f64;
-    if work > MAX_INLINE_WORK {
-        return Err(RequestError::at(
-            "scenario_too_large",
-            "scenario",
-            format!(
-                "inline scenario: {cells:.0} grid cells x ({bases} basis functions + {uav_count} UAVs) = {work:.0} exceeds the limit of {MAX_INLINE_WORK:.0}; use a larger metrics.cell or fewer bases",
-            ),
-        ));
-    }
+    let work = super::cost::estimate(&s, uav_count, true, plan_work(&s));
+    check_budget(&work, &s, uav_count, budget)?;
     Ok(World::new(s))
+}
+
+/// The 422 for a request whose estimate exceeds `budget`.
+pub fn check_budget(
+    w: &super::cost::WorkEstimate,
+    s: &Scenario,
+    n: usize,
+    budget: f64,
+) -> Result<(), RequestError> {
+    match w.over_budget(s, n, budget) {
+        Some(msg) => Err(RequestError::at("scenario_too_large", "scenario", msg)),
+        None => Ok(()),
+    }
 }
 
 /// A plan and the swarm it was made for.

@@ -104,9 +104,7 @@ pub struct NoFlyZone {
 impl NoFlyZone {
     /// Whether p lies strictly inside the circle.
     pub fn contains(&self, p: Vec2) -> bool {
-        let dx = p.x - self.x;
-        let dy = p.y - self.y;
-        dx * dx + dy * dy < self.radius * self.radius
+        crate::model::field::within(p.x - self.x, p.y - self.y, self.radius, true)
     }
 }
 
@@ -394,7 +392,10 @@ impl Scenario {
         {
             return Err(err(
                 "name",
-                format!("expected 1-64 characters of A-Z a-z 0-9 . _ -, got {name:?}"),
+                format!(
+                    "expected 1-64 characters of A-Z a-z 0-9 . _ -, got {}",
+                    crate::model::state::quote(&name, 64)
+                ),
             ));
         }
 
