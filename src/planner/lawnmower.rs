@@ -147,6 +147,19 @@ impl Planner for Lawnmower {
         "lawnmower survey (QGroundControl's survey pattern, the operators' default): one strip per UAV, flown as a boustrophedon loop with lanes at most the sensing diameter apart; ignores the field, connectivity and no-fly zones".into()
     }
 
+    fn work(&self, scenario: &Scenario, n: usize) -> Option<f64> {
+        // Each surveyor builds its strip's route (2 lanes + 2 vertices, lanes as in `route`)
+        // and projects onto it: a few operations per vertex. Bounded so a huge area with a tiny
+        // r_s is refused by the service's work budget instead of building giant routes.
+        let strip = scenario.area.width / n.max(1) as f64;
+        let lanes = 2.0 * (strip / (4.0 * scenario.r_s)).ceil().max(1.0);
+        Some(8.0 * n as f64 * (2.0 * lanes + 2.0))
+    }
+
+    fn is_cheap(&self) -> bool {
+        true
+    }
+
     fn plan(&self, world: &World, state: &SwarmState) -> Result<Plan, PlanError> {
         let s = &world.scenario;
         let n = state.positions.len();
