@@ -17,7 +17,15 @@ paths:
       summary: Commands for the next control period, and how the predicted positions score.
       description: |
         One command per UAV in request order, finite, speed in [0, v_max], heading in
-        [0, 2 pi). With `swarm_id`, the call is recorded in that swarm's history.
+        [0, 2 pi), valid for `valid_for_s` (one control period, tau): a UAV whose last command
+        is older should hold position. With `swarm_id`, the call is recorded in that swarm's
+        history, and a UAV of the swarm's previous call that is absent now is listed in
+        `missing` and planned around at the position its last command took it to (no command
+        is returned for it; forgotten after 10 calls in a row). Tolerances: a position up to one
+        period of flight (tau v_max, 20 m at the defaults) outside the area is clamped onto its
+        edge, and a sensed value down to -0.1 M delta_max (a tenth of the largest value a period
+        can give) is read as 0; each such value is listed in `warnings`. Beyond them, and for
+        NaN, infinity or a wrong type, the answer is 422 `invalid_value` naming the field.
       requestBody:
         required: true
         content:
@@ -199,8 +207,10 @@ paths:
       summary: Prometheus metrics (text exposition format 0.0.4).
       description: |
         Request counts and latency histograms by method, matched route and status; planning
-        time and fallbacks by planner; requests in flight; per-swarm gauges for the 32 most
-        recently used swarms only.
+        time and fallbacks by planner; requests in flight; UAVs missing from plan calls
+        (`skycover_missing_uavs_total`, and `skycover_swarm_missing_uavs` per swarm), UAVs being
+        recovered and input warnings; per-swarm gauges for the 32 most recently used swarms
+        only.
       responses:
         '200':
           description: Metrics.
@@ -318,9 +328,9 @@ components:
       required: [id, x, y]
       properties:
         id: { type: string, minLength: 1, maxLength: 64 }
-        x: { type: number, minimum: 0, description: "East (m), inside the area [0, width]." }
-        y: { type: number, minimum: 0, description: "North (m), inside the area [0, height]." }
-        sensed: { type: number, minimum: 0, description: "phi over the last period (Eq. 7); a hover's when absent." }
+        x: { type: number, description: "East (m), inside the area [0, width]; up to tau v_max outside is clamped with a warning, farther is 422." }
+        y: { type: number, description: "North (m), inside the area [0, height]; up to tau v_max outside is clamped with a warning, farther is 422." }
+        sensed: { type: number, description: "phi over the last period (Eq. 7), >= 0; a hover's when absent. Down to -0.1 M delta_max is read as 0 with a warning, lower is 422." }
     UavCommand:
       type: object
       additionalProperties: false
@@ -349,6 +359,8 @@ components:
         r_s: { type: number }
         r_c: { type: number }
         link_margin: { type: number, description: "Planners keep links within r_c - link_margin (m); default 10, or r_c / 4 if smaller." }
+        report_smoothing: { type: number, minimum: 0, exclusiveMaximum: 1, description: "With a swarm_id, weight of the position predicted from the last command when a reported one is blended with it; default 0 (off)." }
+        adaptive_margin: { type: number, minimum: 0, maximum: 10, description: "With a swarm_id, plan links within r_c minus the larger of link_margin and this many standard deviations of a link's error, as the scatter of the reports around their predictions implies it (at most r_c / 2); default 4, 0 = off." }
         e0: { type: number }
         tau: { type: number }
         v_max: { type: number }
@@ -431,7 +443,7 @@ components:
     PlanResponse:
       type: object
       additionalProperties: false
-      required: [commands, planner, metrics, elapsed_ms]
+      required: [commands, planner, metrics, elapsed_ms, valid_for_s, link_margin_m, warnings, recovering, missing]
       properties:
         commands:
           type: array
@@ -440,6 +452,48 @@ components:
         fallback: { type: string, description: "Why the planner fell back to a safe plan." }
         metrics: { $ref: '#/components/schemas/PlanMetrics' }
         elapsed_ms: { type: number, minimum: 0 }
+        valid_for_s: { type: number, minimum: 0, description: "How long the commands are valid (s): the control period tau. Hold position after it." }
+        link_margin_m: { type: number, minimum: 0, description: "The link margin planned with (m): the scenario's link_margin, or wider when adaptive_margin widened it to the spread of the swarm's reports (swarm_id)." }
+        warnings:
+          type: array
+          description: Reported values accepted after clamping.
+          items: { $ref: '#/components/schemas/InputWarning' }
+        recovering:
+          type: array
+          description: UAVs being steered back toward the swarm (planners that keep it connected; empty for hover and lloyd).
+          items: { $ref: '#/components/schemas/RecoveringUav' }
+        missing:
+          type: array
+          description: UAVs of the swarm's previous call absent from this one (needs swarm_id), planned around where they are assumed to hold.
+          items: { $ref: '#/components/schemas/MissingUav' }
+    InputWarning:
+      type: object
+      additionalProperties: false
+      required: [id, field, reported, used, message]
+      properties:
+        id: { type: string }
+        field: { type: string, description: "JSON path of the field (uavs[3].x)." }
+        reported: { type: number }
+        used: { type: number, description: "The value planned with." }
+        message: { type: string }
+    RecoveringUav:
+      type: object
+      additionalProperties: false
+      required: [id, reason, toward, distance_m]
+      properties:
+        id: { type: string }
+        reason: { type: string, enum: [disconnected, beyond_margin], description: "disconnected: no path to the sink within r_c; beyond_margin: a path within r_c but none within r_c - link_margin." }
+        toward: { type: string, description: "Id of the tightly connected UAV it is steered toward." }
+        distance_m: { type: number, minimum: 0 }
+    MissingUav:
+      type: object
+      additionalProperties: false
+      required: [id, calls, x, y]
+      properties:
+        id: { type: string }
+        calls: { type: integer, minimum: 1, description: "Calls in a row without its report." }
+        x: { type: number, description: "East (m) it is assumed to hold." }
+        y: { type: number, description: "North (m) it is assumed to hold." }
     EvaluateRequest:
       type: object
       additionalProperties: false
@@ -481,6 +535,10 @@ components:
         reward_mode: { type: string }
         reward: { type: number }
         metrics: { $ref: '#/components/schemas/CoverageMetrics' }
+        warnings:
+          type: array
+          description: Reported values accepted after clamping; absent when none.
+          items: { $ref: '#/components/schemas/InputWarning' }
     ScenarioSummary:
       type: object
       additionalProperties: false

@@ -182,6 +182,16 @@ enum Command {
         /// Do only shard I of N (0-based): runs j with j mod N == I.
         #[arg(long)]
         shard: Option<batch::Shard>,
+        /// Noise-robustness runs: Gaussian error (m, per axis) on the positions the planner
+        /// sees, comma-separated levels; scored on the true positions.
+        #[arg(long, value_delimiter = ',')]
+        position_noise: Vec<f64>,
+        /// Relative Gaussian error on the sensed values the planner sees, comma-separated.
+        #[arg(long, value_delimiter = ',')]
+        sensed_noise: Vec<f64>,
+        /// Probability that a UAV's report is lost in a period, comma-separated.
+        #[arg(long, value_delimiter = ',')]
+        telemetry_loss: Vec<f64>,
     },
     /// Combine the output directories of all shards of a batch into its reports.
     Merge {
@@ -368,7 +378,12 @@ fn run(cli: Cli) -> Result<()> {
             out,
             policies,
             shard,
+            position_noise,
+            sensed_noise,
+            telemetry_loss,
         } => {
+            let noise = batch::NoiseLevel::grid(&position_noise, &sensed_noise, &telemetry_loss)
+                .map_err(anyhow::Error::msg)?;
             let shard = match shard {
                 Some(s) => s,
                 None => slurm_shard()?.unwrap_or(batch::Shard::ALL),
@@ -386,6 +401,7 @@ fn run(cli: Cli) -> Result<()> {
                 policies,
                 shard,
                 progress: std::io::stderr().is_terminal(),
+                noise,
             };
             let done = batch::run(&opts)?;
             if done.reports {

@@ -595,3 +595,73 @@ fn summary_cells_are_mean_and_sample_std_of_the_episode_means_in_episodes_csv() 
         (2.5, (5.0f64 / 3.0).sqrt())
     );
 }
+
+/// The noise options of the noise-robustness test.
+const NOISE: &[&str] = &[
+    "--position-noise",
+    "0,8",
+    "--sensed-noise",
+    "0.2",
+    "--telemetry-loss",
+    "0.25",
+];
+
+#[test]
+fn noise_runs_are_scored_on_the_truth_and_reported_per_level() {
+    // Hover ignores what it is told, so at any noise level the true swarm never moves and every
+    // true figure equals the noise-free run's: the noise must reach only the planner's view.
+    let out = tmp("noise");
+    batch(&out, "3", NOISE);
+    let csv = read(&out.join("episodes.csv"));
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    // 2 scenarios x 2 planners x 3 levels (noise-free added first) x 3 episodes.
+    assert_eq!(rows.len(), 2 * 2 * 3 * 3, "{csv}");
+    let hover: Vec<&Vec<&str>> = rows
+        .iter()
+        .filter(|r| r[col("planner")].starts_with("hover ["))
+        .collect();
+    assert_eq!(hover.len(), 2 * 3 * 3);
+    for r in &hover {
+        let clean = hover
+            .iter()
+            .find(|c| {
+                c[col("scenario")] == r[col("scenario")]
+                    && c[col("episode")] == r[col("episode")]
+                    && c[col("position_noise_m")] == "0"
+                    && c[col("telemetry_loss")] == "0"
+            })
+            .unwrap();
+        for m in [
+            "mean_coverage_interest",
+            "mean_connected_fraction",
+            "mean_energy_j",
+        ] {
+            assert_eq!(r[col(m)], clean[col(m)], "{m} of {r:?}");
+        }
+        // far.json's last UAV is 150 m from the rest (r_c = 60 m): cut off all 10 periods.
+        if r[col("scenario")] == "far" {
+            assert_eq!(r[col("periods_cut_off")], "10");
+            assert_eq!(r[col("longest_lost")], "10");
+        } else {
+            assert_eq!(r[col("periods_cut_off")], "0");
+        }
+    }
+    let summary = read(&out.join("summary.md"));
+    assert!(
+        summary.contains("| planner | position noise (m) |"),
+        "{summary}"
+    );
+    assert!(summary.contains("| hover | 8 | 0.2 | 0.25 |"), "{summary}");
+    // Same seed, same reports.
+    let again = tmp("noise-again");
+    batch(&again, "3", NOISE);
+    assert_eq!(read(&again.join("episodes.csv")), csv);
+    // Out-of-range levels are refused, naming the option.
+    let err = fails(&["run", "near.json", "--telemetry-loss", "1.5"]);
+    assert!(err.contains("--telemetry-loss"), "{err}");
+    let err = fails(&["run", "near.json", "--position-noise=-1"]);
+    assert!(err.contains("--position-noise"), "{err}");
+}

@@ -629,12 +629,12 @@ fn evaluate_rejects_bad_requests_with_the_field_named() {
             "uavs[0].y",
         ),
         (
-            Box::new(|r| r.uavs[1].x = -3.0),
+            Box::new(|r| r.uavs[1].x = -23.0), // beyond the 20 m tolerance
             "invalid_value",
             "uavs[1].x",
         ),
         (
-            Box::new(|r| r.uavs[1].y = 1000.5),
+            Box::new(|r| r.uavs[1].y = 1020.5),
             "invalid_value",
             "uavs[1].y",
         ),

@@ -394,6 +394,117 @@ async fn hover_plan_matches_the_model() {
 }
 
 #[tokio::test]
+async fn noisy_reports_within_the_tolerance_are_warnings_and_beyond_it_422() {
+    let app = router();
+    let uavs = start_uavs("paper-n20");
+    // One period of flight outside the area (tau v_max = 20 m): just inside the line is a
+    // warning with the clamped value, just beyond it a 422 naming the field.
+    for (field, value, used) in [("x", 1020.0, 1000.0), ("y", -20.0, 0.0)] {
+        let mut body = plan_body("convex", uavs.clone());
+        body["uavs"][3][field] = json!(value);
+        let r = post(&app, "/v1/plan", &body).await;
+        assert_eq!(r.status, StatusCode::OK, "{}", r.text);
+        let w = &r.json()["warnings"];
+        assert_eq!(w.as_array().unwrap().len(), 1, "{w}");
+        assert_eq!(w[0]["id"], "u3");
+        assert_eq!(w[0]["field"], format!("uavs[3].{field}"));
+        assert_eq!(w[0]["reported"], value);
+        assert_eq!(w[0]["used"], used);
+        let beyond = if value > 0.0 {
+            value + 0.01
+        } else {
+            value - 0.01
+        };
+        body["uavs"][3][field] = json!(beyond);
+        let e = assert_error(
+            &post(&app, "/v1/plan", &body).await,
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "invalid_value",
+            "outside the area",
+        );
+        assert_eq!(e["field"], format!("uavs[3].{field}"));
+    }
+    // A slightly negative sensed value (the issue's -0.01) is read as 0.
+    let mut body = plan_body("hover", uavs.clone());
+    body["uavs"][2]["sensed"] = json!(-0.01);
+    let r = post(&app, "/v1/plan", &body).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text);
+    let v = r.json();
+    assert_eq!(v["warnings"][0]["field"], "uavs[2].sensed");
+    assert_eq!(v["warnings"][0]["used"], 0.0);
+    // A clean request has an empty list, and every response says how long its commands hold.
+    let r = post(&app, "/v1/plan", &plan_body("hover", uavs.clone())).await;
+    let v = r.json();
+    assert_eq!(v["warnings"], json!([]));
+    assert_eq!(v["missing"], json!([]));
+    assert_eq!(v["valid_for_s"], 1.0);
+}
+
+#[tokio::test]
+async fn missing_uavs_are_planned_around_listed_and_counted() {
+    let app = router();
+    let uavs = start_uavs("paper-n20");
+    let mut body = plan_body("ddpg", uavs.clone());
+    body["swarm_id"] = json!("lossy");
+    let r = post(&app, "/v1/plan", &body).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text);
+    let first = r.json();
+    // u7's report is lost: the N = 20 policy still plans (19 reported, 1 remembered), and no
+    // command is returned for u7.
+    let c7 = first["commands"][7].clone();
+    let mut lossy: Vec<Value> = uavs.clone();
+    lossy.remove(7);
+    let mut body = plan_body("ddpg", lossy.clone());
+    body["swarm_id"] = json!("lossy");
+    let r = post(&app, "/v1/plan", &body).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text);
+    let v = r.json();
+    assert_eq!(v["commands"].as_array().unwrap().len(), 19);
+    assert!(v["commands"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|c| c["id"] != "u7"));
+    assert_eq!(
+        v["missing"].as_array().unwrap().len(),
+        1,
+        "{}",
+        v["missing"]
+    );
+    assert_eq!(v["missing"][0]["id"], "u7");
+    assert_eq!(v["missing"][0]["calls"], 1);
+    // Assumed where its first command took it (one period of it, then holding).
+    let (speed, heading) = (
+        c7["speed"].as_f64().unwrap(),
+        c7["heading"].as_f64().unwrap(),
+    );
+    let x = uavs[7]["x"].as_f64().unwrap() + speed * heading.cos();
+    let y = uavs[7]["y"].as_f64().unwrap() + speed * heading.sin();
+    assert!((v["missing"][0]["x"].as_f64().unwrap() - x).abs() < 1e-9);
+    assert!((v["missing"][0]["y"].as_f64().unwrap() - y).abs() < 1e-9);
+    // Without a swarm_id there is nothing to remember: the fixed-N policy refuses 19 UAVs.
+    assert_error(
+        &post(&app, "/v1/plan", &plan_body("ddpg", lossy)).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "swarm_size",
+        "N = 20",
+    );
+    let text = get(&app, "/metrics").await.text;
+    let total = text
+        .lines()
+        .find(|l| l.starts_with("skycover_missing_uavs_total"))
+        .unwrap_or_else(|| panic!("no missing counter in:\n{text}"));
+    assert!(
+        total.split(' ').nth(1).unwrap().parse::<f64>().unwrap() >= 1.0,
+        "{total}"
+    );
+    assert!(
+        text.contains("skycover_swarm_missing_uavs{swarm_id=\"lossy\"} 1"),
+        "per-swarm gauge missing:\n{text}"
+    );
+}
+
+#[tokio::test]
 async fn planner_output_is_forced_into_range() {
     let app = router();
     let uavs = start_uavs("paper-n20");
@@ -717,8 +828,9 @@ async fn malformed_requests_get_json_4xx_naming_the_problem() {
         "unknown field `z`",
     );
 
+    // One period of flight (20 m) outside is tolerated; beyond is an error.
     let mut out = good.clone();
-    out["uavs"][2]["x"] = json!(1000.5);
+    out["uavs"][2]["x"] = json!(1020.5);
     let e = assert_error(
         &post(&app, "/v1/plan", &out).await,
         StatusCode::UNPROCESSABLE_ENTITY,
@@ -727,7 +839,7 @@ async fn malformed_requests_get_json_4xx_naming_the_problem() {
     );
     assert_eq!(e["field"], "uavs[2].x");
     let mut neg = good.clone();
-    neg["uavs"][2]["y"] = json!(-0.1);
+    neg["uavs"][2]["y"] = json!(-20.1);
     assert_error(
         &post(&app, "/v1/plan", &neg).await,
         StatusCode::UNPROCESSABLE_ENTITY,

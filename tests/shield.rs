@@ -4,8 +4,9 @@
 use proptest::prelude::*;
 use skycover::model::connectivity::reach;
 use skycover::model::field::Vec2;
+use skycover::model::recovery::classify;
 use skycover::model::scenario::Scenario;
-use skycover::model::shield::shield;
+use skycover::model::shield::{protect, shield};
 use skycover::model::swarm::Command;
 use skycover::model::World;
 use std::f64::consts::PI;
@@ -71,13 +72,19 @@ fn a_uav_flying_out_of_the_margin_is_slowed_to_its_edge() {
     let (out, report) = shield(&w, &p, &c, 0);
     assert_eq!(out[1].speed, 10.0);
     assert!(!report.global);
-    // A UAV already in the margin (155 m) may not leave r_c, but may stay in the margin: east at
-    // 20 m/s (175 m) is halved to 5 m/s (160 m), and hovering there passes unchanged.
+    // A UAV already in the margin (155 m): the repair alone keeps it within r_c (east at 20 m/s,
+    // 175 m, is halved to 5 m/s, 160 m) and lets it hover there; the shield also recovers it,
+    // west to r_plan - link_margin / 20 = 149.5 m (5.5 m/s), whatever the policy wanted.
     let p = [Vec2::new(500.0, 500.0), Vec2::new(655.0, 500.0)];
-    let (out, _) = shield(&w, &p, &c, 0);
+    let (out, _) = protect(&w, &p, &c, 0);
     assert_eq!(out[1].speed, 5.0);
     let hover = [Command::HOVER, Command::HOVER];
-    assert_eq!(shield(&w, &p, &hover, 0).0, hover.to_vec());
+    assert_eq!(protect(&w, &p, &hover, 0).0, hover.to_vec());
+    for wanted in [c, hover] {
+        let (out, report) = shield(&w, &p, &wanted, 0);
+        assert!((out[1].speed - 5.5).abs() < 1e-12 && (out[1].heading - PI).abs() < 1e-12);
+        assert_eq!(report.recovering, 1);
+    }
 }
 
 #[test]
@@ -92,7 +99,11 @@ fn a_disconnected_uav_may_fly_anywhere() {
             heading: 0.0,
         },
     ];
-    assert_eq!(shield(&w, &p, &c, 0).0, c.to_vec());
+    assert_eq!(protect(&w, &p, &c, 0).0, c.to_vec());
+    // The shield itself also recovers it: back west toward the sink at full speed.
+    let (out, report) = shield(&w, &p, &c, 0);
+    assert_eq!((out[1].speed, out[1].heading), (20.0, PI));
+    assert_eq!(report.recovering, 1);
 }
 
 /// A connected swarm grown as a random tree (each UAV within 0.95 r_c of an earlier one).
@@ -134,7 +145,9 @@ proptest! {
         let r_plan = r_c - margin;
         let before = reach(&p, r_c, 0);
         let before_plan = reach(&p, r_plan, 0);
+        let recovering: Vec<usize> = classify(&w, &p, 0).iter().map(|r| r.uav).collect();
         let (out, _) = shield(&w, &p, &c, 0);
+        let (repaired, _) = protect(&w, &p, &c, 0);
         let moved = w.step(&p, &out, 0);
         let after = reach(&moved.positions, r_c, 0);
         let after_plan = reach(&moved.positions, r_plan, 0);
@@ -157,9 +170,14 @@ proptest! {
                 !after_plan[i].connected || after_truth[i].connected,
                 "UAV {i} was cut off by an error smaller than the margin"
             );
-            // Only speeds change, never upward, and headings are kept.
-            prop_assert!(out[i].speed <= c[i].speed && out[i].speed >= 0.0);
-            prop_assert_eq!(out[i].heading, c[i].heading);
+            // The repair alone only lowers speeds and keeps headings; with recovery, so does
+            // every UAV that is not being recovered.
+            prop_assert!(repaired[i].speed <= c[i].speed && repaired[i].speed >= 0.0);
+            prop_assert_eq!(repaired[i].heading, c[i].heading);
+            if !recovering.contains(&i) {
+                prop_assert!(out[i].speed <= c[i].speed && out[i].speed >= 0.0);
+                prop_assert_eq!(out[i].heading, c[i].heading);
+            }
         }
     }
 }

@@ -11,12 +11,17 @@ use serde::{Deserialize, Serialize};
 
 // The reports a request carries and the validated state, defined in the model; re-exported here
 // because they are part of the request bodies.
-pub use crate::model::state::{RequestError, SwarmState, UavCommand, UavState, MAX_ID_LEN};
+pub use crate::model::state::{
+    InputWarning, RequestError, SwarmState, UavCommand, UavState, MAX_ID_LEN,
+};
 
+pub mod memory;
 mod plan;
+pub use memory::{MissingUav, SwarmMemory};
 pub use plan::{
-    evaluate_response_is_finite, non_finite_error, plan_swarm, prepare_inline, PlanMetrics,
-    PlanRequest, PlanResponse, Planned, ScenarioSpec, ServiceEvaluateRequest, MAX_INLINE_WORK,
+    evaluate_response_is_finite, non_finite_error, plan_swarm, plan_swarm_tracked, prepare_inline,
+    PlanMetrics, PlanRequest, PlanResponse, Planned, RecoveringUav, ScenarioSpec,
+    ServiceEvaluateRequest, MAX_INLINE_WORK,
 };
 
 /// Body of `skycover evaluate` and `POST /v1/evaluate`.
@@ -69,16 +74,22 @@ pub struct EvaluateResponse {
     pub reward: f64,
     /// The coverage metrics of the positions after the move.
     pub metrics: CoverageMetrics,
+    /// Reported values accepted after clamping (as in `POST /v1/plan`); absent when none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<InputWarning>,
 }
 
 /// Apply one period and judge the positions after it: the body of `evaluate`.
 pub fn evaluate(world: &World, req: &EvaluateRequest) -> Result<EvaluateResponse, RequestError> {
-    let state = SwarmState::validate(world, &req.uavs, req.sink.as_deref())?;
+    let validated = SwarmState::validate_reports(world, &req.uavs, req.sink.as_deref())?;
+    let state = validated.state;
     let commands = match &req.commands {
         Some(c) => state.match_commands(world, c)?,
         None => vec![Command::HOVER; state.ids.len()],
     };
-    Ok(outcome(world, &state, &commands))
+    let mut out = outcome(world, &state, &commands);
+    out.warnings = validated.warnings;
+    Ok(out)
 }
 
 /// The evaluate response for a validated swarm and its commands.
@@ -107,5 +118,6 @@ pub fn outcome(world: &World, state: &SwarmState, commands: &[Command]) -> Evalu
         reward_mode: world.scenario.reward_mode.name().to_string(),
         reward: a.reward,
         metrics: a.metrics.expect("assess was asked for metrics"),
+        warnings: Vec::new(),
     }
 }

@@ -3,12 +3,16 @@
 //! predicted positions with [`super::outcome`].
 
 #![warn(missing_docs)]
+use super::memory::{MissingUav, SwarmMemory};
 use super::{
     outcome, EvaluateRequest, EvaluateResponse, RequestError, SwarmState, UavCommand, UavState,
 };
 use crate::model::metrics::CoverageMetrics;
+use crate::model::recovery::{self, RecoveryKind};
 use crate::model::reward::RewardTerms;
 use crate::model::scenario::Scenario;
+use crate::model::shield;
+use crate::model::state::InputWarning;
 use crate::model::swarm::Command;
 use crate::model::World;
 use crate::planner::{sanitize, Planner};
@@ -113,6 +117,40 @@ pub struct PlanResponse {
     pub metrics: PlanMetrics,
     /// Wall time of validation, planning and scoring (ms).
     pub elapsed_ms: f64,
+    /// How long the commands are valid (s): one control period, tau. A UAV whose command is
+    /// older should hold position (as PX4's offboard mode does when setpoints stop).
+    #[serde(default)]
+    pub valid_for_s: f64,
+    /// The link margin planned with (m): the scenario's, or wider when its `adaptive_margin`
+    /// widened it to the spread of the swarm's reports.
+    #[serde(default)]
+    pub link_margin_m: f64,
+    /// Reported values accepted after clamping (a position up to one period of flight outside
+    /// the area, a slightly negative sensed value): which UAV, which field, what was done.
+    #[serde(default)]
+    pub warnings: Vec<InputWarning>,
+    /// UAVs the planner is steering back (planners that keep the swarm connected): cut off from
+    /// the sink in the reported positions, or connected only over a link beyond the margin.
+    #[serde(default)]
+    pub recovering: Vec<RecoveringUav>,
+    /// UAVs of the swarm's previous call (same `swarm_id`) absent from this one, planned around
+    /// at their assumed positions (see [`super::memory`]); no command is returned for them.
+    #[serde(default)]
+    pub missing: Vec<MissingUav>,
+}
+
+/// A UAV being steered back toward the swarm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RecoveringUav {
+    /// The UAV's id.
+    pub id: String,
+    /// `disconnected` (no path to the sink within r_c) or `beyond_margin` (a path within r_c,
+    /// none within r_c - link_margin).
+    pub reason: RecoveryKind,
+    /// Id of the tightly connected UAV it is steered toward.
+    pub toward: String,
+    /// Its reported distance to that UAV (m).
+    pub distance_m: f64,
 }
 
 impl PlanResponse {
@@ -126,6 +164,17 @@ impl PlanResponse {
             && terms_finite(&self.metrics.terms)
             && coverage_finite(&self.metrics.coverage)
             && self.elapsed_ms.is_finite()
+            && self.valid_for_s.is_finite()
+            && self.link_margin_m.is_finite()
+            && self.recovering.iter().all(|r| r.distance_m.is_finite())
+            && self
+                .missing
+                .iter()
+                .all(|m| m.x.is_finite() && m.y.is_finite())
+            && self
+                .warnings
+                .iter()
+                .all(|w| w.reported.is_finite() && w.used.is_finite())
     }
 }
 
@@ -236,12 +285,15 @@ pub fn prepare_inline(value: serde_json::Value, uav_count: usize) -> Result<Worl
 /// A plan and the swarm it was made for.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Planned {
-    /// The validated swarm.
+    /// The validated swarm in request order, at the positions planned with (clamped, and
+    /// smoothed when the scenario's `report_smoothing` asks); missing UAVs are not in it.
     pub state: SwarmState,
     /// The response body.
     pub response: PlanResponse,
     /// Time spent inside [`Planner::plan`] (s).
     pub planning_s: f64,
+    /// The swarm as planned, missing UAVs included: what the next call of the same swarm needs.
+    pub memory: SwarmMemory,
 }
 
 /// Validate the swarm, plan one period with `planner`, force every command into range, and
@@ -254,52 +306,186 @@ pub fn plan_swarm(
     uavs: &[UavState],
     sink: Option<&str>,
 ) -> Result<Planned, RequestError> {
+    plan_swarm_tracked(world, planner, uavs, sink, None)
+}
+
+/// The link margin to plan with (m): the scenario's, or with `adaptive_margin` z > 0,
+/// `z` link-error standard deviations as the swarm's innovations imply them
+/// ([`SwarmMemory::link_error_sd`]) when that is larger, at most r_c / 2.
+pub fn adapted_margin(world: &World, innovation_ms: f64) -> f64 {
+    let s = &world.scenario;
+    let want = s.adaptive_margin * SwarmMemory::link_error_sd(innovation_ms, s.report_smoothing);
+    s.link_margin.max(want.min(0.5 * s.r_c))
+}
+
+/// [`plan_swarm`] for a swarm whose previous call is remembered: UAVs of `memory` absent from
+/// `uavs` are planned around as [`super::memory`] says and listed in `missing`.
+pub fn plan_swarm_tracked(
+    world: &World,
+    planner: &dyn Planner,
+    uavs: &[UavState],
+    sink: Option<&str>,
+    memory: Option<&SwarmMemory>,
+) -> Result<Planned, RequestError> {
     let start = Instant::now();
-    let state = SwarmState::validate(world, uavs, sink)?;
-    if let Some(n) = planner.swarm_size() {
-        if n != state.ids.len() {
+    let validated = SwarmState::validate_reports(world, uavs, sink)?;
+    let mut reported = validated.state;
+    let innovation_ms = memory
+        .map(|m| m.observe(world, &reported.ids, &reported.positions))
+        .unwrap_or(0.0);
+    if let (Some(m), true) = (memory, world.scenario.report_smoothing > 0.0) {
+        reported.positions = m.smooth(world, &reported.ids, &reported.positions, innovation_ms);
+    }
+    // A margin widened to the spread the swarm's reports show, when the scenario asks.
+    let widened;
+    let margin = adapted_margin(world, innovation_ms);
+    let world = if margin > world.scenario.link_margin {
+        let mut w = world.clone();
+        w.scenario.link_margin = margin;
+        widened = w;
+        &widened
+    } else {
+        world
+    };
+    let ghosts = memory
+        .map(|m| m.ghosts(world, &reported.ids))
+        .unwrap_or_default();
+    // The planning swarm and, per reported UAV, its index in it.
+    let (planning, index) = if let (false, Some(m)) = (ghosts.is_empty(), memory) {
+        // Slots in planning order: Ok(reported index) or Err(ghost index).
+        let mut slots: Vec<Result<usize, usize>> = Vec::new();
+        for (k, id) in m.ids.iter().enumerate() {
+            if let Some(i) = reported.ids.iter().position(|r| r == id) {
+                slots.push(Ok(i));
+            } else if let Some(g) = ghosts.iter().position(|g| g.order == k) {
+                slots.push(Err(g));
+            }
+        }
+        for i in 0..reported.ids.len() {
+            if !slots.contains(&Ok(i)) {
+                slots.push(Ok(i));
+            }
+        }
+        let mut ids = Vec::with_capacity(slots.len());
+        let mut positions = Vec::with_capacity(slots.len());
+        let mut sensed = Vec::with_capacity(slots.len());
+        let mut index = vec![0; reported.ids.len()];
+        for slot in slots {
+            match slot {
+                Ok(i) => {
+                    index[i] = ids.len();
+                    ids.push(reported.ids[i].clone());
+                    positions.push(reported.positions[i]);
+                    sensed.push(reported.sensed[i]);
+                }
+                Err(g) => {
+                    let g = &ghosts[g];
+                    ids.push(g.id.clone());
+                    positions.push(g.position);
+                    sensed.push(world.sensed_at(g.position));
+                }
+            }
+        }
+        let sink_id = match sink {
+            Some(id) => id,
+            None if ids.contains(&m.sink) => m.sink.as_str(),
+            None => reported.ids[reported.sink].as_str(),
+        };
+        let sink = ids
+            .iter()
+            .position(|id| id == sink_id)
+            .expect("the sink is reported or remembered");
+        (
+            SwarmState {
+                ids,
+                positions,
+                sensed,
+                sink,
+            },
+            index,
+        )
+    } else {
+        let index = (0..reported.ids.len()).collect();
+        (reported.clone(), index)
+    };
+    let n = planning.ids.len();
+    if let Some(want) = planner.swarm_size() {
+        if want != n {
             return Err(RequestError::at(
                 "swarm_size",
                 "uavs",
                 format!(
-                    "planner {:?} plans for exactly N = {n} UAVs; the request lists {}",
+                    "planner {:?} plans for exactly N = {want} UAVs; the request lists {}{}",
                     planner.name(),
-                    state.ids.len()
+                    reported.ids.len(),
+                    if ghosts.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" and {} are missing", ghosts.len())
+                    }
                 ),
             ));
         }
     }
     let t0 = Instant::now();
-    let plan = planner.plan(world, &state).map_err(|e| RequestError {
+    let plan = planner.plan(world, &planning).map_err(|e| RequestError {
         code: e.code,
         field: (e.code == "swarm_size").then(|| "uavs".to_string()),
         message: format!("planner {:?}: {}", planner.name(), e.message),
     })?;
     let planning_s = t0.elapsed().as_secs_f64();
     let v_max = world.scenario.v_max;
-    let (commands, fallback) = if plan.commands.len() == state.ids.len() {
+    let (mut commands, fallback) = if plan.commands.len() == n {
         let c: Vec<Command> = plan.commands.iter().map(|c| sanitize(*c, v_max)).collect();
         (c, plan.fallback)
     } else {
         (
-            vec![Command::HOVER; state.ids.len()],
+            vec![Command::HOVER; n],
             Some(format!(
                 "planner returned {} commands for {} UAVs; every UAV hovers",
                 plan.commands.len(),
-                state.ids.len()
+                n
             )),
         )
     };
-    let out = outcome(world, &state, &commands);
+    let mut missing_calls = vec![0u32; n];
+    if !ghosts.is_empty() {
+        // A UAV that did not report gets no command: it holds position.
+        for g in &ghosts {
+            let k = planning
+                .ids
+                .iter()
+                .position(|id| *id == g.id)
+                .expect("planned");
+            commands[k] = Command::HOVER;
+            missing_calls[k] = g.calls;
+        }
+        if planner.recovers() {
+            commands = shield::protect(world, &planning.positions, &commands, planning.sink).0;
+        }
+    }
+    let out = outcome(world, &planning, &commands);
+    let recovering = if planner.recovers() {
+        recovery::classify(world, &planning.positions, planning.sink)
+            .into_iter()
+            .filter(|r| missing_calls[r.uav] == 0)
+            .map(|r| RecoveringUav {
+                id: planning.ids[r.uav].clone(),
+                reason: r.kind,
+                toward: planning.ids[r.toward].clone(),
+                distance_m: r.distance_m,
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
     let response = PlanResponse {
-        commands: state
-            .ids
+        commands: index
             .iter()
-            .zip(&commands)
-            .map(|(id, c)| UavCommand {
-                id: id.clone(),
-                speed: c.speed,
-                heading: c.heading,
+            .map(|&k| UavCommand {
+                id: planning.ids[k].clone(),
+                speed: commands[k].speed,
+                heading: commands[k].heading,
             })
             .collect(),
         planner: planner.name().to_string(),
@@ -311,14 +497,39 @@ pub fn plan_swarm(
             reward: out.reward,
             coverage: out.metrics,
         },
-        elapsed_ms: start.elapsed().as_secs_f64() * 1e3,
+        elapsed_ms: 0.0,
+        valid_for_s: world.scenario.tau,
+        link_margin_m: world.scenario.link_margin,
+        warnings: validated.warnings,
+        recovering,
+        missing: ghosts
+            .iter()
+            .map(|g| MissingUav {
+                id: g.id.clone(),
+                calls: g.calls,
+                x: g.position.x,
+                y: g.position.y,
+            })
+            .collect(),
     };
+    let memory = SwarmMemory {
+        scenario: world.scenario.name.clone(),
+        sink: planning.ids[planning.sink].clone(),
+        ids: planning.ids,
+        positions: planning.positions,
+        commands,
+        missing_calls,
+        innovation_ms,
+    };
+    let mut response = response;
+    response.elapsed_ms = start.elapsed().as_secs_f64() * 1e3;
     if !response.is_finite() {
         return Err(non_finite_error());
     }
     Ok(Planned {
-        state,
+        state: reported,
         response,
         planning_s,
+        memory,
     })
 }

@@ -26,7 +26,10 @@
 //! reports an unsharded run writes. Reports hold no timing, so they are byte-identical; planning
 //! times are in `steps.csv` and `timing.csv` only.
 
+pub mod noise;
 pub mod plot;
+
+pub use noise::{NoiseLevel, RunRobustness, StepRobustness};
 
 use crate::cli::files::{load_scenario, write_atomic};
 use crate::model::field::Vec2;
@@ -121,6 +124,9 @@ pub struct BatchOptions {
     pub shard: Shard,
     /// Draw a progress bar (otherwise a line per finished run on stderr).
     pub progress: bool,
+    /// Noise levels to run every (scenario, planner) at ([`noise`]); `[NoiseLevel::NONE]` for
+    /// plain closed-loop runs.
+    pub noise: Vec<NoiseLevel>,
 }
 
 // ------------------------------------------------------------------------------------------
@@ -242,6 +248,9 @@ pub struct StepRecord {
     pub fallback: bool,
     /// Wall time of the planner's `plan` call (ms). Timing: never in the reports.
     pub plan_ms: f64,
+    /// In a noise-robustness batch: cut-off UAVs, lost streaks, missing reports.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robustness: Option<StepRobustness>,
 }
 
 /// One (scenario, planner, episode) run: what `results.json` holds.
@@ -251,12 +260,16 @@ pub struct RunResult {
     pub run: usize,
     /// Scenario name.
     pub scenario: String,
-    /// Planner name.
+    /// Planner name, followed in a noise-robustness batch by its noise level
+    /// ([`run_label`]).
     pub planner: String,
     /// Episode k.
     pub episode: u32,
     /// Seed S + k.
     pub seed: u64,
+    /// The noise level of a noise-robustness run.
+    #[serde(default, skip_serializing_if = "NoiseLevel::is_none")]
+    pub noise: NoiseLevel,
     /// Every period.
     pub steps: Vec<StepRecord>,
     /// Positions `[x, y]` of every UAV at the start and after each period (episode 0 only).
@@ -286,6 +299,22 @@ pub struct EpisodeStats {
     /// After the last period.
     #[serde(rename = "final")]
     pub final_: Values,
+    /// The noise level of a noise-robustness run.
+    #[serde(default, skip_serializing_if = "NoiseLevel::is_none")]
+    pub noise: NoiseLevel,
+    /// The robustness figures of a noise-robustness run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robustness: Option<RunRobustness>,
+}
+
+/// The name a run is reported under: the planner's, and in a noise-robustness batch its noise
+/// level too (`convex [pos 5 m; sensed 10%; loss 0%]`).
+pub fn run_label(planner: &str, noise: &NoiseLevel, noisy_batch: bool) -> String {
+    if noisy_batch {
+        format!("{planner} [{}]", noise.label())
+    } else {
+        planner.to_string()
+    }
 }
 
 /// The start positions of episode seed `seed` (see the module docs): the scenario's start, every
@@ -362,6 +391,7 @@ pub fn run_episode(
             values: Values::new(a.reward, &a.terms, &m),
             fallback: plan.fallback.is_some(),
             plan_ms,
+            robustness: None,
         });
         state.positions = moved.positions;
         state.sensed = moved.sensed;
@@ -369,6 +399,26 @@ pub fn run_episode(
             tr.push(snap(&state.positions));
         }
     }
+    Ok((steps, trajectory))
+}
+
+/// Run one noise-robustness episode ([`noise::run_noisy_episode`]) from
+/// [`jittered_start`]`(seed)`.
+pub fn run_noisy(
+    world: &World,
+    planner: &dyn Planner,
+    seed: u64,
+    level: NoiseLevel,
+    keep_trajectory: bool,
+) -> Result<(Vec<StepRecord>, Option<Trajectory>), PlanError> {
+    let start = jittered_start(&world.scenario, seed);
+    let snap = |ps: &[Vec2]| ps.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>();
+    let mut trajectory = keep_trajectory.then(|| vec![snap(&start)]);
+    let steps = noise::run_noisy_episode(world, planner, start, seed, level, |ps| {
+        if let Some(tr) = trajectory.as_mut() {
+            tr.push(snap(ps));
+        }
+    })?;
     Ok((steps, trajectory))
 }
 
@@ -402,6 +452,8 @@ pub fn episode_stats(r: &RunResult) -> EpisodeStats {
         fallbacks: r.steps.iter().filter(|s| s.fallback).count() as u32,
         mean: mean_values(r.steps.iter().map(|s| &s.values)),
         final_: r.steps.last().map(|s| s.values).unwrap_or_default(),
+        noise: r.noise,
+        robustness: noise::run_robustness(&r.steps),
     }
 }
 
@@ -433,7 +485,11 @@ pub fn episodes_csv_header() -> String {
 /// `episodes.csv`: one row per run, in batch order. Numbers are written with Rust's shortest
 /// round-trip formatting, so the file holds the exact values.
 pub fn episodes_csv(stats: &[EpisodeStats]) -> String {
+    let noisy = stats.iter().any(|e| e.robustness.is_some());
     let mut out = episodes_csv_header();
+    if noisy {
+        out.push_str(ROBUSTNESS_COLUMNS);
+    }
     out.push('\n');
     for e in stats {
         let _ = write!(
@@ -450,10 +506,28 @@ pub fn episodes_csv(stats: &[EpisodeStats]) -> String {
         for v in e.mean.as_array().iter().chain(e.final_.as_array().iter()) {
             let _ = write!(out, ",{v}");
         }
+        if noisy {
+            let r = e.robustness.unwrap_or_default();
+            let _ = write!(
+                out,
+                ",{},{},{},{},{},{},{},{}",
+                e.noise.position_m,
+                e.noise.sensed_rel,
+                e.noise.telemetry_loss,
+                r.periods_cut_off,
+                r.longest_lost,
+                r.min_connected_fraction,
+                r.present_connected_fraction,
+                r.refused
+            );
+        }
         out.push('\n');
     }
     out
 }
+
+/// The columns `episodes.csv` gains in a noise-robustness batch.
+pub const ROBUSTNESS_COLUMNS: &str = ",position_noise_m,sensed_noise,telemetry_loss,periods_cut_off,longest_lost,min_connected_fraction,present_connected_fraction,refused";
 
 /// Header of `steps.csv`.
 pub fn steps_csv_header() -> String {
@@ -567,12 +641,12 @@ pub fn summary_markdown(manifest: &Manifest, stats: &[EpisodeStats]) -> String {
             md.push_str("---:|");
         }
         md.push('\n');
-        for p in &sc.planners {
+        for label in manifest.run_labels(sc) {
             let eps: Vec<&EpisodeStats> = stats
                 .iter()
-                .filter(|e| e.scenario == sc.name && e.planner == p.name)
+                .filter(|e| e.scenario == sc.name && e.planner == label)
                 .collect();
-            let _ = write!(md, "| {} |", p.name);
+            let _ = write!(md, "| {label} |");
             for (c, how) in SUMMARY_COLUMNS {
                 let xs: Vec<f64> = eps.iter().filter_map(|e| e.mean.get(c)).collect();
                 let (m, s) = mean_std(&xs);
@@ -580,7 +654,82 @@ pub fn summary_markdown(manifest: &Manifest, stats: &[EpisodeStats]) -> String {
             }
             md.push('\n');
         }
+        if manifest.noisy() {
+            md.push('\n');
+            md.push_str(&noise_table(manifest, sc, stats));
+        }
     }
+    md
+}
+
+/// The noise-robustness table of one scenario: per planner and noise level, the true coverage,
+/// connectivity, cut-off periods, longest loss and energy, each against the planner's
+/// noise-free run when the batch has one.
+pub fn noise_table(manifest: &Manifest, sc: &ScenarioEntry, stats: &[EpisodeStats]) -> String {
+    let mut md = String::from(
+        "| planner | position noise (m) | sensed noise | telemetry loss | coverage_interest | vs noise-free | connected_fraction | min | of reporting UAVs | periods with a UAV cut off | longest loss (periods) | energy_j | vs noise-free | refused calls |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+    );
+    let mean_of = |eps: &[&EpisodeStats], f: &dyn Fn(&EpisodeStats) -> f64| -> f64 {
+        mean_std(&eps.iter().map(|e| f(e)).collect::<Vec<_>>()).0
+    };
+    for p in &sc.planners {
+        let runs_at = |level: &NoiseLevel| -> Vec<&EpisodeStats> {
+            stats
+                .iter()
+                .filter(|e| e.scenario == sc.name && e.planner == run_label(&p.name, level, true))
+                .collect()
+        };
+        let clean = runs_at(&NoiseLevel::NONE);
+        let clean_cov = mean_of(&clean, &|e| e.mean.coverage_interest);
+        let clean_energy = mean_of(&clean, &|e| e.mean.energy_j);
+        for level in &manifest.options.noise {
+            let eps = runs_at(level);
+            if eps.is_empty() {
+                continue;
+            }
+            let rob = |f: &dyn Fn(&RunRobustness) -> f64| {
+                mean_of(&eps, &|e| f(&e.robustness.unwrap_or_default()))
+            };
+            let cov = mean_of(&eps, &|e| e.mean.coverage_interest);
+            let energy = mean_of(&eps, &|e| e.mean.energy_j);
+            let ratio = |x: f64, base: f64| {
+                if clean.is_empty() || base == 0.0 {
+                    "-".to_string()
+                } else {
+                    format!("{:.3}", x / base)
+                }
+            };
+            let worst = |f: &dyn Fn(&RunRobustness) -> f64| {
+                eps.iter()
+                    .map(|e| f(&e.robustness.unwrap_or_default()))
+                    .fold(f64::NEG_INFINITY, f64::max)
+            };
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {} | {:.4} | {} | {:.4} | {:.4} | {:.4} | {:.1} | {:.0} | {:.2} | {} | {:.1} |",
+                p.name,
+                level.position_m,
+                level.sensed_rel,
+                level.telemetry_loss,
+                cov,
+                ratio(cov, clean_cov),
+                mean_of(&eps, &|e| e.mean.connected_fraction),
+                -worst(&|r| -r.min_connected_fraction),
+                rob(&|r| r.present_connected_fraction),
+                rob(&|r| r.periods_cut_off as f64),
+                worst(&|r| r.longest_lost as f64),
+                energy,
+                ratio(energy, clean_energy),
+                rob(&|r| r.refused as f64),
+            );
+        }
+    }
+    md.push_str(
+        "\nMeans over episodes; `min` is the lowest connected_fraction of any period, `longest loss` the \
+         longest run of periods any UAV stayed cut off in any episode; `of reporting UAVs` is the \
+         share of the UAVs whose report arrived that are connected. Scored on the true positions.\n",
+    );
     md
 }
 
@@ -602,6 +751,17 @@ pub struct ManifestOptions {
     pub seed: u64,
     /// Start jitter radius (m).
     pub jitter_m: f64,
+    /// Noise levels of a noise-robustness batch (absent for a plain batch).
+    #[serde(default = "plain_levels", skip_serializing_if = "is_plain")]
+    pub noise: Vec<NoiseLevel>,
+}
+
+fn plain_levels() -> Vec<NoiseLevel> {
+    vec![NoiseLevel::NONE]
+}
+
+fn is_plain(levels: &[NoiseLevel]) -> bool {
+    levels.iter().all(NoiseLevel::is_none)
 }
 
 /// A planner as resolved for one scenario.
@@ -645,17 +805,38 @@ pub struct Manifest {
 }
 
 impl Manifest {
-    /// The batch's runs in order: (scenario index, planner index, episode).
-    pub fn run_list(&self) -> Vec<(usize, usize, u32)> {
+    /// The batch's runs in order: (scenario index, planner index, noise level index, episode).
+    pub fn run_list(&self) -> Vec<(usize, usize, usize, u32)> {
         let mut v = Vec::new();
         for (si, s) in self.scenarios.iter().enumerate() {
             for pi in 0..s.planners.len() {
-                for k in 0..self.options.episodes {
-                    v.push((si, pi, k));
+                for li in 0..self.options.noise.len() {
+                    for k in 0..self.options.episodes {
+                        v.push((si, pi, li, k));
+                    }
                 }
             }
         }
         v
+    }
+
+    /// Whether this is a noise-robustness batch (some level has noise).
+    pub fn noisy(&self) -> bool {
+        !is_plain(&self.options.noise)
+    }
+
+    /// The names the runs of a scenario are reported under, in batch order ([`run_label`]).
+    pub fn run_labels(&self, sc: &ScenarioEntry) -> Vec<String> {
+        let noisy = self.noisy();
+        sc.planners
+            .iter()
+            .flat_map(|p| {
+                self.options
+                    .noise
+                    .iter()
+                    .map(move |l| run_label(&p.name, l, noisy))
+            })
+            .collect()
     }
 }
 
@@ -834,6 +1015,11 @@ pub fn run(opts: &BatchOptions) -> Result<BatchOutcome> {
             episodes: opts.episodes,
             seed: opts.seed,
             jitter_m: JITTER_M,
+            noise: if opts.noise.is_empty() {
+                plain_levels()
+            } else {
+                opts.noise.clone()
+            },
         },
         scenarios: entries,
         total_runs: 0,
@@ -862,13 +1048,23 @@ pub fn run(opts: &BatchOptions) -> Result<BatchOutcome> {
     };
     let mut results = Vec::with_capacity(mine.len());
     for (done, &j) in mine.iter().enumerate() {
-        let (si, pi, k) = list[j];
+        let (si, pi, li, k) = list[j];
         let world = &worlds[si];
         let planner = &planner_objs[si][pi];
-        let name = manifest.scenarios[si].planners[pi].name.clone();
+        let level = manifest.options.noise[li];
+        let name = run_label(
+            &manifest.scenarios[si].planners[pi].name,
+            &level,
+            manifest.noisy(),
+        );
         let seed = opts.seed.wrapping_add(k as u64);
         bar.set_message(format!("{} / {name} / episode {k}", world.scenario.name));
-        let (steps, trajectory) = run_episode(world, planner.as_ref(), seed, k == 0)
+        let ran = if manifest.noisy() {
+            run_noisy(world, planner.as_ref(), seed, level, k == 0)
+        } else {
+            run_episode(world, planner.as_ref(), seed, k == 0)
+        };
+        let (steps, trajectory) = ran
             .map_err(|e| anyhow::anyhow!("{} / {name} / episode {k}: {e}", world.scenario.name))?;
         let r = RunResult {
             run: j,
@@ -876,6 +1072,7 @@ pub fn run(opts: &BatchOptions) -> Result<BatchOutcome> {
             planner: name,
             episode: k,
             seed,
+            noise: level,
             steps,
             trajectory,
         };
@@ -958,7 +1155,7 @@ pub fn write_reports(dir: &Path, manifest: &Manifest, results: &[RunResult]) -> 
         let scenario = Scenario::resolve(sc.file.clone(), &sc.name)
             .with_context(|| format!("manifest scenario {} does not resolve", sc.name))?;
         let runs: Vec<&RunResult> = results.iter().filter(|r| r.scenario == sc.name).collect();
-        let names: Vec<String> = sc.planners.iter().map(|p| p.name.clone()).collect();
+        let names = manifest.run_labels(sc);
         for metric in plot::TIME_METRICS {
             let svg = plot::metric_over_time_svg(&sc.name, metric, &names, &runs);
             write_atomic(
@@ -1051,6 +1248,9 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<BatchOutcome> {
         if m.options.jitter_m != m0.options.jitter_m {
             return Err(differs("start jitter"));
         }
+        if m.options.noise != m0.options.noise {
+            return Err(differs("noise levels"));
+        }
         if m.scenarios != m0.scenarios {
             return Err(differs("scenarios or planner resolutions (policy files)"));
         }
@@ -1100,9 +1300,15 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<BatchOutcome> {
                     m.shard
                 );
             }
-            let (si, pi, k) = list[r.run];
+            let (si, pi, li, k) = list[r.run];
+            let label = run_label(
+                &m.scenarios[si].planners[pi].name,
+                &m.options.noise[li],
+                m.noisy(),
+            );
             if r.scenario != m.scenarios[si].name
-                || r.planner != m.scenarios[si].planners[pi].name
+                || r.planner != label
+                || r.noise != m.options.noise[li]
                 || r.episode != k
             {
                 bail!("{}: run {} is not the manifest's run", d.display(), r.run);

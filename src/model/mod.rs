@@ -11,12 +11,14 @@
 //! - [`state`]: the validated swarm state planners read ([`SwarmState`]), from per-UAV reports.
 //! - [`shield`]: the connectivity shield that keeps learned (or any) commands from cutting a
 //!   connected UAV off; planners and training both fly through it.
+//! - [`recovery`]: steering UAVs cut off (or only loosely connected) back toward the swarm.
 //! - [`generate`]: seeded random scenarios in the style of the paper scenarios.
 
 pub mod connectivity;
 pub mod field;
 pub mod generate;
 pub mod metrics;
+pub mod recovery;
 pub mod reward;
 pub mod scenario;
 pub mod shield;

@@ -22,6 +22,12 @@ pub const MAX_GRID_CELLS: usize = 4_000_000;
 /// Longest episode, in control periods.
 pub const MAX_EPISODE_LENGTH: u32 = 1_000_000;
 
+/// Default `adaptive_margin`: 4 link-error standard deviations. It only widens the margin when
+/// the reports scatter around their predictions by more than the link margin absorbs (with
+/// independent GNSS-grade errors of 2 m per axis, 4 deviations of a link's error are 11 m, about
+/// the default margin), so accurate reports plan exactly as without it.
+pub const DEFAULT_ADAPTIVE_MARGIN: f64 = 4.0;
+
 /// Default link margin (m). A single-frequency GNSS receiver of the kind small UAVs carry is
 /// specified at about 1.5-2.5 m CEP horizontally, i.e. a standard deviation of about 1.3-2.1 m
 /// per axis; the error of a link's length is the difference of two such errors (about 1.8-3 m).
@@ -201,6 +207,18 @@ pub struct ScenarioFile {
     /// [`DEFAULT_LINK_MARGIN`] (or r_c / 4 if that is smaller); 0 <= margin < r_c.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub link_margin: Option<f64>,
+    /// Report smoothing s in [0, 1): with a `swarm_id`, each reported position is blended with
+    /// the position its last command predicts, `s * predicted + (1 - s) * reported`, unless the
+    /// two differ by more than one period of flight (then the report is taken as it is).
+    /// Default 0 (reports used as they are).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub report_smoothing: Option<f64>,
+    /// Adaptive margin z >= 0: with a `swarm_id`, links are planned within r_c minus the larger
+    /// of `link_margin` and z standard deviations of a link's error as the spread of the
+    /// swarm's reports around their predictions implies it (at most r_c / 2). Default
+    /// [`DEFAULT_ADAPTIVE_MARGIN`]; 0 turns it off.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub adaptive_margin: Option<f64>,
     /// Energy per metre e0 (J/m). Default 8.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub e0: Option<f64>,
@@ -256,6 +274,10 @@ pub struct Scenario {
     pub r_c: f64,
     /// Link margin (m): planners keep links within `r_c - link_margin` ([`Scenario::r_plan`]).
     pub link_margin: f64,
+    /// Report smoothing in [0, 1) (the file field's docs); 0 = off.
+    pub report_smoothing: f64,
+    /// Adaptive margin z, link-error standard deviations (the file field's docs); 0 = off.
+    pub adaptive_margin: f64,
     /// Energy per metre (J/m).
     pub e0: f64,
     /// Control period (s).
@@ -407,6 +429,20 @@ impl Scenario {
             return Err(err(
                 "link_margin",
                 format!("expected a finite number >= 0 and < r_c = {r_c} (m), got {link_margin}"),
+            ));
+        }
+        let report_smoothing = file.report_smoothing.unwrap_or(0.0);
+        if !(report_smoothing.is_finite() && (0.0..1.0).contains(&report_smoothing)) {
+            return Err(err(
+                "report_smoothing",
+                format!("expected a finite number >= 0 and < 1, got {report_smoothing}"),
+            ));
+        }
+        let adaptive_margin = file.adaptive_margin.unwrap_or(DEFAULT_ADAPTIVE_MARGIN);
+        if !(adaptive_margin.is_finite() && (0.0..=10.0).contains(&adaptive_margin)) {
+            return Err(err(
+                "adaptive_margin",
+                format!("expected a finite number in [0, 10] (standard deviations), got {adaptive_margin}"),
             ));
         }
         let e0 = file.e0.unwrap_or(8.0);
@@ -626,6 +662,8 @@ impl Scenario {
             r_s,
             r_c,
             link_margin,
+            report_smoothing,
+            adaptive_margin,
             e0,
             tau,
             v_max,
@@ -656,6 +694,8 @@ impl Scenario {
             r_s: Some(self.r_s),
             r_c: Some(self.r_c),
             link_margin: Some(self.link_margin),
+            report_smoothing: Some(self.report_smoothing),
+            adaptive_margin: Some(self.adaptive_margin),
             e0: Some(self.e0),
             tau: Some(self.tau),
             v_max: Some(self.v_max),

@@ -16,9 +16,15 @@
 //!    path and of its radio neighbours before the move (a relay flying away cuts others off);
 //! 3. otherwise scale every speed by 1/2, 1/4, ... and finally hover, which changes nothing and
 //!    so loses no UAV.
+//!
+//! [`shield`] first applies [`super::recovery`]: a UAV the reported positions show cut off from
+//! the sink, or connected only over a link longer than r_plan, is steered back toward the
+//! nearest tightly connected UAV; then the repair above protects everyone else, never slowing a
+//! lost UAV (its move cannot cut anyone off). [`protect`] is the repair alone.
 
 use crate::model::connectivity::{radio_graph, reach};
 use crate::model::field::Vec2;
+use crate::model::recovery;
 use crate::model::swarm::Command;
 use crate::model::World;
 use petgraph::visit::EdgeRef;
@@ -33,6 +39,8 @@ pub struct ShieldReport {
     pub slowed: usize,
     /// Whether the swarm-wide scaling (step 3) was needed.
     pub global: bool,
+    /// UAVs given a recovery command ([`super::recovery`]): lost or beyond the margin.
+    pub recovering: usize,
 }
 
 /// Which UAVs reach the sink over links of at most r_plan, and of at most r_c.
@@ -80,13 +88,51 @@ fn lost(
         .collect()
 }
 
-/// Commands that keep every connected UAV connected (at r_plan and at r_c, module docs), as
-/// close to `commands` as the repair finds.
+/// Recovery commands for the UAVs that are lost or beyond the margin, then commands that keep
+/// every connected UAV connected (at r_plan and at r_c, module docs), as close to the result as
+/// the repair finds.
 pub fn shield(
     world: &World,
     positions: &[Vec2],
     commands: &[Command],
     sink: usize,
+) -> (Vec<Command>, ShieldReport) {
+    let mut wanted = commands.to_vec();
+    let recovering = recovery::apply(world, positions, &mut wanted, sink);
+    let mut held = vec![false; positions.len()];
+    for r in &recovering {
+        held[r.uav] = r.kind == recovery::RecoveryKind::Disconnected;
+    }
+    let (out, mut report) = protect_holding(world, positions, &wanted, sink, &held);
+    report.recovering = recovering.len();
+    (out, report)
+}
+
+/// The repair alone (no recovery): commands that keep every connected UAV connected, as close
+/// to `commands` as the repair finds. Headings are never changed and speeds never raised.
+pub fn protect(
+    world: &World,
+    positions: &[Vec2],
+    commands: &[Command],
+    sink: usize,
+) -> (Vec<Command>, ShieldReport) {
+    protect_holding(
+        world,
+        positions,
+        commands,
+        sink,
+        &vec![false; positions.len()],
+    )
+}
+
+/// [`protect`], never slowing the UAVs marked `held` (UAVs not connected before the move: their
+/// motion cannot cut a connected UAV off, so the repair does not need them).
+fn protect_holding(
+    world: &World,
+    positions: &[Vec2],
+    commands: &[Command],
+    sink: usize,
+    held: &[bool],
 ) -> (Vec<Command>, ShieldReport) {
     let r_c = world.scenario.r_c;
     let before = connected(world, positions, sink);
@@ -109,7 +155,7 @@ pub fn shield(
                 }
             }));
         }
-        for i in targets {
+        for i in targets.into_iter().filter(|&i| !held[i]) {
             out[i].speed *= 0.5;
             slowed[i] = true;
         }
@@ -124,8 +170,9 @@ pub fn shield(
     for _ in 0..8 {
         let trial: Vec<Command> = out
             .iter()
-            .map(|c| Command {
-                speed: c.speed * scale,
+            .zip(held)
+            .map(|(c, &h)| Command {
+                speed: if h { c.speed } else { c.speed * scale },
                 ..*c
             })
             .collect();
@@ -139,7 +186,16 @@ pub fn shield(
         }
         scale *= 0.5;
     }
-    // Hovering moves nobody, so nobody is lost.
-    report.slowed = commands.iter().filter(|c| c.speed > 0.0).count();
-    (vec![Command::HOVER; out.len()], report)
+    // Hovering moves nobody connected, so nobody is lost.
+    let last: Vec<Command> = out
+        .iter()
+        .zip(held)
+        .map(|(c, &h)| if h { *c } else { Command::HOVER })
+        .collect();
+    report.slowed = last
+        .iter()
+        .zip(commands)
+        .filter(|(t, c)| t.speed < c.speed)
+        .count();
+    (last, report)
 }

@@ -79,15 +79,78 @@ pub struct SwarmState {
     pub sink: usize,
 }
 
+/// How far outside the area a reported position may lie and still be accepted (clamped onto the
+/// area's edge, with a warning), in control periods of flight at v_max: 1, i.e. `tau v_max`
+/// (20 m at the defaults). A GPS fix of a UAV flying along the edge falls that far out; farther
+/// is not noise but a broken report, and an error.
+pub const POSITION_TOLERANCE_PERIODS: f64 = 1.0;
+
+/// How far below zero a reported sensed value may lie and still be accepted (as 0, with a
+/// warning), as a share of the largest value a period can give (`M delta_max`, delta_max the
+/// field's largest value on the metrics grid): 0.1, a zero-mean sensor error of 10% of full
+/// scale. Lower is an error.
+pub const SENSED_TOLERANCE_SHARE: f64 = 0.1;
+
+/// A reported value that was accepted after clamping: which UAV, which field, what was done.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InputWarning {
+    /// The UAV's id.
+    pub id: String,
+    /// JSON path of the field (`uavs[3].x`).
+    pub field: String,
+    /// The value reported.
+    pub reported: f64,
+    /// The value planned with.
+    pub used: f64,
+    /// What was done and why.
+    pub message: String,
+}
+
+/// A validated swarm and the warnings of the values that were clamped to validate it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Validated {
+    /// The swarm.
+    pub state: SwarmState,
+    /// One per clamped value, in report order.
+    pub warnings: Vec<InputWarning>,
+}
+
+/// The tolerance of a reported position outside the area (m): [`POSITION_TOLERANCE_PERIODS`]
+/// periods of flight.
+pub fn position_tolerance_m(world: &World) -> f64 {
+    POSITION_TOLERANCE_PERIODS * world.scenario.tau * world.scenario.v_max
+}
+
+/// The tolerance of a negative sensed value: [`SENSED_TOLERANCE_SHARE`] of `M delta_max`.
+pub fn sensed_tolerance(world: &World) -> f64 {
+    let peak = world.grid.density().iter().cloned().fold(0.0, f64::max);
+    SENSED_TOLERANCE_SHARE * world.scenario.samples_per_period() as f64 * peak
+}
+
 impl SwarmState {
-    /// Check a reported swarm against a scenario: size, ids, finite positions inside the area,
-    /// finite non-negative sensed values, and the sink.
+    /// Check a reported swarm against a scenario ([`SwarmState::validate_reports`]), dropping
+    /// the warnings.
     pub fn validate(
         world: &World,
         uavs: &[UavState],
         sink: Option<&str>,
     ) -> Result<SwarmState, RequestError> {
+        Self::validate_reports(world, uavs, sink).map(|v| v.state)
+    }
+
+    /// Check a reported swarm against a scenario: size, ids, finite positions inside the area
+    /// (up to [`position_tolerance_m`] outside is clamped onto the edge, with a warning), finite
+    /// non-negative sensed values (down to -[`sensed_tolerance`] is read as 0, with a warning),
+    /// and the sink.
+    pub fn validate_reports(
+        world: &World,
+        uavs: &[UavState],
+        sink: Option<&str>,
+    ) -> Result<Validated, RequestError> {
         let s = &world.scenario;
+        let tol_m = position_tolerance_m(world);
+        let mut sensed_tol: Option<f64> = None;
+        let mut warnings = Vec::new();
         if uavs.is_empty() {
             return Err(RequestError::at(
                 "swarm_size",
@@ -117,38 +180,73 @@ impl SwarmState {
                     format!("UAV id {:?} appears twice (uavs[{j}] and uavs[{i}])", u.id),
                 ));
             }
-            for (name, v, limit) in [("x", u.x, s.area.width), ("y", u.y, s.area.height)] {
+            let mut xy = [u.x, u.y];
+            for (k, (name, limit)) in [("x", s.area.width), ("y", s.area.height)]
+                .into_iter()
+                .enumerate()
+            {
+                let v = xy[k];
+                let field = format!("uavs[{i}].{name}");
                 if !v.is_finite() {
                     return Err(RequestError::at(
                         "invalid_value",
-                        format!("uavs[{i}].{name}"),
+                        field,
                         format!("UAV {:?}: {name} must be a finite number (m)", u.id),
                     ));
                 }
-                if !(0.0..=limit).contains(&v) {
+                if (0.0..=limit).contains(&v) {
+                    continue;
+                }
+                if !(-tol_m..=limit + tol_m).contains(&v) {
                     return Err(RequestError::at(
                         "invalid_value",
-                        format!("uavs[{i}].{name}"),
+                        field,
                         format!(
-                            "UAV {:?}: {name} = {v} lies outside the area (expected 0 to {limit} m)",
+                            "UAV {:?}: {name} = {v} lies outside the area (expected 0 to {limit} m; up to {tol_m} m outside is accepted and clamped)",
                             u.id
                         ),
                     ));
                 }
+                let used = v.clamp(0.0, limit);
+                warnings.push(InputWarning {
+                    id: u.id.clone(),
+                    field,
+                    reported: v,
+                    used,
+                    message: format!(
+                        "{name} = {v} lies {:.3} m outside the area (within the {tol_m} m tolerance): planned at {name} = {used}",
+                        (v - used).abs()
+                    ),
+                });
+                xy[k] = used;
             }
-            let p = Vec2::new(u.x, u.y);
+            let p = Vec2::new(xy[0], xy[1]);
             let phi = match u.sensed {
                 None => world.sensed_at(p),
                 Some(v) if v.is_finite() && v >= 0.0 => v,
                 Some(v) => {
-                    return Err(RequestError::at(
-                        "invalid_value",
-                        format!("uavs[{i}].sensed"),
-                        format!(
-                            "UAV {:?}: sensed must be a finite number >= 0, got {v}",
-                            u.id
+                    let tol = *sensed_tol.get_or_insert_with(|| sensed_tolerance(world));
+                    let field = format!("uavs[{i}].sensed");
+                    if !(v.is_finite() && v >= -tol) {
+                        return Err(RequestError::at(
+                            "invalid_value",
+                            field,
+                            format!(
+                                "UAV {:?}: sensed must be a finite number >= 0 (down to -{tol} is accepted as 0), got {v}",
+                                u.id
+                            ),
+                        ));
+                    }
+                    warnings.push(InputWarning {
+                        id: u.id.clone(),
+                        field,
+                        reported: v,
+                        used: 0.0,
+                        message: format!(
+                            "sensed = {v} is below 0 (within the tolerance of -{tol}): planned with 0"
                         ),
-                    ))
+                    });
+                    0.0
                 }
             };
             positions.push(p);
@@ -171,11 +269,14 @@ impl SwarmState {
                 ))
             }
         };
-        Ok(SwarmState {
-            ids: uavs.iter().map(|u| u.id.clone()).collect(),
-            positions,
-            sensed,
-            sink,
+        Ok(Validated {
+            state: SwarmState {
+                ids: uavs.iter().map(|u| u.id.clone()).collect(),
+                positions,
+                sensed,
+                sink,
+            },
+            warnings,
         })
     }
 

@@ -81,6 +81,7 @@
 use super::{sanitize, Plan, PlanError, Planner};
 use crate::model::connectivity;
 use crate::model::field::{InterestField, Vec2};
+use crate::model::recovery;
 use crate::model::swarm::Command;
 use crate::model::SwarmState;
 use crate::model::World;
@@ -137,6 +138,11 @@ pub struct ConvexConfig {
     /// 0.25 (5 m a period at 20 m/s): fast enough to restore a 10 m margin in two periods, slow
     /// enough that a UAV with several such edges can meet them all.
     pub margin_approach: f64,
+    /// Whether a UAV cut off from the sink in the reported positions flies the shared recovery
+    /// command ([`recovery::recovery_command`]: straight toward the nearest tightly connected
+    /// UAV, at most v_max, to end `link_margin` inside r_plan of it) instead of the solver's
+    /// move. Default true.
+    pub recovery_override: bool,
     /// Clearance kept outside no-fly zones (m). Default 1.
     pub no_fly_margin: f64,
     /// Spanning tree for the connectivity cones. Default [`TreeKind::MinSpanning`].
@@ -164,6 +170,7 @@ impl Default for ConvexConfig {
             curvature: 1.0,
             r_c_shrink: 1e-5,
             margin_approach: 0.25,
+            recovery_override: true,
             no_fly_margin: 1.0,
             tree: TreeKind::MinSpanning,
             time_limit_s: 0.5,
@@ -481,10 +488,32 @@ impl Convex {
             }
         }
         report.plan = Plan {
-            commands,
+            commands: self.with_recovery(world, state, commands),
             fallback: None,
         };
         report
+    }
+
+    /// The commands with every UAV cut off from the sink in the reported positions flown by
+    /// [`recovery::recovery_command`] toward the nearest tightly connected UAV (when
+    /// `recovery_override`). Such a UAV carries no cone, so overriding it cannot break a tree
+    /// edge; the solver's pull alone competes with the coverage terms and can stall far away.
+    fn with_recovery(
+        &self,
+        world: &World,
+        state: &SwarmState,
+        mut commands: Vec<Command>,
+    ) -> Vec<Command> {
+        if !self.config.recovery_override {
+            return commands;
+        }
+        for r in recovery::classify(world, &state.positions, state.sink) {
+            let fixed_sink = r.uav == state.sink && !world.scenario.sink_moves;
+            if r.kind == recovery::RecoveryKind::Disconnected && !fixed_sink {
+                commands[r.uav] = recovery::recovery_command(world, &state.positions, &r);
+            }
+        }
+        commands
     }
 }
 
@@ -520,6 +549,10 @@ impl Planner for Convex {
 
     fn plan(&self, world: &World, state: &SwarmState) -> Result<Plan, PlanError> {
         Ok(self.solve(world, state).plan)
+    }
+
+    fn recovers(&self) -> bool {
+        true
     }
 }
 

@@ -143,6 +143,10 @@ impl Planner for DdpgPolicy {
         Some(self.n)
     }
 
+    fn recovers(&self) -> bool {
+        self.shield
+    }
+
     fn plan(&self, world: &World, state: &SwarmState) -> Result<Plan, PlanError> {
         if state.ids.len() != self.n {
             return Err(PlanError {
@@ -235,6 +239,10 @@ impl Planner for DdpgSelector {
             "the loaded DDPG policy for the request's scenario or swarm size: {}",
             names.join(", ")
         )
+    }
+
+    fn recovers(&self) -> bool {
+        !self.policies.is_empty() && self.policies.iter().all(|p| p.shield)
     }
 
     fn plan(&self, world: &World, state: &SwarmState) -> Result<Plan, PlanError> {

@@ -53,6 +53,13 @@ pub trait Planner: Send + Sync {
     fn swarm_size(&self) -> Option<usize> {
         None
     }
+
+    /// Whether the planner keeps the swarm connected and steers lost UAVs back
+    /// ([`crate::model::recovery`]); the response then lists the UAVs being recovered. Default:
+    /// false.
+    fn recovers(&self) -> bool {
+        false
+    }
 }
 
 /// Every UAV hovers: the baseline that spends nothing.
@@ -66,6 +73,11 @@ impl Planner for Hover {
 
     fn description(&self) -> String {
         "every UAV hovers: the baseline that spends no energy".into()
+    }
+
+    fn recovers(&self) -> bool {
+        // Hovering keeps everyone connected, but brings no lost UAV back.
+        false
     }
 
     fn plan(&self, _world: &World, state: &SwarmState) -> Result<Plan, PlanError> {

@@ -5,7 +5,7 @@ use super::state::{AppState, Catalog};
 use super::swarms::{SwarmRecord, SwarmView, MAX_LINKS, MAX_ZONES};
 use super::telemetry;
 use crate::api::{
-    evaluate, evaluate_response_is_finite, non_finite_error, plan_swarm, prepare_inline,
+    evaluate, evaluate_response_is_finite, non_finite_error, plan_swarm_tracked, prepare_inline,
     EvaluateResponse, PlanRequest, PlanResponse, RequestError, ScenarioSpec,
     ServiceEvaluateRequest, SwarmState, UavCommand, UavState, MAX_ID_LEN,
 };
@@ -209,7 +209,8 @@ pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanRe
             ),
         ))
     })?;
-    if let Some(n) = entry.n {
+    // With a swarm_id, missing UAVs may make up the policy's N; plan_swarm_tracked checks it.
+    if let (Some(n), None) = (entry.n, &req.swarm_id) {
         if n != req.uavs.len() {
             return Err(RequestError::at(
                 "swarm_size",
@@ -236,13 +237,23 @@ pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanRe
         sink,
     } = req;
     let record_view = swarm_id.is_some();
+    let memory = swarm_id.as_ref().and_then(|id| {
+        let store = st.swarms.lock().unwrap_or_else(|p| p.into_inner());
+        store.get(id).map(|e| e.memory.clone())
+    });
     let (planned, uavs, view) = blocking(st, move || {
         let world = match (named, scenario) {
             (Some(w), _) => w,
             (None, ScenarioSpec::Inline(v)) => Arc::new(prepare_inline(v, uavs.len())?),
             (None, ScenarioSpec::Name(_)) => unreachable!("named scenarios are looked up first"),
         };
-        let p = plan_swarm(&world, planner.as_ref(), &uavs, sink.as_deref())?;
+        let p = plan_swarm_tracked(
+            &world,
+            planner.as_ref(),
+            &uavs,
+            sink.as_deref(),
+            memory.as_ref(),
+        )?;
         let view = record_view.then(|| swarm_view(&world, &p.state));
         Ok::<_, RequestError>((p, uavs, view))
     })
@@ -250,6 +261,7 @@ pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanRe
     .map_err(ApiError::from)?;
     let resp = planned.response;
     telemetry::record_plan(&planner_name, planned.planning_s, resp.fallback.is_some());
+    telemetry::record_reports(&resp);
     if let (Some(id), Some(view)) = (swarm_id, view) {
         let c = &resp.metrics.coverage;
         let record = SwarmRecord {
@@ -271,6 +283,10 @@ pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanRe
                 resp.commands.clone(),
                 view,
             );
+        st.swarms
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .set_memory(&id, planned.memory);
     }
     Ok(resp)
 }

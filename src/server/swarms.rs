@@ -69,6 +69,8 @@ pub struct SwarmEntry {
     pub view: SwarmView,
     /// Calls recorded since the swarm was first seen (or last evicted).
     pub calls: u64,
+    /// The swarm as last planned, missing UAVs included (for the next call's missing UAVs).
+    pub memory: crate::api::SwarmMemory,
     touched: u64,
 }
 
@@ -154,6 +156,7 @@ impl SwarmStore {
                 last_commands: Vec::new(),
                 view: SwarmView::default(),
                 calls: 0,
+                memory: Default::default(),
                 touched: 0,
             });
         if e.history.len() >= history_len {
@@ -166,6 +169,13 @@ impl SwarmStore {
         e.view = view;
         e.calls += 1;
         e.touched = self.clock;
+    }
+
+    /// Keep the swarm as last planned (after [`SwarmStore::record_with_view`] of the same call).
+    pub fn set_memory(&mut self, swarm_id: &str, memory: crate::api::SwarmMemory) {
+        if let Some(e) = self.swarms.get_mut(swarm_id) {
+            e.memory = memory;
+        }
     }
 
     /// One swarm.

@@ -8,7 +8,10 @@
 //! - `http_requests_in_flight`: requests being handled.
 //! - `planning_duration_seconds{planner}` (histogram): time inside `Planner::plan`.
 //! - `plan_fallbacks_total{planner}`: plans that fell back to a safe command.
+//! - `missing_uavs_total`, `recovering_uavs_total`, `input_warnings_total`: over all plan calls,
+//!   UAVs planned around without a report, UAVs being steered back, and reported values clamped.
 //! - `swarms_tracked`, `swarms_evicted_total`: the swarm store.
+//! - `swarm_missing_uavs{swarm_id}`: UAVs missing from the last call (most recent swarms).
 //! - `swarm_coverage_interest`, `swarm_connected_fraction`, `swarm_energy_joules`,
 //!   `swarm_reward` `{swarm_id}`: the last call of each of the `gauge_swarms` most recently
 //!   used swarms only (default 32), so client-invented ids cannot grow the label set.
@@ -63,6 +66,18 @@ fn describe() {
         "skycover_planning_duration_seconds",
         metrics::Unit::Seconds,
         "Time spent inside a planner, by planner."
+    );
+    metrics::describe_counter!(
+        "skycover_missing_uavs_total",
+        "UAVs of a swarm's previous call missing from a plan call and planned around, summed over calls."
+    );
+    metrics::describe_counter!(
+        "skycover_recovering_uavs_total",
+        "UAVs being steered back toward the swarm (cut off, or beyond the link margin), summed over plan calls."
+    );
+    metrics::describe_counter!(
+        "skycover_input_warnings_total",
+        "Reported values accepted after clamping (plan call warnings)."
     );
     metrics::describe_counter!(
         "skycover_plan_fallbacks_total",
@@ -131,6 +146,14 @@ pub fn record_plan(planner: &str, planning_s: f64, fell_back: bool) {
     fallbacks.increment(u64::from(fell_back));
 }
 
+/// Count one plan response's missing UAVs, recovering UAVs and input warnings (registered at
+/// zero so the series exist from the first call).
+pub fn record_reports(resp: &crate::api::PlanResponse) {
+    metrics::counter!("skycover_missing_uavs_total").increment(resp.missing.len() as u64);
+    metrics::counter!("skycover_recovering_uavs_total").increment(resp.recovering.len() as u64);
+    metrics::counter!("skycover_input_warnings_total").increment(resp.warnings.len() as u64);
+}
+
 /// A Prometheus label value, escaped.
 fn escape_label(v: &str) -> String {
     let mut s = String::with_capacity(v.len());
@@ -186,6 +209,16 @@ pub fn render(store: &SwarmStore, gauge_swarms: usize) -> String {
             |r| r.reward,
         ),
     ];
+    let name = "skycover_swarm_missing_uavs";
+    let _ = writeln!(
+        out,
+        "# HELP {name} UAVs missing from the last plan call and planned around (most recent swarms only)."
+    );
+    let _ = writeln!(out, "# TYPE {name} gauge");
+    for (id, e) in &recent {
+        let missing = e.memory.missing_calls.iter().filter(|c| **c > 0).count();
+        let _ = writeln!(out, "{name}{{swarm_id=\"{}\"}} {missing}", escape_label(id));
+    }
     for (name, help, get) in families {
         let _ = writeln!(out, "# HELP {name} {help}");
         let _ = writeln!(out, "# TYPE {name} gauge");

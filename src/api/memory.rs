@@ -1,0 +1,163 @@
+//! What the service remembers of a swarm between plan calls (under its `swarm_id`), so a UAV
+//! whose report is missing from a call is still planned around.
+//!
+//! A UAV in the swarm's previous call that is absent now is **missing**. Its commands expire
+//! after `valid_for_s` (one control period), after which its autopilot holds position, so it is
+//! assumed to be where its last command took it (its last planned position moved by that
+//! command for one period, clamped to the area) and to hover there. The planner plans for the
+//! whole swarm with the missing UAVs at those positions; their commands are then forced to
+//! hover (no command is sent to a UAV that did not report) and, for planners that keep the swarm
+//! connected, the connectivity shield's repair ([`crate::model::shield::protect`]) keeps every
+//! present UAV's links, including those through a missing relay. So a lost report neither
+//! strands the UAVs that relay through it nor changes a fixed-N policy's swarm size. A UAV
+//! missing for more than [`MAX_MISSING_CALLS`] calls in a row is forgotten (its position is no
+//! longer worth trusting) and no longer listed.
+
+use crate::model::field::Vec2;
+use crate::model::swarm::Command;
+use crate::model::World;
+use serde::{Deserialize, Serialize};
+
+/// Calls in a row a UAV may be missing and still be planned around: 10.
+pub const MAX_MISSING_CALLS: u32 = 10;
+
+/// The swarm as last planned: every UAV (reported or missing), in planning order.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SwarmMemory {
+    /// The scenario it was planned in (memory of another scenario is not used).
+    pub scenario: String,
+    /// Ids in planning order.
+    pub ids: Vec<String>,
+    /// Positions planned with (m): reported (after clamping) or assumed.
+    pub positions: Vec<Vec2>,
+    /// The commands applied (hover for a missing UAV).
+    pub commands: Vec<Command>,
+    /// Calls in a row each UAV has been missing (0: reported in the last call).
+    pub missing_calls: Vec<u32>,
+    /// Id of the sink.
+    pub sink: String,
+    /// Running mean of the squared innovation per axis (m^2): how far reports land from where
+    /// the last commands predict, an exponential average over calls ([`INNOVATION_WEIGHT`]).
+    /// 0 until a call could compare.
+    pub innovation_ms: f64,
+}
+
+/// Weight of the newest call in [`SwarmMemory::innovation_ms`]: 0.1 (about the last 10 calls).
+pub const INNOVATION_WEIGHT: f64 = 0.1;
+
+/// Smoothing's gate, in root-mean-square innovations of a report (both axes): a report farther
+/// than this many from its prediction (and than one period of flight) is taken as it is. 4.
+pub const GATE_RMS: f64 = 4.0;
+
+/// A UAV planned around without a report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MissingUav {
+    /// The UAV's id.
+    pub id: String,
+    /// Calls in a row without its report (1 for the first).
+    pub calls: u32,
+    /// East (m) it is assumed to hold.
+    pub x: f64,
+    /// North (m) it is assumed to hold.
+    pub y: f64,
+}
+
+/// A missing UAV as the planner sees it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ghost {
+    /// The UAV's id.
+    pub id: String,
+    /// Where it is assumed to be (m).
+    pub position: Vec2,
+    /// Calls in a row without its report.
+    pub calls: u32,
+    /// Its index in the memory's planning order.
+    pub order: usize,
+}
+
+impl SwarmMemory {
+    /// Where UAV `id`'s last command takes it: its last planned position moved by that command
+    /// for one period, clamped to the area; `None` when it is not remembered (or the memory is
+    /// of another scenario).
+    pub fn predicted(&self, world: &World, id: &str) -> Option<Vec2> {
+        if self.scenario != world.scenario.name {
+            return None;
+        }
+        let k = self.ids.iter().position(|i| i == id)?;
+        Some(self.after_command(world, k))
+    }
+
+    /// UAV k's last planned position moved by its last command for one period, clamped.
+    fn after_command(&self, world: &World, k: usize) -> Vec2 {
+        let s = &world.scenario;
+        let c = self.commands[k];
+        s.area
+            .clamp(self.positions[k] + c.direction() * (c.speed * s.tau))
+    }
+
+    /// The innovation estimate after this call's reports: the running mean of the squared
+    /// per-axis distance between each report and its prediction.
+    pub fn observe(&self, world: &World, ids: &[String], reported: &[Vec2]) -> f64 {
+        let d2: Vec<f64> = ids
+            .iter()
+            .zip(reported)
+            .filter_map(|(id, z)| {
+                self.predicted(world, id)
+                    .map(|p| (z - p).norm_squared() / 2.0)
+            })
+            .collect();
+        if d2.is_empty() {
+            return self.innovation_ms;
+        }
+        let now = d2.iter().sum::<f64>() / d2.len() as f64;
+        if self.innovation_ms == 0.0 {
+            now
+        } else {
+            (1.0 - INNOVATION_WEIGHT) * self.innovation_ms + INNOVATION_WEIGHT * now
+        }
+    }
+
+    /// The link error's standard deviation (m) implied by an innovation estimate `ms` under
+    /// smoothing s: with independent errors of deviation sigma per axis and exact motion, an
+    /// innovation has variance `2 sigma^2 / (1 + s)` per axis and a planned link's length an
+    /// error of variance `2 sigma^2 (1 - s) / (1 + s)`, so the latter is `(1 - s) ms`.
+    pub fn link_error_sd(ms: f64, smoothing: f64) -> f64 {
+        ((1.0 - smoothing) * ms).max(0.0).sqrt()
+    }
+
+    /// The positions to plan with: with `report_smoothing` s > 0, each reported position
+    /// blended with its prediction, `s * predicted + (1 - s) * reported`, when the two are at
+    /// most one period of flight (tau v_max), or [`GATE_RMS`] root-mean-square innovations
+    /// (`ms`, m^2 per axis), apart; otherwise the report (a UAV that did not move as commanded
+    /// is taken where it says it is).
+    pub fn smooth(&self, world: &World, ids: &[String], reported: &[Vec2], ms: f64) -> Vec<Vec2> {
+        let s = &world.scenario;
+        let k = s.report_smoothing;
+        let gate = (s.tau * s.v_max).max(GATE_RMS * (2.0 * ms).sqrt());
+        ids.iter()
+            .zip(reported)
+            .map(|(id, &z)| match self.predicted(world, id) {
+                Some(p) if k > 0.0 && (z - p).norm() <= gate => p * k + z * (1.0 - k),
+                _ => z,
+            })
+            .collect()
+    }
+
+    /// The UAVs of this memory that `present` lacks and that are still worth planning around,
+    /// in planning order. Empty when the memory is of another scenario.
+    pub fn ghosts(&self, world: &World, present: &[String]) -> Vec<Ghost> {
+        if self.scenario != world.scenario.name {
+            return Vec::new();
+        }
+        (0..self.ids.len())
+            .filter(|&k| !present.iter().any(|id| *id == self.ids[k]))
+            .filter(|&k| self.missing_calls[k] < MAX_MISSING_CALLS)
+            .map(|k| Ghost {
+                id: self.ids[k].clone(),
+                position: self.after_command(world, k),
+                calls: self.missing_calls[k] + 1,
+                order: k,
+            })
+            .collect()
+    }
+}
