@@ -7,8 +7,9 @@
 # 101 (seeds never used while choosing the defaults, which were tried on paper-n20 seed 1). The
 # planner sees noisy reports; every figure is scored on the true positions (skycover run
 # --position-noise/--sensed-noise/--telemetry-loss). Writes docs/noise-results/summary.md (one
-# noise table per scenario variant) and episodes.csv; the bulky per-period files stay in a
-# temporary directory. Same binary, same output.
+# noise table per scenario variant), episodes.csv, and table.md (the README's table, made by
+# scripts/noise-table.py); the bulky per-period files stay in a temporary directory. Same
+# binary, same output.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --locked
@@ -37,4 +38,5 @@ done
   --out "$TMP/run"
 mkdir -p docs/noise-results
 cp "$TMP/run/summary.md" "$TMP/run/episodes.csv" docs/noise-results/
-echo "wrote docs/noise-results/summary.md"
+python3 scripts/noise-table.py docs/noise-results/episodes.csv >docs/noise-results/table.md
+echo "wrote docs/noise-results/summary.md and table.md (the README's table)"

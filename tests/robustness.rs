@@ -356,3 +356,79 @@ fn a_uav_missing_for_more_than_ten_calls_is_forgotten() {
         memory = p.memory;
     }
 }
+
+#[test]
+fn twenty_metre_noise_and_lost_reports_never_crash_or_give_non_finite_commands() {
+    // 30 periods of paper-n20 at sigma = 20 m, 10% sensed noise and 10% lost reports, convex
+    // and the bundled N = 20 policy: every call is answered (none refused) with finite
+    // commands, and the true swarm stays inside the area.
+    use skycover::batch::{run_noisy, NoiseLevel};
+    use skycover::planner::ddpg::{DdpgPolicy, BUNDLED_POLICIES};
+    let mut s = Scenario::bundled("paper-n20").unwrap();
+    s.episode_length = 30;
+    let w = World::new(s);
+    let bytes = BUNDLED_POLICIES
+        .iter()
+        .find(|(n, _)| *n == "paper-n20")
+        .unwrap()
+        .1;
+    let ddpg = DdpgPolicy::from_bytes("ddpg:paper-n20", bytes).unwrap();
+    let level = NoiseLevel {
+        position_m: 20.0,
+        sensed_rel: 0.1,
+        telemetry_loss: 0.1,
+    };
+    let planners: [&dyn Planner; 2] = [&Convex::default(), &ddpg];
+    for planner in planners {
+        let (steps, trajectory) = run_noisy(&w, planner, 7, level, true).unwrap();
+        assert_eq!(steps.len(), 30);
+        // Until one call has been answered the service has no memory of the swarm, so a
+        // fixed-N policy refuses a swarm with a lost report; after that, never.
+        let first = steps
+            .iter()
+            .position(|st| !st.robustness.unwrap().refused)
+            .expect("some call answered");
+        for st in &steps[first..] {
+            assert!(
+                !st.robustness.unwrap().refused,
+                "{} period {}",
+                planner.name(),
+                st.period
+            );
+        }
+        for st in &steps {
+            assert!(st.values.as_array().iter().all(|v| v.is_finite()));
+        }
+        for ps in trajectory.unwrap() {
+            assert!(ps
+                .iter()
+                .all(|p| (0.0..=1000.0).contains(&p[0]) && (0.0..=1000.0).contains(&p[1])));
+        }
+    }
+}
+
+#[test]
+fn a_fixed_n_policy_with_all_its_uavs_reported_ignores_the_remembered_ones() {
+    // A client that renames its 20 UAVs between calls: the old names are not added as missing
+    // UAVs (that would make 40 for an N = 20 policy).
+    use skycover::planner::ddpg::{DdpgPolicy, BUNDLED_POLICIES};
+    let w = World::new(Scenario::bundled("paper-n20").unwrap());
+    let bytes = BUNDLED_POLICIES
+        .iter()
+        .find(|(n, _)| *n == "paper-n20")
+        .unwrap()
+        .1;
+    let policy = DdpgPolicy::from_bytes("ddpg:paper-n20", bytes).unwrap();
+    let named = |prefix: &str| -> Vec<UavState> {
+        w.scenario
+            .start
+            .iter()
+            .enumerate()
+            .map(|(i, p)| uav(&format!("{prefix}{i}"), p.x, p.y))
+            .collect()
+    };
+    let first = plan_swarm_tracked(&w, &policy, &named("u"), None, None).unwrap();
+    let renamed = plan_swarm_tracked(&w, &policy, &named("v"), None, Some(&first.memory)).unwrap();
+    assert!(renamed.response.missing.is_empty());
+    assert_eq!(renamed.response.commands.len(), 20);
+}

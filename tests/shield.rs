@@ -72,12 +72,21 @@ fn a_uav_flying_out_of_the_margin_is_slowed_to_its_edge() {
     let (out, report) = shield(&w, &p, &c, 0);
     assert_eq!(out[1].speed, 10.0);
     assert!(!report.global);
-    // A UAV already in the margin (155 m): the repair alone keeps it within r_c (east at 20 m/s,
-    // 175 m, is halved to 5 m/s, 160 m) and lets it hover there; the shield also recovers it,
-    // west to r_plan - link_margin / 20 = 149.5 m (5.5 m/s), whatever the policy wanted.
+    // A UAV already in the margin (155 m): the repair alone lets it get no looser (east at any
+    // speed lengthens its only link, so it hovers) and lets it hover there; the shield also
+    // recovers it, west to r_plan - link_margin / 20 = 149.5 m (5.5 m/s), whatever the policy
+    // wanted. Flying back toward the sink passes the repair unchanged.
     let p = [Vec2::new(500.0, 500.0), Vec2::new(655.0, 500.0)];
     let (out, _) = protect(&w, &p, &c, 0);
-    assert_eq!(out[1].speed, 5.0);
+    assert_eq!(out[1].speed, 0.0);
+    let west = [
+        Command::HOVER,
+        Command {
+            speed: 3.0,
+            heading: PI,
+        },
+    ];
+    assert_eq!(protect(&w, &p, &west, 0).0, west.to_vec());
     let hover = [Command::HOVER, Command::HOVER];
     assert_eq!(protect(&w, &p, &hover, 0).0, hover.to_vec());
     for wanted in [c, hover] {

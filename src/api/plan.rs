@@ -347,9 +347,15 @@ pub fn plan_swarm_tracked(
     } else {
         world
     };
-    let ghosts = memory
-        .map(|m| m.ghosts(world, &reported.ids))
-        .unwrap_or_default();
+    // A fixed-N planner that already has its N reported needs no missing UAVs (a client that
+    // renamed its UAVs would otherwise be refused until the old names are forgotten).
+    let full = planner
+        .swarm_size()
+        .is_some_and(|n| reported.ids.len() >= n);
+    let ghosts = match memory {
+        Some(m) if !full => m.ghosts(world, &reported.ids),
+        _ => Vec::new(),
+    };
     // The planning swarm and, per reported UAV, its index in it.
     let (planning, index) = if let (false, Some(m)) = (ghosts.is_empty(), memory) {
         // Slots in planning order: Ok(reported index) or Err(ghost index).

@@ -3,13 +3,14 @@
 //! through it (a learned policy has no hard guarantee of its own), and training can apply it as
 //! part of the environment so the policy learns inside the safe set.
 //!
-//! Connectivity is kept at two ranges: the planning radius `r_plan = r_c - link_margin` and the
-//! radio range `r_c` itself. A UAV connected to the sink over links of at most r_plan before the
-//! period must stay so after it, and so must a UAV connected over links of at most r_c; so links
-//! inside the margin stay inside it, and a UAV only loosely connected (some link between r_plan
-//! and r_c) is not cut off either. With `link_margin = 0` the two are one.
+//! Connectivity is kept through each UAV's *bottleneck*, the longest link on its best radio path
+//! to the sink. A UAV connected within the planning radius `r_plan = r_c - link_margin` before
+//! the period must stay so after it; one connected only beyond it (bottleneck between r_plan and
+//! r_c) may not get any looser, so it cannot drift out to the edge of r_c, where the smallest
+//! position error breaks its link, while it is being brought back in. With `link_margin = 0`
+//! the rule is the plain one: connected within r_c stays so.
 //!
-//! The check is exact for the model (it steps the swarm and runs Dijkstra at both ranges); the
+//! The check is exact for the model (it steps the swarm and recomputes the bottlenecks); the
 //! repair is a heuristic that always terminates safely:
 //! 1. if every UAV connected before stays connected, the commands pass unchanged;
 //! 2. otherwise, for up to [`PER_UAV_ROUNDS`] rounds, halve the speed of every UAV that lost its
@@ -20,9 +21,11 @@
 //! [`shield`] first applies [`super::recovery`]: a UAV the reported positions show cut off from
 //! the sink, or connected only over a link longer than r_plan, is steered back toward the
 //! nearest tightly connected UAV; then the repair above protects everyone else, never slowing a
-//! lost UAV (its move cannot cut anyone off). [`protect`] is the repair alone.
+//! lost UAV (its move cannot cut anyone off) and slowing one flying back inside the margin only
+//! when its own move would cut it off or slowing all the others was not enough. [`protect`] is
+//! the repair alone.
 
-use crate::model::connectivity::{radio_graph, reach};
+use crate::model::connectivity::radio_graph;
 use crate::model::field::Vec2;
 use crate::model::recovery;
 use crate::model::swarm::Command;
@@ -43,48 +46,53 @@ pub struct ShieldReport {
     pub recovering: usize,
 }
 
-/// Which UAVs reach the sink over links of at most r_plan, and of at most r_c.
-#[derive(Debug, Clone, PartialEq)]
-struct Connected {
-    within_plan: Vec<bool>,
-    within_rc: Vec<bool>,
-}
-
-fn connected(world: &World, positions: &[Vec2], sink: usize) -> Connected {
-    let s = &world.scenario;
-    let at = |r: f64| -> Vec<bool> {
-        reach(positions, r, sink)
-            .iter()
-            .map(|r| r.connected)
-            .collect()
-    };
-    let within_rc = at(s.r_c);
-    let within_plan = if s.link_margin > 0.0 {
-        at(s.r_plan())
-    } else {
-        within_rc.clone()
-    };
-    Connected {
-        within_plan,
-        within_rc,
+/// Each UAV's bottleneck to the sink: the shortest possible longest link over all its radio
+/// paths (links of at most r_c), infinite when it has none. A UAV is connected within a range
+/// exactly when its bottleneck is at most that range.
+fn bottlenecks(world: &World, positions: &[Vec2], sink: usize) -> Vec<f64> {
+    // Prim's algorithm from the sink keeps, for every UAV, the best bottleneck seen so far.
+    let n = positions.len();
+    let r_c = world.scenario.r_c;
+    let mut best = vec![f64::INFINITY; n];
+    let mut done = vec![false; n];
+    if sink >= n {
+        return best;
     }
+    best[sink] = 0.0;
+    loop {
+        let next = (0..n)
+            .filter(|&k| !done[k] && best[k] <= r_c)
+            .min_by(|&a, &b| best[a].total_cmp(&best[b]));
+        let Some(k) = next else { break };
+        done[k] = true;
+        for m in 0..n {
+            if !done[m] {
+                let d = (positions[m] - positions[k]).norm();
+                if d <= r_c {
+                    best[m] = best[m].min(d.max(best[k]));
+                }
+            }
+        }
+    }
+    best
 }
 
-/// UAVs connected before the move (at either range) that would lose that connection after it.
+/// UAVs whose bottleneck to the sink would grow beyond what the move may allow: r_plan for one
+/// connected within the margin, its bottleneck now for one connected only beyond it (it may
+/// not drift any farther out while it is brought back in), r_c in any case. Nothing is asked of
+/// a UAV with no path now.
 fn lost(
     world: &World,
     positions: &[Vec2],
-    before: &Connected,
+    before: &[f64],
     commands: &[Command],
     sink: usize,
 ) -> Vec<usize> {
+    let r_plan = world.scenario.r_plan();
     let moved = world.step(positions, commands, sink);
-    let after = connected(world, &moved.positions, sink);
+    let after = bottlenecks(world, &moved.positions, sink);
     (0..positions.len())
-        .filter(|&i| {
-            (before.within_plan[i] && !after.within_plan[i])
-                || (before.within_rc[i] && !after.within_rc[i])
-        })
+        .filter(|&i| before[i].is_finite() && after[i] > before[i].max(r_plan))
         .collect()
 }
 
@@ -99,11 +107,14 @@ pub fn shield(
 ) -> (Vec<Command>, ShieldReport) {
     let mut wanted = commands.to_vec();
     let recovering = recovery::apply(world, positions, &mut wanted, sink);
-    let mut held = vec![false; positions.len()];
+    let mut rank = vec![Rank::Free; positions.len()];
     for r in &recovering {
-        held[r.uav] = r.kind == recovery::RecoveryKind::Disconnected;
+        rank[r.uav] = match r.kind {
+            recovery::RecoveryKind::Disconnected => Rank::Held,
+            recovery::RecoveryKind::BeyondMargin => Rank::Spared,
+        };
     }
-    let (out, mut report) = protect_holding(world, positions, &wanted, sink, &held);
+    let (out, mut report) = protect_ranked(world, positions, &wanted, sink, &rank);
     report.recovering = recovering.len();
     (out, report)
 }
@@ -116,34 +127,52 @@ pub fn protect(
     commands: &[Command],
     sink: usize,
 ) -> (Vec<Command>, ShieldReport) {
-    protect_holding(
+    protect_ranked(
         world,
         positions,
         commands,
         sink,
-        &vec![false; positions.len()],
+        &vec![Rank::Free; positions.len()],
     )
 }
 
-/// [`protect`], never slowing the UAVs marked `held` (UAVs not connected before the move: their
-/// motion cannot cut a connected UAV off, so the repair does not need them).
-fn protect_holding(
+/// How readily the repair slows a UAV.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Rank {
+    /// Any UAV the repair needs.
+    Free,
+    /// A UAV flying back inside the margin: slowed only when its own move would cut it off, or
+    /// when slowing every free UAV was not enough (else a policy pushing its neighbours outward
+    /// would keep it at the edge of r_c, where the smallest error breaks its link).
+    Spared,
+    /// A lost UAV: never slowed (its move cannot cut a connected UAV off).
+    Held,
+}
+
+/// [`protect`], slowing UAVs by their [`Rank`].
+fn protect_ranked(
     world: &World,
     positions: &[Vec2],
     commands: &[Command],
     sink: usize,
-    held: &[bool],
+    rank: &[Rank],
 ) -> (Vec<Command>, ShieldReport) {
     let r_c = world.scenario.r_c;
-    let before = connected(world, positions, sink);
+    let before = bottlenecks(world, positions, sink);
     let mut out = commands.to_vec();
     let mut report = ShieldReport::default();
     let mut lost_now = lost(world, positions, &before, &out, sink);
     if lost_now.is_empty() {
         return (out, report);
     }
+    let count_slowed = |trial: &[Command]| {
+        trial
+            .iter()
+            .zip(commands)
+            .filter(|(t, c)| t.speed < c.speed)
+            .count()
+    };
     let graph = radio_graph(positions, r_c);
-    let mut slowed = vec![false; out.len()];
     for _ in 0..PER_UAV_ROUNDS {
         let mut targets = lost_now.clone();
         for &i in &lost_now {
@@ -155,47 +184,45 @@ fn protect_holding(
                 }
             }));
         }
-        for i in targets.into_iter().filter(|&i| !held[i]) {
-            out[i].speed *= 0.5;
-            slowed[i] = true;
+        targets.sort_unstable();
+        targets.dedup();
+        for i in targets {
+            if rank[i] == Rank::Free || (rank[i] == Rank::Spared && lost_now.contains(&i)) {
+                out[i].speed *= 0.5;
+            }
         }
         lost_now = lost(world, positions, &before, &out, sink);
         if lost_now.is_empty() {
-            report.slowed = slowed.iter().filter(|s| **s).count();
+            report.slowed = count_slowed(&out);
             return (out, report);
         }
     }
     report.global = true;
-    let mut scale = 0.5;
-    for _ in 0..8 {
-        let trial: Vec<Command> = out
-            .iter()
-            .zip(held)
-            .map(|(c, &h)| Command {
-                speed: if h { c.speed } else { c.speed * scale },
-                ..*c
-            })
-            .collect();
-        if lost(world, positions, &before, &trial, sink).is_empty() {
-            report.slowed = trial
+    // Scale the free UAVs, then the spared ones too; at worst both hover.
+    for upto in [Rank::Free, Rank::Spared] {
+        let mut scale = 0.5;
+        for _ in 0..8 {
+            let trial: Vec<Command> = out
                 .iter()
-                .zip(commands)
-                .filter(|(t, c)| t.speed < c.speed)
-                .count();
-            return (trial, report);
+                .zip(rank)
+                .map(|(c, &r)| Command {
+                    speed: if r <= upto { c.speed * scale } else { c.speed },
+                    ..*c
+                })
+                .collect();
+            if lost(world, positions, &before, &trial, sink).is_empty() {
+                report.slowed = count_slowed(&trial);
+                return (trial, report);
+            }
+            scale *= 0.5;
         }
-        scale *= 0.5;
     }
     // Hovering moves nobody connected, so nobody is lost.
     let last: Vec<Command> = out
         .iter()
-        .zip(held)
-        .map(|(c, &h)| if h { *c } else { Command::HOVER })
+        .zip(rank)
+        .map(|(c, &r)| if r == Rank::Held { *c } else { Command::HOVER })
         .collect();
-    report.slowed = last
-        .iter()
-        .zip(commands)
-        .filter(|(t, c)| t.speed < c.speed)
-        .count();
+    report.slowed = count_slowed(&last);
     (last, report)
 }
