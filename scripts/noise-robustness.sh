@@ -4,7 +4,8 @@
 # scenario: as bundled (link_margin 10 m, adaptive_margin 4); `-fixed` (adaptive_margin 0: the
 # 10 m margin alone); `-margin20` (link_margin 20 m, adaptive_margin 0); `-smooth`
 # (report_smoothing 0.7, adaptive_margin 4). Every noise level below, 3 episodes each from seed
-# 101 (seeds never used while choosing the defaults, which were tried on paper-n20 seed 1). The
+# 201 (seeds 201-203, never used while choosing the defaults and fixing the shield, which were
+# tried on seeds 1 and 101-103). The
 # planner sees noisy reports; every figure is scored on the true positions (skycover run
 # --position-noise/--sensed-noise/--telemetry-loss). Writes docs/noise-results/summary.md (one
 # noise table per scenario variant), episodes.csv, and table.md (the README's table, made by
@@ -33,7 +34,7 @@ for s in paper-n15 paper-n20; do
   done
 done
 "$BIN" run "${SCENARIOS[@]}" \
-  --planners convex,ddpg --episodes 3 --seed 101 \
+  --planners convex,ddpg --episodes 3 --seed 201 \
   --position-noise 0,1,5,20 --sensed-noise 0.1 --telemetry-loss 0,0.05 \
   --out "$TMP/run"
 mkdir -p docs/noise-results
