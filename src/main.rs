@@ -209,6 +209,16 @@ enum Command {
         /// Time between two waypoints of the exported plans (s).
         #[arg(long, default_value_t = 10.0, requires = "export_geo")]
         waypoint_period: f64,
+        /// Noise-robustness runs: Gaussian error (m, per axis) on the positions the planner
+        /// sees, comma-separated levels; scored on the true positions.
+        #[arg(long, value_delimiter = ',')]
+        position_noise: Vec<f64>,
+        /// Relative Gaussian error on the sensed values the planner sees, comma-separated.
+        #[arg(long, value_delimiter = ',')]
+        sensed_noise: Vec<f64>,
+        /// Probability that a UAV's report is lost in a period, comma-separated.
+        #[arg(long, value_delimiter = ',')]
+        telemetry_loss: Vec<f64>,
     },
     /// Combine the output directories of all shards of a batch into its reports.
     Merge {
@@ -428,7 +438,12 @@ fn run(cli: Cli) -> Result<()> {
             shard,
             export_geo,
             waypoint_period,
+            position_noise,
+            sensed_noise,
+            telemetry_loss,
         } => {
+            let noise = batch::NoiseLevel::grid(&position_noise, &sensed_noise, &telemetry_loss)
+                .map_err(anyhow::Error::msg)?;
             let shard = match shard {
                 Some(s) => s,
                 None => slurm_shard()?.unwrap_or(batch::Shard::ALL),
@@ -449,6 +464,7 @@ fn run(cli: Cli) -> Result<()> {
                 export_geo: export_geo.then_some(batch::GeoExport {
                     waypoint_period_s: waypoint_period,
                 }),
+                noise,
             };
             let done = batch::run(&opts)?;
             if done.reports {

@@ -151,6 +151,10 @@ impl Planner for DdpgPolicy {
         Some(self.actor.num_params() as f64 + checks * (step + (n * n) as f64))
     }
 
+    fn recovers(&self) -> bool {
+        self.shield
+    }
+
     fn plan(&self, world: &World, state: &SwarmState) -> Result<Plan, PlanError> {
         if state.ids.len() != self.n {
             return Err(PlanError {
@@ -243,6 +247,10 @@ impl Planner for DdpgSelector {
             "the loaded DDPG policy for the request's scenario or swarm size: {}",
             names.join(", ")
         )
+    }
+
+    fn recovers(&self) -> bool {
+        !self.policies.is_empty() && self.policies.iter().all(|p| p.shield)
     }
 
     fn plan(&self, world: &World, state: &SwarmState) -> Result<Plan, PlanError> {

@@ -70,6 +70,8 @@ pub struct SwarmEntry {
     pub view: SwarmView,
     /// Calls recorded since the swarm was first seen (or last evicted).
     pub calls: u64,
+    /// The swarm as last planned, missing UAVs included (for the next call's missing UAVs).
+    pub memory: crate::api::SwarmMemory,
     touched: u64,
     bytes: usize,
 }
@@ -111,7 +113,20 @@ impl SwarmEntry {
             + vec_bytes::<bool>(v.connected.capacity())
             + vec_bytes::<(u32, u32)>(v.links.capacity())
             + vec_bytes::<crate::model::scenario::NoFlyZone>(v.no_fly_zones.capacity())
+            + memory_bytes(&self.memory)
     }
+}
+
+/// Estimated heap bytes of what a swarm's last call leaves for the next (ids, positions,
+/// commands, missing counts).
+fn memory_bytes(m: &crate::api::SwarmMemory) -> usize {
+    string_bytes(&m.scenario)
+        + string_bytes(&m.sink)
+        + vec_bytes::<String>(m.ids.capacity())
+        + m.ids.iter().map(|id| string_bytes(id)).sum::<usize>()
+        + vec_bytes::<crate::model::field::Vec2>(m.positions.capacity())
+        + vec_bytes::<crate::model::swarm::Command>(m.commands.capacity())
+        + vec_bytes::<u32>(m.missing_calls.capacity())
 }
 
 /// The swarms' histories.
@@ -212,6 +227,7 @@ impl SwarmStore {
                 last_commands: Vec::new(),
                 view: SwarmView::default(),
                 calls: 0,
+                memory: Default::default(),
                 touched: 0,
                 bytes: 0,
             });
@@ -235,6 +251,20 @@ impl SwarmStore {
         }
         self.recency.insert(self.clock, swarm_id.to_string());
         // Over the byte budget: evict the least recently used, never the swarm just recorded.
+        while self.bytes > self.byte_budget && self.recency.len() > 1 {
+            self.evict_oldest();
+        }
+    }
+
+    /// Keep the swarm as last planned (after [`SwarmStore::record_with_view`] of the same call).
+    pub fn set_memory(&mut self, swarm_id: &str, memory: crate::api::SwarmMemory) {
+        if let Some(e) = self.swarms.get_mut(swarm_id) {
+            e.memory = memory;
+            let new_bytes = e.estimate_bytes(swarm_id);
+            let old_bytes = std::mem::replace(&mut e.bytes, new_bytes);
+            self.bytes = self.bytes - old_bytes + new_bytes;
+        }
+        // The memory counts toward the byte budget like the rest of the entry.
         while self.bytes > self.byte_budget && self.recency.len() > 1 {
             self.evict_oldest();
         }
