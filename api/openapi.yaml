@@ -176,6 +176,35 @@ paths:
         '422': { $ref: '#/components/responses/Unprocessable' }
         '500': { $ref: '#/components/responses/Internal' }
         '503': { $ref: '#/components/responses/Unavailable' }
+  /v1/land:
+    post:
+      operationId: land
+      summary: Velocity references for a UAV landing on its moving platform.
+      description: |
+        Give the UAV's state relative to its platform (`relative`, with `platform_velocity` for
+        controllers that feed it forward), or both absolute states (`uav` and `platform`). The
+        `ddpg` controller (default) is the bundled landing policy compiled into the binary; `pd`
+        is the PD tracker with the platform's velocity fed forward (it needs the platform's
+        velocity). The answer is the horizontal velocity reference (its norm capped at the
+        UAV's largest) and the constant descent the controller was designed for.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: { $ref: '#/components/schemas/LandRequest' }
+      responses:
+        '200':
+          description: The velocity reference.
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/LandResponse' }
+        '400': { $ref: '#/components/responses/BadRequest' }
+        '405': { $ref: '#/components/responses/MethodNotAllowed' }
+        '413': { $ref: '#/components/responses/TooLarge' }
+        '415': { $ref: '#/components/responses/UnsupportedMediaType' }
+        '422': { $ref: '#/components/responses/Unprocessable' }
+        '500': { $ref: '#/components/responses/Internal' }
+        '503': { $ref: '#/components/responses/Unavailable' }
   /:
     get:
       operationId: dashboard
@@ -641,3 +670,41 @@ components:
       required: [status]
       properties:
         status: { type: string, enum: [ok, ready] }
+    LandState:
+      type: object
+      additionalProperties: false
+      required: [x, y, z, vx, vy]
+      properties:
+        x: { type: number, description: "East (m)." }
+        y: { type: number, description: "North (m)." }
+        z: { type: number, description: "Up (m); relative: the UAV's altitude above the platform's surface." }
+        vx: { type: number, description: "East velocity (m/s)." }
+        vy: { type: number, description: "North velocity (m/s)." }
+    LandRequest:
+      type: object
+      additionalProperties: false
+      description: "Either relative (with platform_velocity when the controller feeds it forward), or uav and platform. Every number finite, magnitude at most 1e5."
+      properties:
+        controller: { type: string, enum: [ddpg, pd], default: ddpg }
+        relative: { $ref: '#/components/schemas/LandState' }
+        platform_velocity:
+          type: object
+          additionalProperties: false
+          required: [vx, vy]
+          properties:
+            vx: { type: number, description: "East (m/s)." }
+            vy: { type: number, description: "North (m/s)." }
+        uav: { $ref: '#/components/schemas/LandState' }
+        platform: { $ref: '#/components/schemas/LandState' }
+        contact: { type: boolean, default: false, description: "The platform's contact sensor." }
+    LandResponse:
+      type: object
+      additionalProperties: false
+      required: [controller, vx, vy, vz, relative, touchdown]
+      properties:
+        controller: { type: string }
+        vx: { type: number, description: "East velocity reference (m/s)." }
+        vy: { type: number, description: "North velocity reference (m/s)." }
+        vz: { type: number, description: "Vertical velocity reference (m/s, negative down): the constant descent." }
+        relative: { $ref: '#/components/schemas/LandState' }
+        touchdown: { type: boolean, description: "At or below the platform's surface, or the contact sensor set." }

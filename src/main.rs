@@ -6,11 +6,14 @@ use skycover::api::{evaluate, EvaluateRequest};
 use skycover::batch;
 use skycover::cli::files::load_scenario;
 use skycover::cli::healthcheck;
+use skycover::cli::land;
 use skycover::cli::train;
 use skycover::learn::ddpg::{DdpgConfig, NoiseConfig};
+use skycover::learn::env::landing::ActionFrame;
 use skycover::model::generate::{generate, GenerateOptions};
 use skycover::model::scenario::{json_path, Scenario, StartFile, BUNDLED};
 use skycover::model::World;
+use skycover::planner::land::LandingPolicy;
 use std::io::{IsTerminal, Read};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -123,6 +126,72 @@ enum Command {
         /// saturating (0 = plain DDPG).
         #[arg(long, default_value_t = 0.1)]
         actor_preact_penalty: f32,
+    },
+    /// Train a DDPG landing controller (land on a moving platform; progress bar, CSV, plot,
+    /// atomic checkpoints, --resume).
+    TrainLand {
+        /// Landing scenario: a bundled name (land-train, land-slow, land-fast, land-random,
+        /// land-circular) or a path.
+        #[arg(default_value = "land-train")]
+        scenario: String,
+        /// Episodes in all (a resumed run continues up to this count).
+        #[arg(long, default_value_t = 1000)]
+        episodes: u64,
+        /// Seed of all randomness.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// The policy file to write. Default: policies/landing/<scenario>.safetensors.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Directory for the checkpoint, episodes.csv, reward.svg and summary.json.
+        /// Default: the policy path with the extension `.train`.
+        #[arg(long)]
+        run_dir: Option<PathBuf>,
+        /// Continue from the run directory's checkpoint.
+        #[arg(long)]
+        resume: bool,
+        /// Checkpoint every this many episodes.
+        #[arg(long, default_value_t = 50)]
+        checkpoint_every: u64,
+        /// Multiplier of the reward the learner sees (logs stay unscaled).
+        #[arg(long, default_value_t = 0.1)]
+        reward_scale: f64,
+        /// What the action is relative to: `absolute` (the paper: the velocity reference
+        /// itself) or `platform` (added to the measured platform velocity).
+        #[arg(long, default_value = "absolute")]
+        frame: String,
+        /// Gaussian exploration noise of this standard deviation instead of the paper's
+        /// Ornstein-Uhlenbeck noise (theta 0.15, sigma 0.2).
+        #[arg(long)]
+        gaussian_noise: Option<f32>,
+        /// Environment steps of uniformly random actions before learning starts.
+        #[arg(long, default_value_t = 1000)]
+        warmup_steps: u64,
+    },
+    /// Evaluate the landing controllers like the landing paper: trials per condition (scenario
+    /// x noise) for the trained policy and the PD baseline; writes summary.md, stats.json,
+    /// trials.csv and trajectories.svg.
+    LandEval {
+        /// A landing policy file. Default: the bundled one.
+        #[arg(long)]
+        policy: Option<PathBuf>,
+        /// Landing scenarios (bundled names or paths).
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "land-slow,land-fast,land-random,land-circular"
+        )]
+        scenarios: Vec<String>,
+        /// Noise standard deviations; each non-zero one is applied in physical units (m, m/s)
+        /// and in normalised state units.
+        #[arg(long, value_delimiter = ',', default_value = "0,1")]
+        sigmas: Vec<f64>,
+        /// Trials per condition and controller.
+        #[arg(long, default_value_t = 150)]
+        trials: usize,
+        /// Output directory.
+        #[arg(long, default_value = "runs/landing")]
+        out: PathBuf,
     },
     /// Write a new random scenario (docs/model.md's paper style) to standard output.
     NewScenario {
@@ -328,6 +397,88 @@ fn run(cli: Cli) -> Result<()> {
             let report = train::train(sc, &opts)?;
             println!("{}", serde_json::to_string_pretty(&report)?);
             eprintln!("policy: {}; logs: {}", out.display(), run_dir.display());
+        }
+        Command::TrainLand {
+            scenario,
+            episodes,
+            seed,
+            out,
+            run_dir,
+            resume,
+            checkpoint_every,
+            reward_scale,
+            frame,
+            gaussian_noise,
+            warmup_steps,
+        } => {
+            let sc = land::load_landing_scenario(&scenario)?;
+            if !(reward_scale.is_finite() && reward_scale > 0.0) {
+                anyhow::bail!("--reward-scale must be a finite number > 0, got {reward_scale}");
+            }
+            let frame = ActionFrame::from_name(&frame).ok_or_else(|| {
+                anyhow::anyhow!("--frame must be absolute or platform, got {frame:?}")
+            })?;
+            let mut ddpg = land::paper_landing_config();
+            ddpg.warmup_steps = warmup_steps;
+            if let Some(std) = gaussian_noise {
+                if !(std.is_finite() && std >= 0.0) {
+                    anyhow::bail!("--gaussian-noise must be a finite number >= 0, got {std}");
+                }
+                ddpg.noise = NoiseConfig::Gaussian { std };
+            }
+            let out = out.unwrap_or_else(|| {
+                PathBuf::from(format!("policies/landing/{}.safetensors", sc.name))
+            });
+            let run_dir = run_dir.unwrap_or_else(|| train::default_run_dir(&out));
+            let opts = land::LandTrainOptions {
+                episodes,
+                seed,
+                out: out.clone(),
+                run_dir: run_dir.clone(),
+                checkpoint_every,
+                reward_scale,
+                frame,
+                resume,
+                progress: std::io::stderr().is_terminal(),
+                ddpg,
+            };
+            let report = land::train_land(sc, &opts)?;
+            println!("{}", serde_json::to_string_pretty(&report)?);
+            eprintln!("policy: {}; logs: {}", out.display(), run_dir.display());
+        }
+        Command::LandEval {
+            policy,
+            scenarios,
+            sigmas,
+            trials,
+            out,
+        } => {
+            let policy = match policy {
+                Some(p) => {
+                    let bytes = std::fs::read(&p)
+                        .with_context(|| format!("cannot read {}", p.display()))?;
+                    LandingPolicy::from_bytes("ddpg", &bytes)
+                        .map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?
+                }
+                None => LandingPolicy::bundled(),
+            };
+            if trials == 0 || trials > 100_000 {
+                anyhow::bail!("--trials must be 1..=100000, got {trials}");
+            }
+            if let Some(s) = sigmas.iter().find(|s| !(s.is_finite() && **s >= 0.0)) {
+                anyhow::bail!("--sigmas must be finite numbers >= 0, got {s}");
+            }
+            let md = land::land_eval(
+                &policy,
+                &land::LandEvalOptions {
+                    scenarios,
+                    sigmas,
+                    trials,
+                    out: out.clone(),
+                },
+            )?;
+            print!("{md}");
+            eprintln!("reports in {}", out.display());
         }
         Command::NewScenario {
             name,

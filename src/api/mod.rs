@@ -1,7 +1,8 @@
 //! Request and response bodies shared by the CLI (`skycover evaluate`) and the HTTP service
 //! (`POST /v1/evaluate`). Defined once, here (the per-UAV reports and their validation live in
 //! [`crate::model::state`]); the plan bodies
-//! (`POST /v1/plan`) live beside them in `api/plan.rs`.
+//! (`POST /v1/plan`) live beside them in `api/plan.rs`, and the landing bodies
+//! (`POST /v1/land`) in [`land`].
 
 use crate::model::metrics::CoverageMetrics;
 use crate::model::reward::RewardTerms;
@@ -13,6 +14,7 @@ use serde::{Deserialize, Serialize};
 // because they are part of the request bodies.
 pub use crate::model::state::{RequestError, SwarmState, UavCommand, UavState, MAX_ID_LEN};
 
+pub mod land;
 mod plan;
 pub use plan::{
     evaluate_response_is_finite, non_finite_error, plan_swarm, prepare_inline, PlanMetrics,

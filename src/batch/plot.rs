@@ -19,7 +19,7 @@ pub const TIME_METRICS: [&str; 7] = [
 ];
 
 /// Line colours of planners, in batch order (repeating).
-const PALETTE: [RGBColor; 8] = [
+pub const PALETTE: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),

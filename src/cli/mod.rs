@@ -3,9 +3,11 @@
 //!
 //! - [`train`]: `skycover train`, the shell around [`crate::learn`]: progress, CSV, plots,
 //!   atomic checkpoints, `--resume`.
+//! - [`land`]: `skycover train-land` and `skycover land-eval`, landing on a moving platform.
 //! - [`healthcheck`]: `skycover healthcheck`, the container probe.
 //! - [`files`]: loading scenarios and policies from disk, atomic writes.
 
 pub mod files;
 pub mod healthcheck;
+pub mod land;
 pub mod train;

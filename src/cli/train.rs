@@ -243,108 +243,40 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
     let s = &world.scenario;
     let scenario_json = serde_json::to_string(&s.to_file())?;
     let mut env = SwarmEnv::with_shield(Arc::clone(&world), opts.reward_scale, opts.shield);
-    let ckpt_path = opts.run_dir.join("checkpoint.safetensors");
-    let csv_path = opts.run_dir.join("episodes.csv");
-    let plot_path = opts.run_dir.join("reward.svg");
-    std::fs::create_dir_all(&opts.run_dir)
-        .with_context(|| format!("cannot create {}", opts.run_dir.display()))?;
-
-    let (mut agent, mut rows) = if opts.resume && ckpt_path.exists() {
-        let bytes = std::fs::read(&ckpt_path)
-            .with_context(|| format!("cannot read {}", ckpt_path.display()))?;
-        let (agent, meta) = decode_state(&bytes)
-            .with_context(|| format!("{} is not a training checkpoint", ckpt_path.display()))?;
-        if meta.get("train.scenario").map(String::as_str) != Some(scenario_json.as_str()) {
-            bail!("{} was made for another scenario (or one since edited); train into a new --run-dir", ckpt_path.display());
-        }
-        let same = |k: &str, v: String| meta.get(k) == Some(&v);
-        if !same("train.seed", opts.seed.to_string())
-            || !same("train.reward_scale", opts.reward_scale.to_string())
-            || !same("train.shield", opts.shield.to_string())
-        {
-            bail!(
-                "{} was made with seed {}, reward scale {} and shield {}; resume with the same options",
-                ckpt_path.display(),
-                meta.get("train.seed").map(String::as_str).unwrap_or("?"),
-                meta.get("train.reward_scale").map(String::as_str).unwrap_or("?"),
-                meta.get("train.shield").map(String::as_str).unwrap_or("?")
-            );
-        }
-        let rows: Vec<String> = meta
-            .get("train.csv")
-            .map(|c| c.lines().map(String::from).collect())
-            .unwrap_or_default();
-        if rows.len() as u64 != agent.episodes() {
-            bail!(
-                "{} is inconsistent: {} CSV rows for {} episodes",
-                ckpt_path.display(),
-                rows.len(),
-                agent.episodes()
-            );
-        }
-        (agent, rows)
-    } else {
-        if opts.resume {
-            eprintln!(
-                "no checkpoint in {}: starting afresh",
-                opts.run_dir.display()
-            );
-        } else if ckpt_path.exists() {
-            bail!(
-                "{} already holds a checkpoint: pass --resume to continue it, or choose another --run-dir",
-                opts.run_dir.display()
-            );
-        }
+    let files = RunFiles::create(&opts.run_dir)?;
+    let mut identity = BTreeMap::new();
+    identity.insert("train.scenario".to_string(), scenario_json);
+    identity.insert("train.seed".to_string(), opts.seed.to_string());
+    identity.insert(
+        "train.reward_scale".to_string(),
+        opts.reward_scale.to_string(),
+    );
+    identity.insert("train.shield".to_string(), opts.shield.to_string());
+    let (mut agent, mut rows) = files.open(opts.resume, &identity, || {
         let cfg = DdpgConfig {
             seed: opts.seed,
             ..opts.ddpg.clone()
         };
-        (Ddpg::new(cfg, env.obs_dim(), env.act_dim())?, Vec::new())
-    };
+        Ok(Ddpg::new(cfg, env.obs_dim(), env.act_dim())?)
+    })?;
 
     let start_episode = agent.episodes();
-    let bar = if opts.progress {
-        let b = indicatif::ProgressBar::new(opts.episodes);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{prefix} [{bar:30}] ep {pos}/{len} | {msg} | {elapsed_precise} elapsed, {eta_precise} left",
-            )
-            .expect("valid template")
-            .progress_chars("=> "),
-        );
-        b.set_prefix(format!("train {}", s.name));
-        b.set_position(start_episode);
-        b
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+    let bar = progress_bar(
+        opts.progress,
+        opts.episodes,
+        start_episode,
+        &format!("train {}", s.name),
+    );
 
     let write_outputs = |agent: &Ddpg, rows: &[String], env: &SwarmEnv| -> Result<()> {
-        let mut meta = BTreeMap::new();
-        meta.insert("train.scenario".into(), scenario_json.clone());
-        meta.insert("train.seed".into(), opts.seed.to_string());
-        meta.insert("train.reward_scale".into(), opts.reward_scale.to_string());
-        meta.insert("train.shield".into(), opts.shield.to_string());
-        meta.insert("train.csv".into(), rows.join("\n"));
-        write_atomic(&ckpt_path, &encode_state(agent, &meta)?)?;
-        let mut csv = String::from(CSV_HEADER);
-        csv.push('\n');
-        for r in rows {
-            csv.push_str(r);
-            csv.push('\n');
-        }
-        write_atomic(&csv_path, csv.as_bytes())?;
-        write_atomic(
-            &plot_path,
-            reward_plot_svg(&s.name, &rewards_of(rows)).as_bytes(),
-        )?;
         let mut meta = policy_metadata(&world, env, agent.episodes(), opts.seed);
         meta.insert(
             SHIELD_KEY.into(),
             if opts.shield { "connectivity" } else { "none" }.into(),
         );
-        write_atomic(&opts.out, &encode_policy(agent, &meta)?)?;
-        Ok(())
+        files.write(
+            agent, &identity, rows, CSV_HEADER, &s.name, &opts.out, &meta,
+        )
     };
 
     let t0 = Instant::now();
@@ -395,8 +327,7 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
     bar.finish();
 
     let rewards = rewards_of(&rows);
-    let initial = mean(&rewards[..rewards.len().min(10)]);
-    let final_ = mean(&rewards[rewards.len().saturating_sub(50)..]);
+    let (initial, final_, gain) = reward_gain(&rewards);
     let (policy, hover) = evaluate_policy(&world, &agent, opts.shield);
     let report = TrainReport {
         scenario: s.name.clone(),
@@ -407,20 +338,176 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
         wall_time_s: t0.elapsed().as_secs_f64(),
         initial_reward: initial,
         final_reward: final_,
-        gain: if initial != 0.0 {
-            (final_ - initial) / initial.abs()
-        } else {
-            0.0
-        },
+        gain,
         converged_at: convergence_episode(&rewards),
         policy,
         hover,
     };
     write_atomic(
-        &opts.run_dir.join("summary.json"),
+        &files.summary,
         serde_json::to_string_pretty(&report)?.as_bytes(),
     )?;
     Ok(report)
+}
+
+/// Mean reward of the first 10 episodes, of the last 50, and the relative gain between them.
+pub fn reward_gain(rewards: &[f64]) -> (f64, f64, f64) {
+    let initial = mean(&rewards[..rewards.len().min(10)]);
+    let final_ = mean(&rewards[rewards.len().saturating_sub(50)..]);
+    let gain = if initial != 0.0 {
+        (final_ - initial) / initial.abs()
+    } else {
+        0.0
+    };
+    (initial, final_, gain)
+}
+
+/// The files of one training run in its directory, shared by every `train` shell: the whole
+/// training state in `checkpoint.safetensors` (with, in its metadata, what identifies the run and
+/// the CSV rows so far), `episodes.csv` and `reward.svg` rewritten from those rows at every
+/// checkpoint (so after a kill they agree with the checkpoint `--resume` continues from), and
+/// `summary.json` at the end. Every file is written atomically.
+#[derive(Debug, Clone)]
+pub struct RunFiles {
+    /// The run directory.
+    pub dir: PathBuf,
+    /// `checkpoint.safetensors`.
+    pub checkpoint: PathBuf,
+    /// `episodes.csv`.
+    pub csv: PathBuf,
+    /// `reward.svg`.
+    pub plot: PathBuf,
+    /// `summary.json`.
+    pub summary: PathBuf,
+}
+
+impl RunFiles {
+    /// The files of `dir`, creating the directory.
+    pub fn create(dir: &Path) -> Result<Self> {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        Ok(RunFiles {
+            dir: dir.to_path_buf(),
+            checkpoint: dir.join("checkpoint.safetensors"),
+            csv: dir.join("episodes.csv"),
+            plot: dir.join("reward.svg"),
+            summary: dir.join("summary.json"),
+        })
+    }
+
+    /// The agent and CSV rows to continue from: the checkpoint's when `resume` and there is one
+    /// (refused unless every `identity` entry matches the checkpoint's: the scenario under
+    /// `train.scenario`, options under other `train.*` keys), else a new agent from `fresh`
+    /// (refused when a checkpoint exists and `resume` is not set, so no run is overwritten).
+    pub fn open(
+        &self,
+        resume: bool,
+        identity: &BTreeMap<String, String>,
+        fresh: impl FnOnce() -> Result<Ddpg>,
+    ) -> Result<(Ddpg, Vec<String>)> {
+        let ckpt = &self.checkpoint;
+        if !(resume && ckpt.exists()) {
+            if resume {
+                eprintln!("no checkpoint in {}: starting afresh", self.dir.display());
+            } else if ckpt.exists() {
+                bail!(
+                    "{} already holds a checkpoint: pass --resume to continue it, or choose another --run-dir",
+                    self.dir.display()
+                );
+            }
+            return Ok((fresh()?, Vec::new()));
+        }
+        let bytes =
+            std::fs::read(ckpt).with_context(|| format!("cannot read {}", ckpt.display()))?;
+        let (agent, meta) = decode_state(&bytes)
+            .with_context(|| format!("{} is not a training checkpoint", ckpt.display()))?;
+        if let Some(sc) = identity.get("train.scenario") {
+            if meta.get("train.scenario") != Some(sc) {
+                bail!("{} was made for another scenario (or one since edited); train into a new --run-dir", ckpt.display());
+            }
+        }
+        let differing: Vec<String> = identity
+            .iter()
+            .filter(|(k, v)| k.as_str() != "train.scenario" && meta.get(*k) != Some(v))
+            .map(|(k, v)| {
+                format!(
+                    "{} {} (now {v})",
+                    k.trim_start_matches("train.").replace('_', " "),
+                    meta.get(k).map(String::as_str).unwrap_or("?")
+                )
+            })
+            .collect();
+        if !differing.is_empty() {
+            bail!(
+                "{} was made with {}; resume with the same options",
+                ckpt.display(),
+                differing.join(", ")
+            );
+        }
+        let rows: Vec<String> = meta
+            .get("train.csv")
+            .map(|c| c.lines().map(String::from).collect())
+            .unwrap_or_default();
+        if rows.len() as u64 != agent.episodes() {
+            bail!(
+                "{} is inconsistent: {} CSV rows for {} episodes",
+                ckpt.display(),
+                rows.len(),
+                agent.episodes()
+            );
+        }
+        Ok((agent, rows))
+    }
+
+    /// Write the checkpoint (the agent, `identity` and the rows), the CSV (`header` then the
+    /// rows), the reward plot (titled `title`) and the policy file `policy` with `policy_meta`,
+    /// each atomically, in that order.
+    #[allow(clippy::too_many_arguments)]
+    pub fn write(
+        &self,
+        agent: &Ddpg,
+        identity: &BTreeMap<String, String>,
+        rows: &[String],
+        header: &str,
+        title: &str,
+        policy: &Path,
+        policy_meta: &BTreeMap<String, String>,
+    ) -> Result<()> {
+        let mut meta = identity.clone();
+        meta.insert("train.csv".into(), rows.join("\n"));
+        write_atomic(&self.checkpoint, &encode_state(agent, &meta)?)?;
+        let mut csv = String::from(header);
+        csv.push('\n');
+        for r in rows {
+            csv.push_str(r);
+            csv.push('\n');
+        }
+        write_atomic(&self.csv, csv.as_bytes())?;
+        write_atomic(
+            &self.plot,
+            reward_plot_svg(title, &rewards_of(rows)).as_bytes(),
+        )?;
+        write_atomic(policy, &encode_policy(agent, policy_meta)?)?;
+        Ok(())
+    }
+}
+
+/// The training progress bar (episodes `position`/`total`), or a hidden one when `show` is
+/// false (then the shells print a line per checkpoint instead).
+pub fn progress_bar(show: bool, total: u64, position: u64, prefix: &str) -> indicatif::ProgressBar {
+    if !show {
+        return indicatif::ProgressBar::hidden();
+    }
+    let b = indicatif::ProgressBar::new(total);
+    b.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{prefix} [{bar:30}] ep {pos}/{len} | {msg} | {elapsed_precise} elapsed, {eta_precise} left",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    b.set_prefix(prefix.to_string());
+    b.set_position(position);
+    b
 }
 
 /// An SVG line plot of episode rewards and their 10-episode moving average.

@@ -12,10 +12,13 @@
 //! - [`shield`]: the connectivity shield that keeps learned (or any) commands from cutting a
 //!   connected UAV off; planners and training both fly through it.
 //! - [`generate`]: seeded random scenarios in the style of the paper scenarios.
+//! - [`landing`]: landing on a moving platform: the UAV behind its velocity loop, the platform's
+//!   trajectories, touchdown, measurement noise, and the landing scenario format.
 
 pub mod connectivity;
 pub mod field;
 pub mod generate;
+pub mod landing;
 pub mod metrics;
 pub mod reward;
 pub mod scenario;

@@ -3,9 +3,13 @@
 //! Every planner implements [`Planner`]. Whatever a planner computes, [`Planner::plan`] must
 //! return finite commands with speed in [0, v_max] and heading in [0, 2 pi); [`sanitize`] is the
 //! last line of defence that enforces it.
+//!
+//! Landing on a moving platform has its own controllers ([`land`]: a PD tracker and the trained
+//! DDPG landing policy) behind [`land::LandingController`].
 
 pub mod convex;
 pub mod ddpg;
+pub mod land;
 pub mod lloyd;
 
 pub use convex::{Convex, ConvexConfig, ConvexReport, ConvexStatus, TreeKind};

@@ -2,8 +2,11 @@
 //!
 //! - [`swarm`]: the swarm model of a scenario as a DDPG environment (state encoding, action
 //!   decoding, optional connectivity shield), what `skycover train` learns on.
+//! - [`landing`]: landing on a moving platform (the landing paper's state, action and shaping
+//!   reward), what `skycover train-land` learns on.
 //! - [`pendulum`]: Gymnasium's Pendulum-v1, a check that the DDPG implementation learns; not used
 //!   by any service path.
 
+pub mod landing;
 pub mod pendulum;
 pub mod swarm;
