@@ -34,7 +34,8 @@ async fn main() {
     let bodies = [
         (
             "ddpg relative",
-            json!({"relative": {"x": 1.2, "y": -0.7, "z": 2.5, "vx": 0.3, "vy": -0.1}}),
+            json!({"relative": {"x": 1.2, "y": -0.7, "z": 2.5, "vx": 0.3, "vy": -0.1},
+                   "platform_velocity": {"vx": 1.0, "vy": 0.0}}),
         ),
         (
             "ddpg absolute",

@@ -168,6 +168,13 @@ enum Command {
         #[arg(long, default_value_t = 1000)]
         warmup_steps: u64,
     },
+    /// Print a landing scenario with every default filled in (bundled name or path); the
+    /// output is itself a valid landing scenario file.
+    LandScenario {
+        /// Bundled name (land-train, land-train-noisy, land-train-altitude-noise, land-slow, land-fast, land-random,
+        /// land-circular) or path.
+        name: String,
+    },
     /// Evaluate the landing controllers like the landing paper: trials per condition (scenario
     /// x noise) for the trained policy and the PD baseline; writes summary.md, stats.json,
     /// trials.csv and trajectories.svg.
@@ -445,6 +452,10 @@ fn run(cli: Cli) -> Result<()> {
             let report = land::train_land(sc, &opts)?;
             println!("{}", serde_json::to_string_pretty(&report)?);
             eprintln!("policy: {}; logs: {}", out.display(), run_dir.display());
+        }
+        Command::LandScenario { name } => {
+            let s = land::load_landing_scenario(&name)?;
+            println!("{}", serde_json::to_string_pretty(&s.to_file())?);
         }
         Command::LandEval {
             policy,

@@ -194,18 +194,28 @@ async fn land_route_answers_both_forms_alike_and_pd_by_hand() {
     .json();
     assert!((r["vx"].as_f64().unwrap() - 3.0).abs() < 1e-12, "{r}");
     // The policy steers toward the platform: east of it, the reference points west.
+    let still = json!({"vx": 0.0, "vy": 0.0});
+    let r = post(
+        &app,
+        "/v1/land",
+        &json!({"relative": rel(2.0, 0.0, 3.0, 0.0, 0.0), "platform_velocity": still}),
+    )
+    .await
+    .json();
+    assert!(r["vx"].as_f64().unwrap() < 0.0, "{r}");
+    // The bundled policy feeds the platform's velocity forward, so it needs it.
     let r = post(
         &app,
         "/v1/land",
         &json!({"relative": rel(2.0, 0.0, 3.0, 0.0, 0.0)}),
     )
-    .await
-    .json();
-    assert!(r["vx"].as_f64().unwrap() < 0.0, "{r}");
+    .await;
+    assert_eq!(r.status.as_u16(), 422, "{}", r.text);
+    assert_eq!(r.json()["error"]["field"], "platform_velocity");
     let r = post(
         &app,
         "/v1/land",
-        &json!({"relative": rel(0.0, 0.0, 0.0, 0.0, 0.0), "contact": true}),
+        &json!({"relative": rel(0.0, 0.0, 0.0, 0.0, 0.0), "contact": true, "platform_velocity": still}),
     )
     .await
     .json();

@@ -7,7 +7,9 @@
 
 use crate::batch::plot::PALETTE;
 use crate::cli::files::write_atomic;
-use crate::cli::train::{convergence_episode, progress_bar, reward_gain, rewards_of, RunFiles};
+use crate::cli::train::{
+    convergence_episode, progress_bar, reward_gain, rewards_of, run_identity, RunFiles,
+};
 use crate::learn::ddpg::{Ddpg, DdpgConfig, Env};
 use crate::learn::env::landing::{ActionFrame, LandingEncoding, LandingEnv};
 use crate::model::landing::{LandingScenario, MeasurementNoise, BUNDLED_LANDING};
@@ -133,24 +135,18 @@ pub fn train_land(scenario: LandingScenario, opts: &LandTrainOptions) -> Result<
     let encoding = LandingEncoding::for_scenario(&sc, opts.frame);
     let mut env = LandingEnv::new(Arc::clone(&sc), encoding, opts.reward_scale);
     let files = RunFiles::create(&opts.run_dir)?;
-    let mut identity = BTreeMap::new();
-    identity.insert(
-        "train.scenario".to_string(),
-        serde_json::to_string(&sc.to_file())?,
-    );
-    identity.insert("train.seed".to_string(), opts.seed.to_string());
-    identity.insert(
-        "train.reward_scale".to_string(),
-        opts.reward_scale.to_string(),
+    let mut identity = run_identity(
+        &serde_json::to_string(&sc.to_file())?,
+        opts.seed,
+        opts.reward_scale,
     );
     identity.insert("train.frame".to_string(), opts.frame.name().to_string());
-    let (mut agent, mut rows) = files.open(opts.resume, &identity, || {
-        let cfg = DdpgConfig {
-            seed: opts.seed,
-            ..opts.ddpg.clone()
-        };
-        Ok(Ddpg::new(cfg, env.obs_dim(), env.act_dim())?)
-    })?;
+    let cfg = DdpgConfig {
+        seed: opts.seed,
+        ..opts.ddpg.clone()
+    };
+    let (mut agent, mut rows) =
+        files.open(opts.resume, &identity, &cfg, env.obs_dim(), env.act_dim())?;
     let start_episode = agent.episodes();
     let bar = progress_bar(
         opts.progress,
@@ -366,7 +362,8 @@ pub fn land_eval(policy: &LandingPolicy, opts: &LandEvalOptions) -> Result<Strin
         .collect::<Result<_>>()?;
     let conds = conditions(&scenarios, &opts.sigmas, &policy.encoding());
     let pd = PdTracker::default();
-    let ctls: [&dyn LandingController; 2] = [policy, &pd];
+    let raw = policy.clone().with_symmetrisation("ddpg-raw", false);
+    let ctls: [&dyn LandingController; 3] = [policy, &raw, &pd];
     let results = evaluate(&conds, &ctls, opts.trials, 3);
     std::fs::create_dir_all(&opts.out)
         .with_context(|| format!("cannot create {}", opts.out.display()))?;
@@ -417,7 +414,8 @@ fn summary_markdown(
     let get = |k: &str| meta.get(k).map(String::as_str).unwrap_or("?");
     let mut md = format!(
         "{trials} trials per condition and controller (trial k: the same start and noise draws for both controllers). \
-`ddpg`: the bundled landing policy (trained on `{}`, {} episodes, seed {}, action frame `{}`); `pd`: the PD tracker \
+`ddpg`: the bundled landing policy (trained on `{}`, {} episodes, seed {}, action frame `{}`), averaged over the \
+mirror images of the state as served; `ddpg-raw`: the same actor as trained; `pd`: the PD tracker \
 with the platform's velocity fed forward (kp {}, kd {}). t_land and the offsets are mean ± standard deviation over \
 the trials that touched down; success = touchdown within the 1.0 m x 1.0 m zone.\n\n",
         get("scenario"),

@@ -244,21 +244,14 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
     let scenario_json = serde_json::to_string(&s.to_file())?;
     let mut env = SwarmEnv::with_shield(Arc::clone(&world), opts.reward_scale, opts.shield);
     let files = RunFiles::create(&opts.run_dir)?;
-    let mut identity = BTreeMap::new();
-    identity.insert("train.scenario".to_string(), scenario_json);
-    identity.insert("train.seed".to_string(), opts.seed.to_string());
-    identity.insert(
-        "train.reward_scale".to_string(),
-        opts.reward_scale.to_string(),
-    );
+    let mut identity = run_identity(&scenario_json, opts.seed, opts.reward_scale);
     identity.insert("train.shield".to_string(), opts.shield.to_string());
-    let (mut agent, mut rows) = files.open(opts.resume, &identity, || {
-        let cfg = DdpgConfig {
-            seed: opts.seed,
-            ..opts.ddpg.clone()
-        };
-        Ok(Ddpg::new(cfg, env.obs_dim(), env.act_dim())?)
-    })?;
+    let cfg = DdpgConfig {
+        seed: opts.seed,
+        ..opts.ddpg.clone()
+    };
+    let (mut agent, mut rows) =
+        files.open(opts.resume, &identity, &cfg, env.obs_dim(), env.act_dim())?;
 
     let start_episode = agent.episodes();
     let bar = progress_bar(
@@ -350,6 +343,16 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
     Ok(report)
 }
 
+/// What identifies a training run in its checkpoint (a trainer adds its own `train.*` options):
+/// the resolved scenario as JSON, the seed and the reward scale.
+pub fn run_identity(scenario_json: &str, seed: u64, reward_scale: f64) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    m.insert("train.scenario".to_string(), scenario_json.to_string());
+    m.insert("train.seed".to_string(), seed.to_string());
+    m.insert("train.reward_scale".to_string(), reward_scale.to_string());
+    m
+}
+
 /// Mean reward of the first 10 episodes, of the last 50, and the relative gain between them.
 pub fn reward_gain(rewards: &[f64]) -> (f64, f64, f64) {
     let initial = mean(&rewards[..rewards.len().min(10)]);
@@ -396,13 +399,16 @@ impl RunFiles {
 
     /// The agent and CSV rows to continue from: the checkpoint's when `resume` and there is one
     /// (refused unless every `identity` entry matches the checkpoint's: the scenario under
-    /// `train.scenario`, options under other `train.*` keys), else a new agent from `fresh`
-    /// (refused when a checkpoint exists and `resume` is not set, so no run is overwritten).
+    /// `train.scenario`, options under other `train.*` keys), else a new agent of `cfg` for
+    /// `obs_dim` and `act_dim` (refused when a checkpoint exists and `resume` is not set, so no
+    /// run is overwritten).
     pub fn open(
         &self,
         resume: bool,
         identity: &BTreeMap<String, String>,
-        fresh: impl FnOnce() -> Result<Ddpg>,
+        cfg: &DdpgConfig,
+        obs_dim: usize,
+        act_dim: usize,
     ) -> Result<(Ddpg, Vec<String>)> {
         let ckpt = &self.checkpoint;
         if !(resume && ckpt.exists()) {
@@ -414,7 +420,7 @@ impl RunFiles {
                     self.dir.display()
                 );
             }
-            return Ok((fresh()?, Vec::new()));
+            return Ok((Ddpg::new(cfg.clone(), obs_dim, act_dim)?, Vec::new()));
         }
         let bytes =
             std::fs::read(ckpt).with_context(|| format!("cannot read {}", ckpt.display()))?;

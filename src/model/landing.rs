@@ -34,7 +34,7 @@
 //! so does running out of `max_steps`.
 
 use crate::model::field::Vec2;
-use crate::model::scenario::{json_path, ScenarioError};
+use crate::model::scenario::{json_path, scenario_name, ScenarioError};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -49,6 +49,10 @@ pub const BUNDLED_LANDING: &[(&str, &str)] = &[
     (
         "land-train-noisy",
         include_str!("../../scenarios/landing/land-train-noisy.json"),
+    ),
+    (
+        "land-train-altitude-noise",
+        include_str!("../../scenarios/landing/land-train-altitude-noise.json"),
     ),
     (
         "land-slow",
@@ -287,23 +291,7 @@ impl LandingScenario {
             path: path.to_string(),
             message,
         };
-        let base = source_name
-            .rsplit(['/', '\\'])
-            .next()
-            .unwrap_or(source_name);
-        let stem = base.strip_suffix(".json").unwrap_or(base).to_string();
-        let name = file.name.clone().unwrap_or(stem);
-        if name.is_empty()
-            || name.len() > 64
-            || !name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || "._-".contains(c))
-        {
-            return Err(err(
-                "name",
-                format!("expected 1-64 characters of A-Z a-z 0-9 . _ -, got {name:?}"),
-            ));
-        }
+        let name = scenario_name(file.name.as_deref(), source_name).map_err(|m| err("name", m))?;
         let area = file.area.unwrap_or(LandingArea {
             width: 3.0,
             height: 6.0,

@@ -358,19 +358,7 @@ impl Scenario {
             path: path.to_string(),
             message,
         };
-        let stem = default_name(source_name);
-        let name = file.name.clone().unwrap_or(stem);
-        if name.is_empty()
-            || name.len() > 64
-            || !name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || "._-".contains(c))
-        {
-            return Err(err(
-                "name",
-                format!("expected 1-64 characters of A-Z a-z 0-9 . _ -, got {name:?}"),
-            ));
-        }
+        let name = scenario_name(file.name.as_deref(), source_name).map_err(|m| err("name", m))?;
 
         let area = file.area.unwrap_or(Area {
             width: 1000.0,
@@ -658,6 +646,25 @@ pub fn json_path(p: &serde_path_to_error::Path) -> String {
     } else {
         s
     }
+}
+
+/// A scenario's name: the file's `name`, else the stem of its source; 1-64 characters of
+/// `A-Z a-z 0-9 . _ -` (landing scenarios follow the same rule).
+pub fn scenario_name(given: Option<&str>, source_name: &str) -> Result<String, String> {
+    let name = given
+        .map(String::from)
+        .unwrap_or_else(|| default_name(source_name));
+    if name.is_empty()
+        || name.len() > 64
+        || !name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "._-".contains(c))
+    {
+        return Err(format!(
+            "expected 1-64 characters of A-Z a-z 0-9 . _ -, got {name:?}"
+        ));
+    }
+    Ok(name)
 }
 
 /// The name a scenario gets from its source when the file names none: the file stem.

@@ -83,6 +83,7 @@ pub struct LandingPolicy {
     encoding: LandingEncoding,
     descent_speed: f64,
     v_max: f64,
+    symmetrised: bool,
     metadata: BTreeMap<String, String>,
 }
 
@@ -112,6 +113,7 @@ impl LandingPolicy {
             encoding,
             descent_speed: num("land.descent_speed")?,
             v_max: num("land.v_max")?,
+            symmetrised: true,
             metadata,
         })
     }
@@ -132,11 +134,46 @@ impl LandingPolicy {
         &self.metadata
     }
 
-    /// The actor's raw action in [-1, 1]^2 for measurement `m`.
+    /// The same policy, named `name`, flying the actor as trained (`false`) or averaged over the
+    /// mirror images of the state (`true`, the default; see [`LandingPolicy::action`]).
+    pub fn with_symmetrisation(mut self, name: &str, on: bool) -> Self {
+        self.name = name.to_string();
+        self.symmetrised = on;
+        self
+    }
+
+    /// The action in [-1, 1]^2 for measurement `m`.
+    ///
+    /// Landing is symmetric under mirroring either horizontal axis (negate `px, vx` and the
+    /// action's x; likewise y), so the ideal policy is odd in each axis. A trained actor is only
+    /// nearly so, and under measurement noise its small asymmetry averages into a steady offset
+    /// at touchdown. Symmetrised, the action is the mean over the four mirror images,
+    /// `1/4 sum_{sx, sy = +-1} S mu(S s)` with `S = diag(sx, sy)` on the horizontal components:
+    /// odd in each axis by construction (one batch-4 forward pass).
     pub fn action(&self, m: &Measurement) -> [f32; 2] {
         let mut ws = Workspace::new();
-        let a = self.actor.forward(&self.encoding.encode(m), 1, &mut ws);
-        [a[0], a[1]]
+        let s = self.encoding.encode(m);
+        if !self.symmetrised {
+            let a = self.actor.forward(&s, 1, &mut ws);
+            return [a[0], a[1]];
+        }
+        const SIGNS: [(f32, f32); 4] = [(1.0, 1.0), (-1.0, 1.0), (1.0, -1.0), (-1.0, -1.0)];
+        let mut batch = [0.0f32; 24];
+        for (k, (sx, sy)) in SIGNS.iter().enumerate() {
+            let row = &mut batch[6 * k..6 * k + 6];
+            row.copy_from_slice(&s);
+            row[0] *= sx;
+            row[3] *= sx;
+            row[1] *= sy;
+            row[4] *= sy;
+        }
+        let a = self.actor.forward(&batch, 4, &mut ws);
+        let mut out = [0.0f32; 2];
+        for (k, (sx, sy)) in SIGNS.iter().enumerate() {
+            out[0] += sx * a[2 * k] / 4.0;
+            out[1] += sy * a[2 * k + 1] / 4.0;
+        }
+        out
     }
 
     /// The constant descent speed the policy was trained with (m/s).
@@ -358,6 +395,40 @@ mod tests {
         let r = evaluate(&[cond], &ctl, 30, 0);
         assert_eq!(r[0].0.trials, 30);
         assert!(r[0].0.success_rate >= 0.95, "{:?}", r[0].0);
+    }
+
+    #[test]
+    fn the_symmetrised_policy_is_odd_in_each_axis() {
+        let p = LandingPolicy::bundled();
+        let raw = p.clone().with_symmetrisation("raw", false);
+        let m = Measurement {
+            position: Vec2::new(1.3, -0.4),
+            height: 2.0,
+            velocity: Vec2::new(-0.2, 0.5),
+            contact: 0.0,
+            platform_velocity: Vec2::new(0.3, 0.1),
+        };
+        let mirror = |m: &Measurement, sx: f64, sy: f64| Measurement {
+            position: Vec2::new(sx * m.position.x, sy * m.position.y),
+            velocity: Vec2::new(sx * m.velocity.x, sy * m.velocity.y),
+            ..*m
+        };
+        let a = p.action(&m);
+        let b = p.action(&mirror(&m, -1.0, 1.0));
+        let c = p.action(&mirror(&m, 1.0, -1.0));
+        assert!((a[0] + b[0]).abs() < 1e-6 && (a[1] - b[1]).abs() < 1e-6);
+        assert!((a[0] - c[0]).abs() < 1e-6 && (a[1] + c[1]).abs() < 1e-6);
+        // By hand: the mean of the four mirrored raw actions, signs restored.
+        let r = |sx: f64, sy: f64| {
+            let v = raw.action(&mirror(&m, sx, sy));
+            [sx as f32 * v[0], sy as f32 * v[1]]
+        };
+        let (r1, r2, r3, r4) = (r(1.0, 1.0), r(-1.0, 1.0), r(1.0, -1.0), r(-1.0, -1.0));
+        let mean = [
+            (r1[0] + r2[0] + r3[0] + r4[0]) / 4.0,
+            (r1[1] + r2[1] + r3[1] + r4[1]) / 4.0,
+        ];
+        assert!((a[0] - mean[0]).abs() < 1e-6 && (a[1] - mean[1]).abs() < 1e-6);
     }
 
     #[test]
