@@ -413,7 +413,7 @@ fn summary_markdown(
     let meta = policy.metadata();
     let get = |k: &str| meta.get(k).map(String::as_str).unwrap_or("?");
     let mut md = format!(
-        "{trials} trials per condition and controller (trial k: the same start and noise draws for both controllers). \
+        "{trials} trials per condition and controller (trial k: the same start and noise draws for every controller). \
 `ddpg`: the bundled landing policy (trained on `{}`, {} episodes, seed {}, action frame `{}`), averaged over the \
 mirror images of the state as served; `ddpg-raw`: the same actor as trained; `pd`: the PD tracker \
 with the platform's velocity fed forward (kp {}, kd {}). t_land and the offsets are mean ± standard deviation over \
