@@ -338,7 +338,7 @@ components:
           additionalProperties: false
           required: [code, message]
           properties:
-            code: { type: string, description: "Machine-readable kind, e.g. malformed_json, invalid_body, invalid_value, duplicate_id, missing_id, unknown_id, swarm_size, unknown_scenario, unknown_planner, body_too_large, unsupported_media_type, not_found, method_not_allowed, overloaded, timeout, not_ready, internal." }
+            code: { type: string, description: "Machine-readable kind, e.g. malformed_json, invalid_body, invalid_value, duplicate_id, missing_id, unknown_id, swarm_size, unknown_scenario, unknown_planner, unknown_controller, body_too_large, unsupported_media_type, not_found, method_not_allowed, overloaded, timeout, not_ready, internal." }
             message: { type: string, description: "What was wrong and what was expected." }
             field: { type: string, description: "JSON path of the offending field (uavs[3].x)." }
     UavState:
