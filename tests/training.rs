@@ -484,14 +484,19 @@ fn train_defaults_to_the_coverage_reward_and_says_so() {
 
 #[test]
 fn time_left_is_estimated_from_recent_episodes() {
-    use skycover::cli::train::time_left;
+    use skycover::cli::train::{RecentEpisodes, RECENT_EPISODES};
+    assert_eq!(RECENT_EPISODES, 10);
     // Five quick warm-up episodes, then slow learning ones: 10 left at the recent pace.
-    let mut recent = std::collections::VecDeque::new();
+    let mut recent = RecentEpisodes::default();
+    assert_eq!(recent.time_left(10), 0.0);
     for t in [0.1, 0.1, 0.1, 0.1, 0.1, 1.0, 1.0, 1.0, 1.0, 1.0] {
-        recent.push_back(t);
+        recent.push(t);
     }
-    assert!((time_left(&recent, 10) - 5.5).abs() < 1e-9);
-    recent.drain(..5);
-    assert!((time_left(&recent, 10) - 10.0).abs() < 1e-9);
-    assert_eq!(time_left(&recent, 0), 0.0);
+    assert!((recent.time_left(10) - 5.5).abs() < 1e-9);
+    // Five more slow ones push the warm-up episodes out of the window.
+    for _ in 0..5 {
+        recent.push(1.0);
+    }
+    assert!((recent.time_left(10) - 10.0).abs() < 1e-9);
+    assert_eq!(recent.time_left(0), 0.0);
 }

@@ -1,7 +1,8 @@
 //! Request and response bodies shared by the CLI (`skycover evaluate`) and the HTTP service
 //! (`POST /v1/evaluate`). Defined once, here (the per-UAV reports and their validation live in
 //! [`crate::model::state`]); the plan bodies
-//! (`POST /v1/plan`) live beside them in `api/plan.rs`.
+//! (`POST /v1/plan`) live beside them in `api/plan.rs`, and the landing bodies
+//! (`POST /v1/land`) in [`land`].
 
 use crate::model::metrics::CoverageMetrics;
 use crate::model::reward::RewardTerms;
@@ -16,14 +17,14 @@ pub use crate::model::state::{
 };
 
 pub mod cost;
+pub mod land;
 pub mod memory;
 mod plan;
 pub use memory::{MissingUav, SwarmMemory};
 pub use plan::{
     check_budget, evaluate_response_is_finite, non_finite_error, plan_swarm, plan_swarm_tracked,
     prepare_inline, prepare_inline_within, PlanMetrics, PlanRequest, PlanResponse, Planned,
-    RecoveringUav, ScenarioSpec,
-    ServiceEvaluateRequest, MAX_INLINE_WORK,
+    RecoveringUav, ScenarioSpec, ServiceEvaluateRequest, MAX_INLINE_WORK,
 };
 
 /// Body of `skycover evaluate` and `POST /v1/evaluate`.

@@ -15,12 +15,15 @@
 //! - [`recovery`]: steering UAVs cut off (or only loosely connected) back toward the swarm.
 //! - [`generate`]: seeded random scenarios in the style of the paper scenarios.
 //! - [`geodesy`]: the scenario's optional geodetic origin, and local positions in WGS84.
+//! - [`landing`]: landing on a moving platform: the UAV behind its velocity loop, the platform's
+//!   trajectories, touchdown, measurement noise, and the landing scenario format.
 
 pub mod cancel;
 pub mod connectivity;
 pub mod field;
 pub mod generate;
 pub mod geodesy;
+pub mod landing;
 pub mod metrics;
 pub mod recovery;
 pub mod reward;

@@ -8,8 +8,8 @@ use super::telemetry;
 use crate::api::{
     check_budget, cost, evaluate, evaluate_response_is_finite, non_finite_error,
     plan_swarm_tracked, prepare_inline_within, EvaluateResponse, PlanRequest, PlanResponse,
-    RequestError, ScenarioSpec,
-    ServiceEvaluateRequest, SwarmState, UavCommand, UavState, MAX_ID_LEN,
+    RequestError, ScenarioSpec, ServiceEvaluateRequest, SwarmState, UavCommand, UavState,
+    MAX_ID_LEN,
 };
 use crate::model::connectivity;
 use crate::model::scenario::NoFlyZone;
