@@ -371,7 +371,7 @@ pub fn standard_normal<R: Rng + ?Sized>(rng: &mut R) -> f64 {
 pub(crate) const ENV_STREAM: u64 = 1;
 
 /// Layer widths `[input, hidden.., output]`.
-fn sizes(input: usize, hidden: &[usize], output: usize) -> Vec<usize> {
+pub(crate) fn sizes(input: usize, hidden: &[usize], output: usize) -> Vec<usize> {
     let mut s = Vec::with_capacity(hidden.len() + 2);
     s.push(input);
     s.extend_from_slice(hidden);

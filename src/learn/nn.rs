@@ -100,7 +100,7 @@ impl Workspace {
 /// `C[m x n] = alpha * A[m x k] * B[k x n] + beta * C`, with arbitrary (row, column) strides.
 #[allow(clippy::too_many_arguments)]
 #[inline]
-fn sgemm(
+pub(crate) fn sgemm(
     m: usize,
     k: usize,
     n: usize,

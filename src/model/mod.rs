@@ -12,11 +12,16 @@
 //! - [`shield`]: the connectivity shield that keeps learned (or any) commands from cutting a
 //!   connected UAV off; planners and training both fly through it.
 //! - [`generate`]: seeded random scenarios in the style of the paper scenarios.
+//! - [`city`]: a city at the flight level (circular and rectangular buildings, no-fly zones), ray
+//!   casting, collision tests, seeded random cities.
+//! - [`navigation`]: one UAV in transit through a city: motion, rays, observation, rewards.
 
+pub mod city;
 pub mod connectivity;
 pub mod field;
 pub mod generate;
 pub mod metrics;
+pub mod navigation;
 pub mod reward;
 pub mod scenario;
 pub mod shield;

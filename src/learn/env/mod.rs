@@ -2,8 +2,11 @@
 //!
 //! - [`swarm`]: the swarm model of a scenario as a DDPG environment (state encoding, action
 //!   decoding, optional connectivity shield), what `skycover train` learns on.
+//! - [`nav`]: one UAV in transit through a random city (rays, goal bearing), what
+//!   `skycover train-nav` learns on with DQN, DDPG or RDPG.
 //! - [`pendulum`]: Gymnasium's Pendulum-v1, a check that the DDPG implementation learns; not used
 //!   by any service path.
 
+pub mod nav;
 pub mod pendulum;
 pub mod swarm;
