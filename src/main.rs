@@ -192,6 +192,12 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Train a navigator (DQN, DDPG or RDPG) to transit random cities (progress bar, CSV,
+    /// plot, atomic checkpoints, --resume).
+    TrainNav(skycover::cli::train_nav::TrainNavArgs),
+    /// Fly navigators through held-out random cities side by side (success, collisions,
+    /// time-outs, path length against A*'s, trajectory plots).
+    NavEval(skycover::batch::navigate::NavEvalArgs),
     /// Exit 0 when an http:// URL answers 2xx (the container HEALTHCHECK; needs no curl).
     Healthcheck {
         /// The URL to GET.
@@ -406,6 +412,14 @@ fn run(cli: Cli) -> Result<()> {
                 done.runs,
                 done.out.display()
             );
+        }
+        Command::TrainNav(args) => {
+            let r = skycover::cli::train_nav::run(args, std::io::stderr().is_terminal())?;
+            println!("{}", serde_json::to_string_pretty(&r)?);
+        }
+        Command::NavEval(args) => {
+            let rows = skycover::batch::navigate::run(&args)?;
+            println!("{}", serde_json::to_string_pretty(&rows)?);
         }
         Command::Healthcheck { url, timeout } => {
             if !(timeout.is_finite() && timeout > 0.0) {

@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 // because they are part of the request bodies.
 pub use crate::model::state::{RequestError, SwarmState, UavCommand, UavState, MAX_ID_LEN};
 
+pub mod navigate;
 mod plan;
 pub use plan::{
     evaluate_response_is_finite, non_finite_error, plan_swarm, prepare_inline, PlanMetrics,

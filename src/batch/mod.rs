@@ -26,6 +26,7 @@
 //! reports an unsharded run writes. Reports hold no timing, so they are byte-identical; planning
 //! times are in `steps.csv` and `timing.csv` only.
 
+pub mod navigate;
 pub mod plot;
 
 use crate::cli::files::{load_scenario, write_atomic};

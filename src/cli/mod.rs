@@ -3,9 +3,12 @@
 //!
 //! - [`train`]: `skycover train`, the shell around [`crate::learn`]: progress, CSV, plots,
 //!   atomic checkpoints, `--resume`.
+//! - [`train_nav`]: `skycover train-nav`, navigators (DQN, DDPG, RDPG) on random cities, on
+//!   the same progress, CSV, plot and checkpoint code.
 //! - [`healthcheck`]: `skycover healthcheck`, the container probe.
 //! - [`files`]: loading scenarios and policies from disk, atomic writes.
 
 pub mod files;
 pub mod healthcheck;
 pub mod train;
+pub mod train_nav;

@@ -270,18 +270,7 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
                 meta.get("train.shield").map(String::as_str).unwrap_or("?")
             );
         }
-        let rows: Vec<String> = meta
-            .get("train.csv")
-            .map(|c| c.lines().map(String::from).collect())
-            .unwrap_or_default();
-        if rows.len() as u64 != agent.episodes() {
-            bail!(
-                "{} is inconsistent: {} CSV rows for {} episodes",
-                ckpt_path.display(),
-                rows.len(),
-                agent.episodes()
-            );
-        }
+        let rows = checkpoint_rows(&ckpt_path, &meta, agent.episodes())?;
         (agent, rows)
     } else {
         if opts.resume {
@@ -303,21 +292,12 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
     };
 
     let start_episode = agent.episodes();
-    let bar = if opts.progress {
-        let b = indicatif::ProgressBar::new(opts.episodes);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{prefix} [{bar:30}] ep {pos}/{len} | {msg} | {elapsed_precise} elapsed, {eta_precise} left",
-            )
-            .expect("valid template")
-            .progress_chars("=> "),
-        );
-        b.set_prefix(format!("train {}", s.name));
-        b.set_position(start_episode);
-        b
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+    let bar = progress_bar(
+        opts.progress,
+        opts.episodes,
+        start_episode,
+        format!("train {}", s.name),
+    );
 
     let write_outputs = |agent: &Ddpg, rows: &[String], env: &SwarmEnv| -> Result<()> {
         let mut meta = BTreeMap::new();
@@ -327,17 +307,7 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
         meta.insert("train.shield".into(), opts.shield.to_string());
         meta.insert("train.csv".into(), rows.join("\n"));
         write_atomic(&ckpt_path, &encode_state(agent, &meta)?)?;
-        let mut csv = String::from(CSV_HEADER);
-        csv.push('\n');
-        for r in rows {
-            csv.push_str(r);
-            csv.push('\n');
-        }
-        write_atomic(&csv_path, csv.as_bytes())?;
-        write_atomic(
-            &plot_path,
-            reward_plot_svg(&s.name, &rewards_of(rows)).as_bytes(),
-        )?;
+        write_episode_log(&csv_path, &plot_path, CSV_HEADER, rows, &s.name)?;
         let mut meta = policy_metadata(&world, env, agent.episodes(), opts.seed);
         meta.insert(
             SHIELD_KEY.into(),
@@ -450,4 +420,100 @@ pub fn reward_plot_svg(title: &str, rewards: &[f64]) -> String {
 /// Default run directory of a policy file: `<out without extension>.train`.
 pub fn default_run_dir(out: &Path) -> PathBuf {
     out.with_extension("train")
+}
+
+/// The episode progress bar of a training run (hidden when `show` is false), at `position` of
+/// `episodes`.
+pub fn progress_bar(
+    show: bool,
+    episodes: u64,
+    position: u64,
+    prefix: String,
+) -> indicatif::ProgressBar {
+    if !show {
+        return indicatif::ProgressBar::hidden();
+    }
+    let b = indicatif::ProgressBar::new(episodes);
+    b.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{prefix} [{bar:30}] ep {pos}/{len} | {msg} | {elapsed_precise} elapsed, {eta_precise} left",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    b.set_prefix(prefix);
+    b.set_position(position);
+    b
+}
+
+/// Rewrite a run's per-episode CSV (`header`, then `rows`) and its reward plot (the reward is
+/// each row's second column), both atomically.
+pub fn write_episode_log(
+    csv_path: &Path,
+    plot_path: &Path,
+    header: &str,
+    rows: &[String],
+    title: &str,
+) -> Result<()> {
+    let mut csv = String::from(header);
+    csv.push('\n');
+    for r in rows {
+        csv.push_str(r);
+        csv.push('\n');
+    }
+    write_atomic(csv_path, csv.as_bytes())?;
+    write_atomic(
+        plot_path,
+        reward_plot_svg(title, &rewards_of(rows)).as_bytes(),
+    )
+}
+
+/// Refuse to resume a checkpoint made with other options: every `(key, value)` must match the
+/// checkpoint's metadata.
+pub fn check_resume_options(
+    path: &Path,
+    meta: &BTreeMap<String, String>,
+    expected: &[(&str, String)],
+) -> Result<()> {
+    let wrong: Vec<String> = expected
+        .iter()
+        .filter(|(k, v)| meta.get(*k) != Some(v))
+        .map(|(k, v)| {
+            format!(
+                "{} {} (this run: {v})",
+                k.trim_start_matches("train."),
+                meta.get(*k).map(String::as_str).unwrap_or("?")
+            )
+        })
+        .collect();
+    if !wrong.is_empty() {
+        bail!(
+            "{} was made with {}; resume with the same options, or train into a new --run-dir",
+            path.display(),
+            wrong.join(", ")
+        );
+    }
+    Ok(())
+}
+
+/// The CSV rows stored in a checkpoint's metadata (`train.csv`), checked against its episode
+/// count.
+pub fn checkpoint_rows(
+    path: &Path,
+    meta: &BTreeMap<String, String>,
+    episodes: u64,
+) -> Result<Vec<String>> {
+    let rows: Vec<String> = meta
+        .get("train.csv")
+        .map(|c| c.lines().map(String::from).collect())
+        .unwrap_or_default();
+    if rows.len() as u64 != episodes {
+        bail!(
+            "{} is inconsistent: {} CSV rows for {} episodes",
+            path.display(),
+            rows.len(),
+            episodes
+        );
+    }
+    Ok(rows)
 }

@@ -31,6 +31,11 @@
 //! `skycover.critic_adam.t`, `skycover.replay.head`, `skycover.rng`, `skycover.env_rng`
 //! (ChaCha8 as `seed_hex:stream:word_pos`).
 //!
+//! The DQN and RDPG encodings (`skycover.dqn_policy.v1`, `skycover.dqn_state.v1`,
+//! `skycover.rdpg_policy.v1`, `skycover.rdpg_state.v1`) follow the same rules: MLPs as above
+//! (`q`, `q_target`; `{net}.head`), an LSTM as one flat tensor `{net}.lstm` in the layout of
+//! [`crate::learn::lstm`], Adam moments as `{name}.m` / `{name}.v`.
+//!
 //! Python: `safetensors.numpy.load(data)` gives the arrays; `safe_open(...).metadata()` the map.
 
 use std::collections::{BTreeMap, HashMap};
@@ -40,7 +45,10 @@ use rand_chacha::ChaCha8Rng;
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 
 use super::ddpg::{Ddpg, DdpgConfig};
+use super::dqn::{Dqn, DqnConfig};
+use super::lstm::Lstm;
 use super::nn::{Adam, Mlp, OutputActivation};
+use super::rdpg::{Rdpg, RdpgConfig, RecurrentNet, RecurrentPolicy};
 
 /// Format tag of a policy encoding.
 pub const POLICY_FORMAT: &str = "skycover.policy.v1";
@@ -387,6 +395,307 @@ pub fn decode_state(bytes: &[u8]) -> Result<(Ddpg, BTreeMap<String, String>), Ch
     agent.rng = r.rng("rng")?;
     agent.env_rng = r.rng("env_rng")?;
     Ok((agent, r.user_meta()))
+}
+
+/// Format tag of a DQN policy (the Q network and its action set).
+pub const DQN_POLICY_FORMAT: &str = "skycover.dqn_policy.v1";
+/// Format tag of a DQN training state.
+pub const DQN_STATE_FORMAT: &str = "skycover.dqn_state.v1";
+/// Format tag of a recurrent (RDPG) policy.
+pub const RDPG_POLICY_FORMAT: &str = "skycover.rdpg_policy.v1";
+/// Format tag of an RDPG training state.
+pub const RDPG_STATE_FORMAT: &str = "skycover.rdpg_state.v1";
+
+fn json_err(e: serde_json::Error) -> CheckpointError {
+    CheckpointError::Malformed(format!("config: {e}"))
+}
+
+fn write_adam(b: &mut Builder, name: &str, opt: &Adam) {
+    b.tensor(&format!("{name}.m"), vec![opt.m.len()], &opt.m);
+    b.tensor(&format!("{name}.v"), vec![opt.v.len()], &opt.v);
+    b.meta(&format!("{name}.t"), opt.t.to_string());
+}
+
+fn read_adam_into(r: &Reader, name: &str, opt: &mut Adam) -> Result<(), CheckpointError> {
+    let n = opt.m.len();
+    opt.m = r.tensor(&format!("{name}.m"), &[n])?;
+    opt.v = r.tensor(&format!("{name}.v"), &[n])?;
+    opt.t = r.meta_parse(&format!("{name}.t"))?;
+    Ok(())
+}
+
+fn stored_len(r: &Reader, name: &str, capacity: usize) -> Result<usize, CheckpointError> {
+    let n =
+        r.st.tensor(name)
+            .map_err(|_| CheckpointError::Missing(format!("tensor {name}")))?
+            .shape()
+            .first()
+            .copied()
+            .unwrap_or(0);
+    if n > capacity {
+        return Err(CheckpointError::Malformed(
+            "replay holds more than its capacity".into(),
+        ));
+    }
+    Ok(n)
+}
+
+fn check_head(head: usize, n: usize, capacity: usize) -> Result<(), CheckpointError> {
+    if head >= capacity || (n < capacity && head != n) {
+        return Err(CheckpointError::Malformed("replay.head".into()));
+    }
+    Ok(())
+}
+
+/// Encode a DQN's online Q network and action set as a policy.
+pub fn encode_dqn_policy(
+    agent: &Dqn,
+    metadata: &BTreeMap<String, String>,
+) -> Result<Vec<u8>, CheckpointError> {
+    let mut b = Builder::new(DQN_POLICY_FORMAT, metadata)?;
+    b.meta("q.sizes", sizes_str(agent.q.sizes()));
+    b.meta(
+        "actions",
+        serde_json::to_string(&agent.cfg.actions).map_err(json_err)?,
+    );
+    b.mlp("q", &agent.q);
+    b.finish()
+}
+
+/// Decode a DQN policy: the Q network, the action vectors (one per output) and the caller's
+/// metadata.
+#[allow(clippy::type_complexity)]
+pub fn decode_dqn_policy(
+    bytes: &[u8],
+) -> Result<(Mlp, Vec<Vec<f32>>, BTreeMap<String, String>), CheckpointError> {
+    let r = Reader::new(bytes, DQN_POLICY_FORMAT)?;
+    let mut q = Mlp::zeros(&r.sizes("q.sizes")?, OutputActivation::Identity);
+    let actions: Vec<Vec<f32>> = serde_json::from_str(r.meta("actions")?).map_err(json_err)?;
+    if actions.len() != q.out_dim() {
+        return Err(CheckpointError::Malformed(
+            "actions disagree with the Q network's outputs".into(),
+        ));
+    }
+    r.mlp_into("q", &mut q)?;
+    Ok((q, actions, r.user_meta()))
+}
+
+/// Encode a DQN's complete training state.
+pub fn encode_dqn_state(
+    agent: &Dqn,
+    metadata: &BTreeMap<String, String>,
+) -> Result<Vec<u8>, CheckpointError> {
+    let mut b = Builder::new(DQN_STATE_FORMAT, metadata)?;
+    b.meta(
+        "config",
+        serde_json::to_string(&agent.cfg).map_err(json_err)?,
+    );
+    b.meta("obs_dim", agent.obs_dim.to_string());
+    b.meta("total_steps", agent.total_steps.to_string());
+    b.meta("episodes", agent.episodes.to_string());
+    b.meta("updates", agent.updates.to_string());
+    b.meta("replay.head", agent.buffer.head.to_string());
+    b.meta("rng", rng_str(&agent.rng));
+    b.meta("env_rng", rng_str(&agent.env_rng));
+    b.mlp("q", &agent.q);
+    b.mlp("q_target", &agent.q_target);
+    write_adam(&mut b, "adam", &agent.opt);
+    let rb = &agent.buffer;
+    let (n, od) = (rb.len(), agent.obs_dim);
+    b.tensor("replay.obs", vec![n, od], &rb.obs);
+    b.tensor("replay.action", vec![n, 1], &rb.act);
+    b.tensor("replay.reward", vec![n], &rb.rew);
+    b.tensor("replay.next_obs", vec![n, od], &rb.next_obs);
+    b.tensor("replay.terminated", vec![n], &rb.term);
+    b.finish()
+}
+
+/// Decode a DQN training state into an agent that continues exactly where it stopped.
+pub fn decode_dqn_state(bytes: &[u8]) -> Result<(Dqn, BTreeMap<String, String>), CheckpointError> {
+    let r = Reader::new(bytes, DQN_STATE_FORMAT)?;
+    let cfg: DqnConfig = serde_json::from_str(r.meta("config")?).map_err(json_err)?;
+    let od: usize = r.meta_parse("obs_dim")?;
+    let mut a = Dqn::new(cfg.clone(), od).map_err(CheckpointError::Malformed)?;
+    r.mlp_into("q", &mut a.q)?;
+    r.mlp_into("q_target", &mut a.q_target)?;
+    read_adam_into(&r, "adam", &mut a.opt)?;
+    let n = stored_len(&r, "replay.reward", cfg.buffer_capacity)?;
+    let rb = &mut a.buffer;
+    rb.obs = r.tensor("replay.obs", &[n, od])?;
+    rb.act = r.tensor("replay.action", &[n, 1])?;
+    rb.rew = r.tensor("replay.reward", &[n])?;
+    rb.next_obs = r.tensor("replay.next_obs", &[n, od])?;
+    rb.term = r.tensor("replay.terminated", &[n])?;
+    rb.head = r.meta_parse("replay.head")?;
+    check_head(rb.head, n, cfg.buffer_capacity)?;
+    a.total_steps = r.meta_parse("total_steps")?;
+    a.episodes = r.meta_parse("episodes")?;
+    a.updates = r.meta_parse("updates")?;
+    a.rng = r.rng("rng")?;
+    a.env_rng = r.rng("env_rng")?;
+    Ok((a, r.user_meta()))
+}
+
+impl Builder {
+    fn recurrent(&mut self, prefix: &str, net: &RecurrentNet) {
+        let l = &net.lstm;
+        self.tensor(&format!("{prefix}.lstm"), vec![l.num_params()], l.params());
+        self.mlp(&format!("{prefix}.head"), &net.head);
+    }
+}
+
+impl Reader<'_> {
+    fn recurrent_into(&self, prefix: &str, net: &mut RecurrentNet) -> Result<(), CheckpointError> {
+        let n = net.lstm.num_params();
+        let p = self.tensor(&format!("{prefix}.lstm"), &[n])?;
+        net.lstm.params_mut().copy_from_slice(&p);
+        self.mlp_into(&format!("{prefix}.head"), &mut net.head)
+    }
+}
+
+/// Encode an RDPG agent's actor as a recurrent policy (LSTM, head, window).
+pub fn encode_rdpg_policy(
+    agent: &Rdpg,
+    metadata: &BTreeMap<String, String>,
+) -> Result<Vec<u8>, CheckpointError> {
+    let mut b = Builder::new(RDPG_POLICY_FORMAT, metadata)?;
+    let p = agent.policy();
+    b.meta("obs_dim", p.obs_dim.to_string());
+    b.meta("act_dim", p.act_dim.to_string());
+    b.meta("window", p.window.to_string());
+    b.meta("lstm.hidden", p.net.lstm.hidden().to_string());
+    b.meta("head.sizes", sizes_str(p.net.head.sizes()));
+    b.recurrent("actor", &p.net);
+    b.finish()
+}
+
+/// Decode a recurrent policy and the caller's metadata.
+pub fn decode_rdpg_policy(
+    bytes: &[u8],
+) -> Result<(RecurrentPolicy, BTreeMap<String, String>), CheckpointError> {
+    let r = Reader::new(bytes, RDPG_POLICY_FORMAT)?;
+    let od: usize = r.meta_parse("obs_dim")?;
+    let ad: usize = r.meta_parse("act_dim")?;
+    let window: usize = r.meta_parse("window")?;
+    let h: usize = r.meta_parse("lstm.hidden")?;
+    let sizes = r.sizes("head.sizes")?;
+    if od == 0 || ad == 0 || h == 0 || window == 0 || sizes[0] != h || sizes[sizes.len() - 1] != ad
+    {
+        return Err(CheckpointError::Malformed("recurrent policy shapes".into()));
+    }
+    let mut net = RecurrentNet {
+        lstm: Lstm::zeros(od + ad, h),
+        head: Mlp::zeros(&sizes, OutputActivation::Tanh),
+    };
+    r.recurrent_into("actor", &mut net)?;
+    Ok((
+        RecurrentPolicy {
+            net,
+            window,
+            obs_dim: od,
+            act_dim: ad,
+        },
+        r.user_meta(),
+    ))
+}
+
+/// Encode an RDPG agent's complete training state.
+pub fn encode_rdpg_state(
+    agent: &Rdpg,
+    metadata: &BTreeMap<String, String>,
+) -> Result<Vec<u8>, CheckpointError> {
+    let mut b = Builder::new(RDPG_STATE_FORMAT, metadata)?;
+    b.meta(
+        "config",
+        serde_json::to_string(&agent.cfg).map_err(json_err)?,
+    );
+    b.meta("obs_dim", agent.obs_dim.to_string());
+    b.meta("act_dim", agent.act_dim.to_string());
+    b.meta("total_steps", agent.total_steps.to_string());
+    b.meta("episodes", agent.episodes.to_string());
+    b.meta("replay.head", agent.buffer.head.to_string());
+    b.meta("rng", rng_str(&agent.rng));
+    b.meta("env_rng", rng_str(&agent.env_rng));
+    b.recurrent("actor", &agent.actor);
+    b.recurrent("critic", &agent.critic);
+    b.recurrent("actor_target", &agent.actor_target);
+    b.recurrent("critic_target", &agent.critic_target);
+    for (k, name) in [
+        "adam.actor_lstm",
+        "adam.actor_head",
+        "adam.critic_lstm",
+        "adam.critic_head",
+    ]
+    .iter()
+    .enumerate()
+    {
+        write_adam(&mut b, name, &agent.opts[k]);
+    }
+    let rb = &agent.buffer;
+    let (n, od, ad) = (rb.len(), agent.obs_dim, agent.act_dim);
+    b.tensor("replay.obs", vec![n, od], &rb.obs);
+    b.tensor("replay.prev_action", vec![n, ad], &rb.prev_act);
+    b.tensor("replay.action", vec![n, ad], &rb.act);
+    b.tensor("replay.reward", vec![n], &rb.rew);
+    b.tensor("replay.next_obs", vec![n, od], &rb.next_obs);
+    b.tensor("replay.terminated", vec![n], &rb.term);
+    // Episode numbers and step indices fit f32 exactly below 2^24.
+    let ep: Vec<f32> = rb.episode.iter().map(|&e| e as f32).collect();
+    let ix: Vec<f32> = rb.index.iter().map(|&i| i as f32).collect();
+    b.tensor("replay.episode", vec![n], &ep);
+    b.tensor("replay.index", vec![n], &ix);
+    b.finish()
+}
+
+/// Decode an RDPG training state into an agent that continues exactly where it stopped.
+pub fn decode_rdpg_state(
+    bytes: &[u8],
+) -> Result<(Rdpg, BTreeMap<String, String>), CheckpointError> {
+    let r = Reader::new(bytes, RDPG_STATE_FORMAT)?;
+    let cfg: RdpgConfig = serde_json::from_str(r.meta("config")?).map_err(json_err)?;
+    let od: usize = r.meta_parse("obs_dim")?;
+    let ad: usize = r.meta_parse("act_dim")?;
+    let mut a = Rdpg::new(cfg.clone(), od, ad).map_err(CheckpointError::Malformed)?;
+    r.recurrent_into("actor", &mut a.actor)?;
+    r.recurrent_into("critic", &mut a.critic)?;
+    r.recurrent_into("actor_target", &mut a.actor_target)?;
+    r.recurrent_into("critic_target", &mut a.critic_target)?;
+    for (k, name) in [
+        "adam.actor_lstm",
+        "adam.actor_head",
+        "adam.critic_lstm",
+        "adam.critic_head",
+    ]
+    .iter()
+    .enumerate()
+    {
+        read_adam_into(&r, name, &mut a.opts[k])?;
+    }
+    let n = stored_len(&r, "replay.reward", cfg.buffer_capacity)?;
+    let rb = &mut a.buffer;
+    rb.obs = r.tensor("replay.obs", &[n, od])?;
+    rb.prev_act = r.tensor("replay.prev_action", &[n, ad])?;
+    rb.act = r.tensor("replay.action", &[n, ad])?;
+    rb.rew = r.tensor("replay.reward", &[n])?;
+    rb.next_obs = r.tensor("replay.next_obs", &[n, od])?;
+    rb.term = r.tensor("replay.terminated", &[n])?;
+    rb.episode = r
+        .tensor("replay.episode", &[n])?
+        .iter()
+        .map(|&v| v as u64)
+        .collect();
+    rb.index = r
+        .tensor("replay.index", &[n])?
+        .iter()
+        .map(|&v| v as u32)
+        .collect();
+    rb.head = r.meta_parse("replay.head")?;
+    check_head(rb.head, n, cfg.buffer_capacity)?;
+    a.total_steps = r.meta_parse("total_steps")?;
+    a.episodes = r.meta_parse("episodes")?;
+    a.rng = r.rng("rng")?;
+    a.env_rng = r.rng("env_rng")?;
+    Ok((a, r.user_meta()))
 }
 
 #[cfg(test)]

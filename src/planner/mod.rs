@@ -7,6 +7,7 @@
 pub mod convex;
 pub mod ddpg;
 pub mod lloyd;
+pub mod navigate;
 
 pub use convex::{Convex, ConvexConfig, ConvexReport, ConvexStatus, TreeKind};
 pub use lloyd::Lloyd;

@@ -142,7 +142,7 @@ fn named_world(cat: &Catalog, name: &str, field: &str) -> Result<Arc<World>, Api
 
 /// Run `f` on a blocking thread, holding one planning permit. A panic inside is resumed on
 /// this task so the panic layer answers a JSON 500.
-async fn blocking<T: Send + 'static>(
+pub(crate) async fn blocking<T: Send + 'static>(
     st: &AppState,
     f: impl FnOnce() -> T + Send + 'static,
 ) -> Result<T, ApiError> {

@@ -17,6 +17,7 @@
 pub mod demo;
 pub mod error;
 pub mod handlers;
+pub mod navigate;
 pub mod registry;
 pub mod state;
 pub mod swarms;
@@ -54,6 +55,7 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("GET", "/v1/swarms/{id}/metrics"),
     ("GET", "/v1/swarms/{id}/state"),
     ("GET", "/v1/scenarios/{name}/field"),
+    ("POST", "/v1/navigate"),
     ("GET", "/"),
     ("GET", "/metrics"),
     ("GET", "/healthz"),
@@ -81,6 +83,7 @@ pub fn app(state: Arc<AppState>) -> Router {
         .route("/v1/swarms/{id}/metrics", get(handlers::swarm_metrics))
         .route("/v1/swarms/{id}/state", get(handlers::swarm_state))
         .route("/v1/scenarios/{name}/field", get(handlers::scenario_field))
+        .route("/v1/navigate", post(navigate::navigate_route))
         .layer(
             ServiceBuilder::new()
                 .layer(HandleErrorLayer::new(overloaded))

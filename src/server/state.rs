@@ -194,6 +194,8 @@ pub struct AppState {
     pub swarms: Mutex<SwarmStore>,
     /// Permits for planning jobs on blocking threads.
     pub planning: Arc<Semaphore>,
+    /// The navigators of `POST /v1/navigate` and what they keep per UAV.
+    pub navigation: super::navigate::NavService,
 }
 
 impl AppState {
@@ -204,6 +206,7 @@ impl AppState {
             swarms: Mutex::new(SwarmStore::new(config.max_swarms, config.swarm_history)),
             planning: Arc::new(Semaphore::new(config.planning_threads.max(1))),
             catalog: OnceLock::new(),
+            navigation: super::navigate::NavService::new(config.max_swarms),
             config,
         })
     }
