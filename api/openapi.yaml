@@ -249,6 +249,35 @@ paths:
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
         '500': { $ref: '#/components/responses/Internal' }
         '503': { $ref: '#/components/responses/Unavailable' }
+  /v1/navigate:
+    post:
+      operationId: navigate
+      summary: One UAV's next speed and heading towards a goal through a city, from its ray readings or the obstacles.
+      description: >
+        Navigators dqn, ddpg, rdpg (trained, bundled), astar (needs the map) and potential (rays
+        only). Send either `rays` (as many as the navigator reads, right to left over its fan) or
+        the map (`obstacles` with `area`, and/or a loaded `scenario` whose no-fly zones are
+        obstacles); the rays are then cast from the map. Calls with the same `uav_id` continue one
+        transit: rdpg keeps its recent history and astar its plan, at most as many UAVs as the
+        swarm store holds (least recently used forgotten first).
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: { $ref: '#/components/schemas/NavigateRequest' }
+      responses:
+        '200':
+          description: The command for the next step.
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/NavigateResponse' }
+        '400': { $ref: '#/components/responses/BadRequest' }
+        '405': { $ref: '#/components/responses/MethodNotAllowed' }
+        '413': { $ref: '#/components/responses/TooLarge' }
+        '415': { $ref: '#/components/responses/UnsupportedMediaType' }
+        '422': { $ref: '#/components/responses/Unprocessable' }
+        '500': { $ref: '#/components/responses/Internal' }
+        '503': { $ref: '#/components/responses/Unavailable' }
 components:
   responses:
     BadRequest:
@@ -641,3 +670,60 @@ components:
       required: [status]
       properties:
         status: { type: string, enum: [ok, ready] }
+    NavPoint:
+      type: object
+      additionalProperties: false
+      required: [x, y]
+      properties:
+        x: { type: number, description: 'East (m).' }
+        y: { type: number, description: 'North (m).' }
+    Obstacle:
+      oneOf:
+        - type: object
+          additionalProperties: false
+          required: [shape, x, y, radius]
+          properties:
+            shape: { const: circle }
+            x: { type: number }
+            y: { type: number }
+            radius: { type: number, exclusiveMinimum: 0 }
+        - type: object
+          additionalProperties: false
+          required: [shape, x, y, half_width, half_height]
+          properties:
+            shape: { const: rect }
+            x: { type: number }
+            y: { type: number }
+            half_width: { type: number, exclusiveMinimum: 0 }
+            half_height: { type: number, exclusiveMinimum: 0 }
+    NavigateRequest:
+      type: object
+      additionalProperties: false
+      required: [position, heading, goal]
+      properties:
+        navigator: { type: string, description: 'dqn (default), ddpg, rdpg, astar, potential.' }
+        uav_id: { type: string, minLength: 1, maxLength: 64 }
+        reset: { type: boolean, default: false }
+        position: { $ref: '#/components/schemas/NavPoint' }
+        heading: { type: number, description: 'Radians, counter-clockwise from east.' }
+        goal: { $ref: '#/components/schemas/NavPoint' }
+        rays: { type: array, items: { type: number, minimum: 0 }, description: 'Ray readings (m), right to left.' }
+        obstacles: { type: array, items: { $ref: '#/components/schemas/Obstacle' }, maxItems: 2000 }
+        area: { $ref: '#/components/schemas/Area' }
+        scenario: { type: string }
+    NavigateResponse:
+      type: object
+      additionalProperties: false
+      required: [navigator, speed, heading, yaw, yaw_command, goal_distance, goal_bearing, reached, rays, steps]
+      properties:
+        navigator: { type: string }
+        uav_id: { type: string }
+        speed: { type: number, minimum: 0, description: 'm/s; 0 once at the goal.' }
+        heading: { type: number, minimum: 0, exclusiveMaximum: 6.283185307179587 }
+        yaw: { type: number, description: 'Heading change (radians, left positive).' }
+        yaw_command: { type: number, minimum: -1, maximum: 1 }
+        goal_distance: { type: number, minimum: 0 }
+        goal_bearing: { type: number, minimum: -3.1415926535897936, maximum: 3.1415926535897936 }
+        reached: { type: boolean }
+        rays: { type: array, items: { type: number, minimum: 0 } }
+        steps: { type: integer, minimum: 1 }

@@ -82,6 +82,10 @@ pub struct TrainNavOptions {
     pub lr: f32,
     /// Steps of random actions before learning.
     pub warmup_steps: u64,
+    /// Mini-batch size.
+    pub batch_size: usize,
+    /// History length of RDPG (steps).
+    pub window: usize,
 }
 
 /// One of the three agents.
@@ -102,6 +106,7 @@ impl Agent {
                         hidden: h,
                         lr: o.lr,
                         warmup_steps: o.warmup_steps,
+                        batch_size: o.batch_size,
                         seed: o.seed,
                         ..DqnConfig::default()
                     },
@@ -117,6 +122,7 @@ impl Agent {
                     actor_lr: o.lr / 10.0,
                     buffer_capacity: 200_000,
                     warmup_steps: o.warmup_steps,
+                    batch_size: o.batch_size,
                     noise: NoiseConfig::ou_default(),
                     final_layer_scale: 0.1,
                     seed: o.seed,
@@ -134,6 +140,8 @@ impl Agent {
                         critic_lr: o.lr,
                         actor_lr: o.lr / 10.0,
                         warmup_steps: o.warmup_steps,
+                        batch_size: o.batch_size,
+                        window: o.window,
                         seed: o.seed,
                         ..RdpgConfig::default()
                     },
@@ -291,6 +299,10 @@ pub fn train_nav(o: &TrainNavOptions) -> Result<TrainNavReport> {
         ("train.city", json(&o.city)),
         ("train.nav", json(&o.nav)),
         ("train.fixed", json(&o.fixed)),
+        ("train.hidden", json(&o.hidden)),
+        ("train.lr", o.lr.to_string()),
+        ("train.batch_size", o.batch_size.to_string()),
+        ("train.window", o.window.to_string()),
     ];
     let (mut agent, mut rows) = if o.resume && ckpt.exists() {
         let bytes =
@@ -482,6 +494,12 @@ pub struct TrainNavArgs {
     /// Environment steps of random actions before learning starts.
     #[arg(long, default_value_t = 2000)]
     pub warmup_steps: u64,
+    /// Mini-batch size (rdpg: sub-sequences per batch).
+    #[arg(long, default_value_t = 64)]
+    pub batch_size: usize,
+    /// History length of rdpg (steps).
+    #[arg(long, default_value_t = 8)]
+    pub window: usize,
 }
 
 /// Run `skycover train-nav` from its command line.
@@ -537,5 +555,7 @@ pub fn run(a: TrainNavArgs, progress: bool) -> Result<TrainNavReport> {
         hidden: a.hidden,
         lr: a.lr,
         warmup_steps: a.warmup_steps,
+        batch_size: a.batch_size,
+        window: a.window,
     })
 }

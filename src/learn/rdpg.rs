@@ -243,16 +243,22 @@ impl RecurrentPolicy {
     /// The action for a history of LSTM inputs (`concat(o, previous action)`, oldest first;
     /// only the last `window` are read).
     pub fn act(&self, history: &[Vec<f32>]) -> Vec<f32> {
-        let from = history.len().saturating_sub(self.window);
-        let h = &history[from..];
-        let mut x = Vec::with_capacity(h.len() * (self.obs_dim + self.act_dim));
-        for s in h {
+        self.net
+            .act(&history[history.len().saturating_sub(self.window)..])
+    }
+}
+
+impl RecurrentNet {
+    /// The actor's output after running the LSTM from zero over `history` (LSTM inputs, oldest
+    /// first).
+    pub fn act(&self, history: &[Vec<f32>]) -> Vec<f32> {
+        let mut x = Vec::with_capacity(history.len() * self.lstm.in_dim());
+        for s in history {
             x.extend_from_slice(s);
         }
         let mut lw = LstmWorkspace::new();
-        self.net.lstm.forward(&x, h.len(), 1, &[], &mut lw);
-        self.net
-            .head
+        self.lstm.forward(&x, history.len(), 1, &[], &mut lw);
+        self.head
             .forward(lw.last_hidden(), 1, &mut Workspace::new())
             .to_vec()
     }
@@ -616,7 +622,6 @@ impl Rdpg {
         let mut prev = vec![0.0f32; ad];
         let mut ou = vec![0.0f32; ad];
         let mut history: VecDeque<Vec<f32>> = VecDeque::new();
-        let policy = self.policy();
         let (mut ret, mut steps, mut updates) = (0.0f64, 0usize, 0usize);
         let (mut closs, mut aloss) = (0.0f64, 0.0f64);
         let ep = self.episodes;
@@ -632,12 +637,7 @@ impl Rdpg {
                     .map(|_| self.rng.random_range(-1.0f32..=1.0))
                     .collect()
             } else {
-                // The actor's weights change with every update: act with the current ones.
-                let p = RecurrentPolicy {
-                    net: self.actor.clone(),
-                    ..policy.clone()
-                };
-                let mut a = p.act(history.make_contiguous());
+                let mut a = self.actor.act(history.make_contiguous());
                 for (v, x) in a.iter_mut().zip(ou.iter_mut()) {
                     let n = standard_normal(&mut self.rng) as f32;
                     *x += self.cfg.ou_theta * (0.0 - *x) + self.cfg.ou_sigma * n;

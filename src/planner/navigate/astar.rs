@@ -1,33 +1,43 @@
-//! A* on the known map: an 8-connected grid over the city, cells blocked within
-//! `uav_radius + margin` of an obstacle or wall, octile-distance heuristic (admissible, so the
-//! grid path is shortest), then pure pursuit along the path at the flight's constant speed and
-//! turn limit. This is the baseline with full knowledge that a reactive learned policy is
-//! measured against.
+//! A* on the known map, in two layers:
+//!
+//! - [`plan`]: an 8-connected grid over the city, cells blocked within a clearance of an
+//!   obstacle or wall, octile-distance heuristic: the shortest grid path (its length is reported
+//!   beside the flown paths);
+//! - [`plan_flight`]: A* over the flight's own motion primitives (each step yaw right, straight
+//!   or left by the full turn, then fly `speed * dt`), so the plan is flyable at constant speed
+//!   with the turn limit. States are (position, heading); two states in the same 1 m cell with
+//!   the same heading count as one. The cost is the number of steps, the heuristic the grid
+//!   distance to the goal (computed once by Dijkstra from the goal) divided by the step length
+//!   and shrunk by the octile-to-Euclidean worst case (1.082) so that it stays a lower bound.
+//!
+//! The [`Astar`] navigator flies the planned commands and replans when the UAV is not where the
+//! plan expected (a client that flew something else). This is the baseline with full knowledge
+//! that a reactive learned policy is measured against.
 
-use super::{yaw_towards, NavError, NavInput, NavMemory, Navigator};
+use super::{NavError, NavInput, NavMemory, Navigator, PlannedFlight};
 use crate::model::city::City;
 use crate::model::field::Vec2;
-use crate::model::navigation::NavConfig;
+use crate::model::navigation::{NavConfig, NavState, Outcome};
 use std::cmp::Ordering;
-use std::collections::BinaryHeap;
+use std::collections::{BinaryHeap, HashMap};
 
 /// Settings of the A* navigator.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AstarConfig {
-    /// Grid cell edge (m). Default 2.
+    /// Grid cell edge of the heuristic (m). Default 2.
     pub cell: f64,
-    /// Clearance kept beyond the UAV's radius (m). Default 2.
+    /// Clearance kept beyond the UAV's radius along the flight (m). Default 0.5.
     pub margin: f64,
-    /// Pure-pursuit look-ahead along the path (m). Default 8.
-    pub lookahead: f64,
+    /// Most states expanded before giving up. Default 200 000.
+    pub max_expansions: usize,
 }
 
 impl Default for AstarConfig {
     fn default() -> Self {
         AstarConfig {
             cell: 2.0,
-            margin: 2.0,
-            lookahead: 8.0,
+            margin: 0.5,
+            max_expansions: 200_000,
         }
     }
 }
@@ -167,6 +177,200 @@ pub fn plan(city: &City, start: Vec2, goal: Vec2, cell: f64, clearance: f64) -> 
     Some(path)
 }
 
+/// Dijkstra from `goal` over the 8-connected grid of cells at least `clearance` from every
+/// obstacle and wall: the grid distance (m) of every cell to the goal's cell (infinite where
+/// blocked or cut off), with the grid's width in cells.
+pub fn grid_distances(city: &City, goal: Vec2, cell: f64, clearance: f64) -> (usize, Vec<f64>) {
+    let nx = (city.width / cell).ceil().max(1.0) as usize;
+    let ny = (city.height / cell).ceil().max(1.0) as usize;
+    let centre = |i: usize| {
+        Vec2::new(
+            (i % nx) as f64 * cell + cell / 2.0,
+            (i / nx) as f64 * cell + cell / 2.0,
+        )
+    };
+    let free: Vec<bool> = (0..nx * ny)
+        .map(|i| city.clearance(centre(i)) >= clearance)
+        .collect();
+    let gx = ((goal.x / cell).floor().max(0.0) as usize).min(nx - 1);
+    let gy = ((goal.y / cell).floor().max(0.0) as usize).min(ny - 1);
+    let g = gy * nx + gx;
+    let mut dist = vec![f64::INFINITY; nx * ny];
+    let mut heap = BinaryHeap::new();
+    // The goal's own cell counts as reachable even when inside the clearance band.
+    dist[g] = 0.0;
+    heap.push(Open { f: 0.0, cell: g });
+    while let Some(Open { f, cell: i }) = heap.pop() {
+        if f > dist[i] {
+            continue;
+        }
+        let (x, y) = ((i % nx) as i64, (i / nx) as i64);
+        for (dx, dy) in [
+            (1, 0),
+            (-1, 0),
+            (0, 1),
+            (0, -1),
+            (1, 1),
+            (1, -1),
+            (-1, 1),
+            (-1, -1),
+        ] {
+            let (qx, qy) = (x + dx, y + dy);
+            if qx < 0 || qy < 0 || qx >= nx as i64 || qy >= ny as i64 {
+                continue;
+            }
+            let j = qy as usize * nx + qx as usize;
+            if !free[j] {
+                continue;
+            }
+            let step = if dx != 0 && dy != 0 {
+                cell * std::f64::consts::SQRT_2
+            } else {
+                cell
+            };
+            if f + step < dist[j] {
+                dist[j] = f + step;
+                heap.push(Open {
+                    f: f + step,
+                    cell: j,
+                });
+            }
+        }
+    }
+    (nx, dist)
+}
+
+/// A* over the flight's motion primitives from `(start, heading)` to within the goal radius,
+/// never closer than `nav.uav_radius + cfg.margin` to an obstacle or wall, in at most
+/// `nav.max_steps` steps. `None` when no such flight was found within `cfg.max_expansions`.
+pub fn plan_flight(
+    city: &City,
+    nav: &NavConfig,
+    cfg: &AstarConfig,
+    start: Vec2,
+    heading: f64,
+    goal: Vec2,
+) -> Option<PlannedFlight> {
+    let step_len = nav.speed * nav.dt;
+    let clearance = nav.uav_radius + cfg.margin;
+    // A cell centre lies within half a cell diagonal of any point of its cell: with the
+    // clearance shrunk by that much, every cell a flight passes is free (a lower bound).
+    let (nx, grid) = grid_distances(
+        city,
+        goal,
+        cfg.cell,
+        (clearance - cfg.cell * std::f64::consts::FRAC_1_SQRT_2).max(0.0),
+    );
+    let ny = grid.len() / nx;
+    let h = |p: Vec2| -> f64 {
+        let x = ((p.x / cfg.cell).floor().max(0.0) as usize).min(nx - 1);
+        let y = ((p.y / cfg.cell).floor().max(0.0) as usize).min(ny - 1);
+        let d = grid[y * nx + x];
+        // Octile over-estimates a straight line by at most 8.24%; the cell offsets by a diagonal.
+        ((d / 1.0824 - cfg.cell * std::f64::consts::SQRT_2 - nav.goal_radius).max(0.0)) / step_len
+    };
+    #[derive(Clone, Copy)]
+    struct Node {
+        pos: Vec2,
+        heading: f64,
+        g: usize,
+        parent: usize,
+        command: f64,
+    }
+    let key = |p: Vec2, k: i64| -> (i64, i64, i64) { (p.x.floor() as i64, p.y.floor() as i64, k) };
+    let turns = (std::f64::consts::TAU / nav.max_yaw_step).round() as i64;
+    let mut nodes = vec![Node {
+        pos: start,
+        heading,
+        g: 0,
+        parent: usize::MAX,
+        command: 0.0,
+    }];
+    let mut best: HashMap<(i64, i64, i64), usize> = HashMap::new();
+    let mut heap = BinaryHeap::new();
+    heap.push(Open {
+        f: h(start),
+        cell: 0,
+    });
+    let mut found = None;
+    let mut expanded = 0;
+    while let Some(Open { cell: i, .. }) = heap.pop() {
+        let n = nodes[i];
+        if (goal - n.pos).norm() <= nav.goal_radius {
+            found = Some(i);
+            break;
+        }
+        expanded += 1;
+        if expanded > cfg.max_expansions || n.g >= nav.max_steps {
+            if expanded > cfg.max_expansions {
+                break;
+            }
+            continue;
+        }
+        let k0 = ((n.heading - heading) / nav.max_yaw_step).round() as i64;
+        for a in [-1.0, 0.0, 1.0] {
+            let hd = n.heading + a * nav.max_yaw_step;
+            let pos = n.pos + Vec2::new(hd.cos(), hd.sin()) * step_len;
+            let k = (k0 + a as i64).rem_euclid(turns.max(1));
+            let kk = key(pos, k);
+            if let Some(&j) = best.get(&kk) {
+                if nodes[j].g <= n.g + 1 {
+                    continue;
+                }
+            }
+            if !city.segment_clear(n.pos, pos, clearance) {
+                continue;
+            }
+            let hv = h(pos);
+            if !hv.is_finite() {
+                continue;
+            }
+            nodes.push(Node {
+                pos,
+                heading: hd,
+                g: n.g + 1,
+                parent: i,
+                command: a,
+            });
+            let j = nodes.len() - 1;
+            best.insert(kk, j);
+            heap.push(Open {
+                f: (n.g + 1) as f64 + hv,
+                cell: j,
+            });
+        }
+    }
+    let mut i = found?;
+    let mut states = Vec::new();
+    let mut commands = Vec::new();
+    while nodes[i].parent != usize::MAX {
+        commands.push(nodes[i].command);
+        let p = nodes[nodes[i].parent];
+        states.push((p.pos, p.heading));
+        i = nodes[i].parent;
+    }
+    states.reverse();
+    commands.reverse();
+    Some(PlannedFlight {
+        goal,
+        states,
+        commands,
+    })
+}
+
+/// Whether flying `plan` from its first state reaches the goal without a collision (the
+/// flight model's own check, independent of the search's).
+pub fn plan_is_flyable(city: &City, nav: &NavConfig, plan: &PlannedFlight) -> bool {
+    let Some(&(p, h)) = plan.states.first() else {
+        return false;
+    };
+    let mut s = NavState::new(p, h, plan.goal);
+    plan.commands.iter().all(|&a| {
+        let r = s.step(nav, city, a);
+        r.outcome != Outcome::Collided
+    }) && s.distance() <= nav.goal_radius
+}
+
 /// Length of a polyline (m).
 pub fn path_length(path: &[Vec2]) -> f64 {
     path.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
@@ -197,7 +401,7 @@ impl Navigator for Astar {
     }
 
     fn description(&self) -> String {
-        "A* on a 2 m grid of the known map (needs the obstacles), followed by pure pursuit".into()
+        "A* over the flight's own turns on the known map (needs the obstacles)".into()
     }
 
     fn config(&self) -> &NavConfig {
@@ -219,38 +423,41 @@ impl Navigator for Astar {
                 message: "the astar navigator needs the map: send obstacles (or a scenario)".into(),
             });
         };
-        let stale = !matches!(&memory.path, Some((g, _)) if *g == input.goal);
-        if stale {
-            let p = plan(
-                city,
-                input.pos,
-                input.goal,
-                self.cfg.cell,
-                self.nav.uav_radius + self.cfg.margin,
-            )
-            .ok_or_else(|| NavError {
-                code: "no_path",
-                message: "no obstacle-free path to the goal on the map".into(),
+        // Where the plan expects the UAV now: the state at the step it has reached.
+        let on_plan = memory.path.as_ref().and_then(|p| {
+            if p.goal != input.goal {
+                return None;
+            }
+            let k = p.states.iter().position(|(q, h)| {
+                (*q - input.pos).norm() < 0.5
+                    && (crate::model::navigation::relative_bearing(
+                        *q,
+                        *h,
+                        *q + Vec2::new(input.heading.cos(), input.heading.sin()),
+                    ))
+                    .abs()
+                        < 0.05
             })?;
-            memory.path = Some((input.goal, p));
+            Some(p.commands[k])
+        });
+        if let Some(a) = on_plan {
+            return Ok(a);
         }
-        let path = &memory.path.as_ref().expect("planned above").1;
-        // Pure pursuit: the first path point beyond the look-ahead, counted from the nearest.
-        let nearest = (0..path.len())
-            .min_by(|&a, &b| {
-                (path[a] - input.pos)
-                    .norm()
-                    .partial_cmp(&(path[b] - input.pos).norm())
-                    .unwrap_or(Ordering::Equal)
-            })
-            .unwrap_or(0);
-        let target = path[nearest..]
-            .iter()
-            .find(|p| (**p - input.pos).norm() >= self.cfg.lookahead)
-            .copied()
-            .unwrap_or(input.goal);
-        let d = target - input.pos;
-        Ok(yaw_towards(&self.nav, input.heading, d.y.atan2(d.x)))
+        let p = plan_flight(
+            city,
+            &self.nav,
+            &self.cfg,
+            input.pos,
+            input.heading,
+            input.goal,
+        )
+        .ok_or_else(|| NavError {
+            code: "no_path",
+            message: "no collision-free flight to the goal found on the map".into(),
+        })?;
+        let a = p.commands.first().copied().unwrap_or(0.0);
+        memory.path = Some(p);
+        Ok(a)
     }
 }
 

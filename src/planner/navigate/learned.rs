@@ -20,7 +20,16 @@ pub const NAV_CONFIG_KEY: &str = "nav.config";
 pub const NAV_ALGO_KEY: &str = "nav.algo";
 
 /// The bundled navigators: (name, policy file), trained by `scripts/train-navigators.sh`.
-pub const BUNDLED: &[(&str, &[u8])] = &[];
+pub const BUNDLED: &[(&str, &[u8])] = &[
+    (
+        "dqn",
+        include_bytes!("../../../policies/nav/dqn.safetensors"),
+    ),
+    (
+        "ddpg",
+        include_bytes!("../../../policies/nav/ddpg.safetensors"),
+    ),
+];
 
 /// The network behind a learned navigator.
 #[derive(Debug, Clone)]

@@ -40,10 +40,21 @@ pub struct NavMemory {
     pub history: VecDeque<Vec<f32>>,
     /// The previous yaw command in [-1, 1].
     pub prev_yaw: f32,
-    /// A planned path (A*), with the goal it was planned for.
-    pub path: Option<(Vec2, Vec<Vec2>)>,
+    /// A planned flight (A*).
+    pub path: Option<PlannedFlight>,
     /// Steps answered in this transit.
     pub steps: usize,
+}
+
+/// A flight planned step by step: the states it passes and the command at each.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannedFlight {
+    /// The goal it was planned for.
+    pub goal: Vec2,
+    /// Position and heading before each step.
+    pub states: Vec<(Vec2, f64)>,
+    /// The yaw command of each step.
+    pub commands: Vec<f64>,
 }
 
 /// Why a navigator cannot answer.
