@@ -15,7 +15,7 @@
 use crate::cli::files::write_atomic;
 use crate::model::city::{City, CityConfig, Obstacle, Transit};
 use crate::model::navigation::{NavConfig, Outcome};
-use crate::planner::navigate::astar::{path_length, plan, Astar};
+use crate::planner::navigate::astar::{grid_distances, Astar};
 use crate::planner::navigate::learned::Learned;
 use crate::planner::navigate::potential::Potential;
 use crate::planner::navigate::{fly, Flight, Navigator};
@@ -199,7 +199,7 @@ pub fn summary_markdown(rows: &[NavSummary], episodes: u64, seed: u64, plan_rati
     }
     let _ = writeln!(
         s,
-        "\nPath / A*'s: mean over the episodes both reached the goal of the flown length over A*'s flown length. A*'s flown path is {plan_ratio:.3} times its planned grid path on average."
+        "\nPath / A*'s: mean over the episodes both reached the goal of the flown length over A*'s flown length. A*'s flown path is {plan_ratio:.3} times the shortest 8-connected grid path (2 m cells, 1.5 m clearance) on average."
     );
     s
 }
@@ -323,10 +323,15 @@ pub fn run(a: &NavEvalArgs) -> Result<Vec<NavSummary>> {
     for k in 0..a.episodes {
         let t = held_out(&city, &[], a.seed, k);
         let af = fly(&astar, &t);
-        if let Some(p) = plan(&t.city, t.start, t.goal, astar.cfg.cell, 3.0) {
-            if af.outcome == Outcome::Reached {
-                plan_ratio.push(af.path_length / path_length(&p));
-            }
+        // The shortest grid path (1.5 m clearance, A*'s own) against what A* flew.
+        let (nx, grid) = grid_distances(&t.city, t.goal, astar.cfg.cell, 1.5);
+        let cell = |p: crate::model::field::Vec2| {
+            ((p.y / astar.cfg.cell) as usize).min(grid.len() / nx - 1) * nx
+                + ((p.x / astar.cfg.cell) as usize).min(nx - 1)
+        };
+        let g = grid[cell(t.start)];
+        if af.outcome == Outcome::Reached && g.is_finite() && g > 0.0 {
+            plan_ratio.push(af.path_length / g);
         }
         for (n, nav) in navs.iter().enumerate() {
             let f = fly(nav.as_ref(), &t);

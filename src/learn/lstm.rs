@@ -17,7 +17,7 @@
 
 use rand::Rng;
 
-use super::nn::sgemm;
+use super::nn::{polyak, sgemm};
 
 /// A one-layer LSTM.
 #[derive(Debug, Clone, PartialEq)]
@@ -130,10 +130,7 @@ impl Lstm {
 
     /// Polyak update `self = tau * src + (1 - tau) * self`.
     pub fn soft_update_from(&mut self, src: &Lstm, tau: f32) {
-        assert_eq!(self.params.len(), src.params.len());
-        for (t, &s) in self.params.iter_mut().zip(&src.params) {
-            *t = tau * s + (1.0 - tau) * *t;
-        }
+        polyak(&mut self.params, &src.params, tau);
     }
 
     /// Forward over `t` steps of `b` sequences: `x` is `[t, b, in]`; `reset` (empty, or

@@ -383,9 +383,19 @@ impl Mlp {
             self.sizes, src.sizes,
             "soft update between different shapes"
         );
-        for (t, &s) in self.params.iter_mut().zip(&src.params) {
-            *t = tau * s + (1.0 - tau) * *t;
-        }
+        polyak(&mut self.params, &src.params, tau);
+    }
+}
+
+/// `target = tau * source + (1 - tau) * target`, entry by entry (soft target updates).
+pub(crate) fn polyak(target: &mut [f32], source: &[f32], tau: f32) {
+    assert_eq!(
+        target.len(),
+        source.len(),
+        "soft update between different shapes"
+    );
+    for (t, &s) in target.iter_mut().zip(source) {
+        *t = tau * s + (1.0 - tau) * *t;
     }
 }
 

@@ -1,8 +1,8 @@
 //! A* on the known map, in two layers:
 //!
-//! - [`plan`]: an 8-connected grid over the city, cells blocked within a clearance of an
-//!   obstacle or wall, octile-distance heuristic: the shortest grid path (its length is reported
-//!   beside the flown paths);
+//! - [`grid_distances`]: Dijkstra from the goal over an 8-connected grid of the city, cells
+//!   blocked within a clearance of an obstacle or wall: the shortest grid path length from every
+//!   cell (reported beside the flown paths, and the heuristic below);
 //! - [`plan_flight`]: A* over the flight's own motion primitives (each step yaw right, straight
 //!   or left by the full turn, then fly `speed * dt`), so the plan is flyable at constant speed
 //!   with the turn limit. States are (position, heading); two states in the same 1 m cell with
@@ -59,122 +59,6 @@ impl PartialOrd for Open {
     fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
         Some(self.cmp(o))
     }
-}
-
-/// The shortest grid path from `start` to `goal` keeping `clearance` from every obstacle and
-/// wall, as points (the start, cell centres, the goal); `None` when there is none. When the
-/// start or goal cell is itself blocked, the nearest free cell stands in for it.
-pub fn plan(city: &City, start: Vec2, goal: Vec2, cell: f64, clearance: f64) -> Option<Vec<Vec2>> {
-    let nx = (city.width / cell).ceil().max(1.0) as usize;
-    let ny = (city.height / cell).ceil().max(1.0) as usize;
-    if nx * ny > 4_000_000 {
-        return None;
-    }
-    let centre = |i: usize| {
-        Vec2::new(
-            (i % nx) as f64 * cell + cell / 2.0,
-            (i / nx) as f64 * cell + cell / 2.0,
-        )
-    };
-    let free: Vec<bool> = (0..nx * ny)
-        .map(|i| city.clearance(centre(i)) >= clearance)
-        .collect();
-    let index = |p: Vec2| {
-        let x = ((p.x / cell).floor().max(0.0) as usize).min(nx - 1);
-        let y = ((p.y / cell).floor().max(0.0) as usize).min(ny - 1);
-        y * nx + x
-    };
-    let nearest_free = |p: Vec2| -> Option<usize> {
-        let i = index(p);
-        if free[i] {
-            return Some(i);
-        }
-        (0..nx * ny).filter(|&j| free[j]).min_by(|&a, &b| {
-            (centre(a) - p)
-                .norm()
-                .partial_cmp(&(centre(b) - p).norm())
-                .unwrap_or(Ordering::Equal)
-        })
-    };
-    let (s, g) = (nearest_free(start)?, nearest_free(goal)?);
-    let h = |i: usize| {
-        let dx = ((i % nx) as f64 - (g % nx) as f64).abs();
-        let dy = ((i / nx) as f64 - (g / nx) as f64).abs();
-        cell * (dx.max(dy) + (std::f64::consts::SQRT_2 - 1.0) * dx.min(dy))
-    };
-    let mut dist = vec![f64::INFINITY; nx * ny];
-    let mut from = vec![usize::MAX; nx * ny];
-    let mut heap = BinaryHeap::new();
-    dist[s] = 0.0;
-    heap.push(Open { f: h(s), cell: s });
-    while let Some(Open { f, cell: i }) = heap.pop() {
-        if i == g {
-            break;
-        }
-        if f > dist[i] + h(i) + 1e-9 {
-            continue;
-        }
-        let (x, y) = ((i % nx) as i64, (i / nx) as i64);
-        for (dx, dy) in [
-            (1, 0),
-            (-1, 0),
-            (0, 1),
-            (0, -1),
-            (1, 1),
-            (1, -1),
-            (-1, 1),
-            (-1, -1),
-        ] {
-            let (qx, qy) = (x + dx, y + dy);
-            if qx < 0 || qy < 0 || qx >= nx as i64 || qy >= ny as i64 {
-                continue;
-            }
-            let j = qy as usize * nx + qx as usize;
-            if !free[j] {
-                continue;
-            }
-            // No corner cutting: a diagonal move needs both orthogonal neighbours free.
-            if dx != 0 && dy != 0 {
-                let a = y as usize * nx + qx as usize;
-                let b = qy as usize * nx + x as usize;
-                if !free[a] || !free[b] {
-                    continue;
-                }
-            }
-            let step = if dx != 0 && dy != 0 {
-                cell * std::f64::consts::SQRT_2
-            } else {
-                cell
-            };
-            let nd = dist[i] + step;
-            if nd < dist[j] {
-                dist[j] = nd;
-                from[j] = i;
-                heap.push(Open {
-                    f: nd + h(j),
-                    cell: j,
-                });
-            }
-        }
-    }
-    if !dist[g].is_finite() {
-        return None;
-    }
-    let mut cells = vec![g];
-    while *cells.last().unwrap() != s {
-        cells.push(from[*cells.last().unwrap()]);
-    }
-    cells.reverse();
-    let mut path = vec![start];
-    path.extend(
-        cells
-            .iter()
-            .skip(1)
-            .take(cells.len().saturating_sub(2))
-            .map(|&i| centre(i)),
-    );
-    path.push(goal);
-    Some(path)
 }
 
 /// Dijkstra from `goal` over the 8-connected grid of cells at least `clearance` from every
@@ -371,11 +255,6 @@ pub fn plan_is_flyable(city: &City, nav: &NavConfig, plan: &PlannedFlight) -> bo
     }) && s.distance() <= nav.goal_radius
 }
 
-/// Length of a polyline (m).
-pub fn path_length(path: &[Vec2]) -> f64 {
-    path.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
-}
-
 /// The A* navigator.
 #[derive(Debug, Clone)]
 pub struct Astar {
@@ -466,25 +345,21 @@ mod tests {
     use super::*;
     use crate::model::city::Obstacle;
 
-    #[test]
-    fn open_grid_path_is_the_straight_octile_distance() {
-        let city = City::new(100.0, 100.0, vec![]).unwrap();
-        let p = plan(
-            &city,
-            Vec2::new(11.0, 11.0),
-            Vec2::new(51.0, 31.0),
-            2.0,
-            3.0,
-        )
-        .unwrap();
-        // Cells (5,5) -> (25,15): 10 diagonal + 10 straight cells of 2 m, plus the offsets of
-        // the exact endpoints from the cell centres (both 0 here).
-        let want = 2.0 * (10.0 * std::f64::consts::SQRT_2 + 10.0);
-        assert!((path_length(&p) - want).abs() < 1e-9, "{}", path_length(&p));
+    fn at(nx: usize, d: &[f64], p: Vec2) -> f64 {
+        d[(p.y / 2.0).floor() as usize * nx + (p.x / 2.0).floor() as usize]
     }
 
     #[test]
-    fn wall_forces_a_detour_and_a_closed_wall_has_no_path() {
+    fn open_grid_distance_is_the_octile_distance() {
+        let city = City::new(100.0, 100.0, vec![]).unwrap();
+        let (nx, d) = grid_distances(&city, Vec2::new(51.0, 31.0), 2.0, 3.0);
+        // Cells (5,5) -> (25,15): 10 diagonal + 10 straight cells of 2 m.
+        let want = 2.0 * (10.0 * std::f64::consts::SQRT_2 + 10.0);
+        assert!((at(nx, &d, Vec2::new(11.0, 11.0)) - want).abs() < 1e-9);
+    }
+
+    #[test]
+    fn wall_forces_a_detour_and_a_closed_wall_cuts_off() {
         let wall = Obstacle::Rect {
             x: 50.0,
             y: 40.0,
@@ -493,17 +368,10 @@ mod tests {
         };
         let city = City::new(100.0, 100.0, vec![wall]).unwrap();
         let (s, g) = (Vec2::new(20.0, 20.0), Vec2::new(80.0, 20.0));
-        let p = plan(&city, s, g, 2.0, 3.0).unwrap();
+        let (nx, d) = grid_distances(&city, g, 2.0, 3.0);
         // Around the top end at y = 80 (+3 m clearance): at least the two straight legs.
-        let lower = 2.0 * (30.0f64.hypot(63.0));
-        assert!(
-            path_length(&p) >= lower - 1e-6,
-            "{} < {lower}",
-            path_length(&p)
-        );
-        assert!(p
-            .iter()
-            .all(|q| city.clearance(*q) >= 3.0 || *q == s || *q == g));
+        let lower = 2.0 * (30.0f64.hypot(63.0)) - 4.0;
+        assert!(at(nx, &d, s) >= lower, "{} < {lower}", at(nx, &d, s));
         let closed = City::new(
             100.0,
             100.0,
@@ -515,6 +383,7 @@ mod tests {
             }],
         )
         .unwrap();
-        assert!(plan(&closed, s, g, 2.0, 3.0).is_none());
+        let (nx, d) = grid_distances(&closed, g, 2.0, 3.0);
+        assert!(at(nx, &d, s).is_infinite());
     }
 }

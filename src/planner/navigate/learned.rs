@@ -29,6 +29,10 @@ pub const BUNDLED: &[(&str, &[u8])] = &[
         "ddpg",
         include_bytes!("../../../policies/nav/ddpg.safetensors"),
     ),
+    (
+        "rdpg",
+        include_bytes!("../../../policies/nav/rdpg.safetensors"),
+    ),
 ];
 
 /// The network behind a learned navigator.
