@@ -287,6 +287,12 @@ pub fn episode_svg(t: &Transit, tracks: &[(String, &Flight)]) -> String {
         t.goal.x * scale,
         y(t.goal.y)
     );
+    let _ = writeln!(
+        s,
+        "<text x=\"{:.1}\" y=\"{:.1}\">dot: start, ring: goal</text>",
+        w + 8.0,
+        30.0 + 16.0 * tracks.len() as f64
+    );
     s.push_str("</svg>\n");
     s
 }

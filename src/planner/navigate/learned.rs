@@ -33,6 +33,10 @@ pub const BUNDLED: &[(&str, &[u8])] = &[
         "rdpg",
         include_bytes!("../../../policies/nav/rdpg.safetensors"),
     ),
+    (
+        "ddpg-short",
+        include_bytes!("../../../policies/nav/ddpg-short.safetensors"),
+    ),
 ];
 
 /// The network behind a learned navigator.
