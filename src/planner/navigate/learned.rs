@@ -37,6 +37,10 @@ pub const BUNDLED: &[(&str, &[u8])] = &[
         "ddpg-short",
         include_bytes!("../../../policies/nav/ddpg-short.safetensors"),
     ),
+    (
+        "rdpg-short",
+        include_bytes!("../../../policies/nav/rdpg-short.safetensors"),
+    ),
 ];
 
 /// The network behind a learned navigator.
