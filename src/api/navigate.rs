@@ -77,14 +77,20 @@ pub struct NavigateResponse {
     pub steps: usize,
 }
 
+/// Largest coordinate, area side and heading magnitude a request may carry (m, m, radians):
+/// beyond them distances overflow or the map cannot be gridded.
+pub const MAX_COORDINATE: f64 = 1.0e6;
+/// Largest area side (m) a request may carry (A* grids it in 2 m cells).
+pub const MAX_AREA_SIDE: f64 = 4000.0;
+
 fn finite(v: f64, field: &str) -> Result<f64, RequestError> {
-    if v.is_finite() {
+    if v.is_finite() && v.abs() <= MAX_COORDINATE {
         Ok(v)
     } else {
         Err(RequestError::at(
             "invalid_value",
             field,
-            format!("{field} must be a finite number"),
+            format!("{field} must be a finite number of magnitude at most {MAX_COORDINATE}"),
         ))
     }
 }
@@ -118,7 +124,7 @@ pub fn request_map(
             ));
         }
         for (k, &r) in rays.iter().enumerate() {
-            if !(r.is_finite() && r >= 0.0) {
+            if !(r.is_finite() && r >= 0.0 && r <= MAX_COORDINATE) {
                 return Err(RequestError::at(
                     "invalid_value",
                     format!("rays[{k}]"),
@@ -158,6 +164,14 @@ pub fn request_map(
         (None, None) => None,
     };
     let Some(area) = area else { return Ok(None) };
+    let sent = req.area.is_some();
+    if sent && !(area.width <= MAX_AREA_SIDE && area.height <= MAX_AREA_SIDE) {
+        return Err(RequestError::at(
+            "invalid_value",
+            "area",
+            format!("area sides must be at most {MAX_AREA_SIDE} m"),
+        ));
+    }
     if obstacles.len() > MAX_OBSTACLES {
         return Err(RequestError::at(
             "invalid_value",

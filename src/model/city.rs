@@ -119,8 +119,22 @@ impl Obstacle {
         }
     }
 
-    /// Checks sizes are positive and every number finite.
+    /// Checks sizes are positive and every number finite and at most 1e6 m in magnitude.
     pub fn validate(&self) -> Result<(), String> {
+        let big = match *self {
+            Obstacle::Circle { x, y, radius } => [x, y, radius, 0.0],
+            Obstacle::Rect {
+                x,
+                y,
+                half_width,
+                half_height,
+            } => [x, y, half_width, half_height],
+        }
+        .iter()
+        .any(|v| v.abs() > 1.0e6);
+        if big {
+            return Err("needs numbers of magnitude at most 1e6 m".into());
+        }
         let ok = match *self {
             Obstacle::Circle { x, y, radius } => {
                 x.is_finite() && y.is_finite() && radius.is_finite() && radius > 0.0

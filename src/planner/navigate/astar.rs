@@ -137,6 +137,9 @@ pub fn plan_flight(
 ) -> Option<PlannedFlight> {
     let step_len = nav.speed * nav.dt;
     let clearance = nav.uav_radius + cfg.margin;
+    if (city.width / cfg.cell).ceil() * (city.height / cfg.cell).ceil() > 4.0e6 {
+        return None; // too large a map to grid
+    }
     // A cell centre lies within half a cell diagonal of any point of its cell: with the
     // clearance shrunk by that much, every cell a flight passes is free (a lower bound).
     let (nx, grid) = grid_distances(
