@@ -19,6 +19,7 @@ pub use crate::model::state::{
 pub mod cost;
 pub mod land;
 pub mod memory;
+pub mod navigate;
 mod plan;
 pub use memory::{MissingUav, SwarmMemory};
 pub use plan::{

@@ -27,6 +27,7 @@
 //! times are in `steps.csv` and `timing.csv` only.
 
 pub mod geo;
+pub mod navigate;
 pub mod noise;
 pub mod plot;
 

@@ -119,17 +119,6 @@ pub struct LandTrainReport {
     pub check: ConditionStats,
 }
 
-/// CPU time (user + system) of this process in seconds, from /proc (Linux); `None` elsewhere.
-pub fn cpu_time_s() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
-    // Fields after the command name (which may hold spaces) start after the last ')'.
-    let rest = &stat[stat.rfind(')')? + 2..];
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let utime: f64 = f.get(11)?.parse().ok()?;
-    let stime: f64 = f.get(12)?.parse().ok()?;
-    Some((utime + stime) / 100.0)
-}
-
 /// Train (or resume) a landing policy on `scenario`.
 pub fn train_land(scenario: LandingScenario, opts: &LandTrainOptions) -> Result<LandTrainReport> {
     let sc = Arc::new(scenario);
@@ -271,7 +260,7 @@ pub fn train_land(scenario: LandingScenario, opts: &LandTrainOptions) -> Result<
         seed: opts.seed,
         frame: opts.frame.name().into(),
         wall_time_s: t0.elapsed().as_secs_f64(),
-        cpu_time_s: cpu_time_s(),
+        cpu_time_s: crate::cli::train::process_cpu_seconds(),
         initial_reward: initial,
         final_reward: final_,
         gain,

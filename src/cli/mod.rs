@@ -4,6 +4,8 @@
 //! - [`train`]: `skycover train`, the shell around [`crate::learn`]: progress, CSV, plots,
 //!   atomic checkpoints, `--resume`.
 //! - [`land`]: `skycover train-land` and `skycover land-eval`, landing on a moving platform.
+//! - [`train_nav`]: `skycover train-nav`, navigators (DQN, DDPG, RDPG) on random cities, on
+//!   the same progress, CSV, plot and checkpoint code.
 //! - [`healthcheck`]: `skycover healthcheck`, the container probe.
 //! - [`files`]: loading scenarios and policies from disk, atomic writes.
 
@@ -11,3 +13,4 @@ pub mod files;
 pub mod healthcheck;
 pub mod land;
 pub mod train;
+pub mod train_nav;

@@ -462,36 +462,13 @@ impl RunFiles {
                 bail!("{} was made for another scenario (or one since edited); train into a new --run-dir", ckpt.display());
             }
         }
-        let differing: Vec<String> = identity
+        let expected: Vec<(&str, String)> = identity
             .iter()
-            .filter(|(k, v)| k.as_str() != "train.scenario" && meta.get(*k) != Some(v))
-            .map(|(k, v)| {
-                format!(
-                    "{} {} (now {v})",
-                    k.trim_start_matches("train.").replace('_', " "),
-                    meta.get(k).map(String::as_str).unwrap_or("?")
-                )
-            })
+            .filter(|(k, _)| k.as_str() != "train.scenario")
+            .map(|(k, v)| (k.as_str(), v.clone()))
             .collect();
-        if !differing.is_empty() {
-            bail!(
-                "{} was made with {}; resume with the same options",
-                ckpt.display(),
-                differing.join(", ")
-            );
-        }
-        let rows: Vec<String> = meta
-            .get("train.csv")
-            .map(|c| c.lines().map(String::from).collect())
-            .unwrap_or_default();
-        if rows.len() as u64 != agent.episodes() {
-            bail!(
-                "{} is inconsistent: {} CSV rows for {} episodes",
-                ckpt.display(),
-                rows.len(),
-                agent.episodes()
-            );
-        }
+        check_resume_options(ckpt, &meta, &expected)?;
+        let rows = checkpoint_rows(ckpt, &meta, agent.episodes())?;
         Ok((agent, rows))
     }
 
@@ -523,17 +500,7 @@ impl RunFiles {
         let mut meta = identity.clone();
         meta.insert("train.csv".into(), rows.join("\n"));
         write_atomic(&self.checkpoint, &encode_state(agent, &meta)?)?;
-        let mut csv = String::from(header);
-        csv.push('\n');
-        for r in rows {
-            csv.push_str(r);
-            csv.push('\n');
-        }
-        write_atomic(&self.csv, csv.as_bytes())?;
-        write_atomic(
-            &self.plot,
-            reward_plot_svg(title, &rewards_of(rows)).as_bytes(),
-        )?;
+        write_episode_log(&self.csv, &self.plot, header, rows, title)?;
         write_atomic(policy, &encode_policy(agent, policy_meta)?)?;
         Ok(())
     }
@@ -766,7 +733,92 @@ pub fn check_outputs(out: &Path, run_dir: &Path, resume: bool, force: bool) -> R
             "{} already holds training logs ({}): pass --force to overwrite them, --run-dir to write elsewhere, or --resume to continue",
             run_dir.display(),
             p.display()
+
         );
     }
     Ok(())
+}
+
+/// Rewrite a run's per-episode CSV (`header`, then `rows`) and its reward plot (the reward is
+/// each row's second column), both atomically.
+pub fn write_episode_log(
+    csv_path: &Path,
+    plot_path: &Path,
+    header: &str,
+    rows: &[String],
+    title: &str,
+) -> Result<()> {
+    let mut csv = String::from(header);
+    csv.push('\n');
+    for r in rows {
+        csv.push_str(r);
+        csv.push('\n');
+    }
+    write_atomic(csv_path, csv.as_bytes())?;
+    write_atomic(
+        plot_path,
+        reward_plot_svg(title, &rewards_of(rows)).as_bytes(),
+    )
+}
+
+/// Refuse to resume a checkpoint made with other options: every `(key, value)` must match the
+/// checkpoint's metadata.
+pub fn check_resume_options(
+    path: &Path,
+    meta: &BTreeMap<String, String>,
+    expected: &[(&str, String)],
+) -> Result<()> {
+    let wrong: Vec<String> = expected
+        .iter()
+        .filter(|(k, v)| meta.get(*k) != Some(v))
+        .map(|(k, v)| {
+            format!(
+                "{} {} (this run: {v})",
+                k.trim_start_matches("train."),
+                meta.get(*k).map(String::as_str).unwrap_or("?")
+            )
+        })
+        .collect();
+    if !wrong.is_empty() {
+        bail!(
+            "{} was made with {}; resume with the same options, or train into a new --run-dir",
+            path.display(),
+            wrong.join(", ")
+        );
+    }
+    Ok(())
+}
+
+/// The CSV rows stored in a checkpoint's metadata (`train.csv`), checked against its episode
+/// count.
+pub fn checkpoint_rows(
+    path: &Path,
+    meta: &BTreeMap<String, String>,
+    episodes: u64,
+) -> Result<Vec<String>> {
+    let rows: Vec<String> = meta
+        .get("train.csv")
+        .map(|c| c.lines().map(String::from).collect())
+        .unwrap_or_default();
+    if rows.len() as u64 != episodes {
+        bail!(
+            "{} is inconsistent: {} CSV rows for {} episodes",
+            path.display(),
+            rows.len(),
+            episodes
+        );
+    }
+    Ok(rows)
+}
+
+/// CPU time (user + system) of this process so far (s), from /proc (Linux); `None` elsewhere.
+/// Training summaries report it beside the wall time, which a shared machine inflates.
+pub fn process_cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the command name (which is in parentheses and may hold spaces).
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let utime: f64 = f.get(11)?.parse().ok()?;
+    let stime: f64 = f.get(12)?.parse().ok()?;
+    Some((utime + stime) / 100.0)
 }

@@ -126,7 +126,7 @@ fn dot(x: &[f32], y: &[f32]) -> f32 {
 /// `C[m x n] = alpha * A[m x k] * B[k x n] + beta * C`, with arbitrary (row, column) strides.
 #[allow(clippy::too_many_arguments)]
 #[inline]
-fn sgemm(
+pub(crate) fn sgemm(
     m: usize,
     k: usize,
     n: usize,
@@ -444,9 +444,19 @@ impl Mlp {
             self.sizes, src.sizes,
             "soft update between different shapes"
         );
-        for (t, &s) in self.params.iter_mut().zip(&src.params) {
-            *t = tau * s + (1.0 - tau) * *t;
-        }
+        polyak(&mut self.params, &src.params, tau);
+    }
+}
+
+/// `target = tau * source + (1 - tau) * target`, entry by entry (soft target updates).
+pub(crate) fn polyak(target: &mut [f32], source: &[f32], tau: f32) {
+    assert_eq!(
+        target.len(),
+        source.len(),
+        "soft update between different shapes"
+    );
+    for (t, &s) in target.iter_mut().zip(source) {
+        *t = tau * s + (1.0 - tau) * *t;
     }
 }
 

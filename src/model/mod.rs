@@ -17,14 +17,19 @@
 //! - [`geodesy`]: the scenario's optional geodetic origin, and local positions in WGS84.
 //! - [`landing`]: landing on a moving platform: the UAV behind its velocity loop, the platform's
 //!   trajectories, touchdown, measurement noise, and the landing scenario format.
+//! - [`city`]: a city at the flight level (circular and rectangular buildings, no-fly zones), ray
+//!   casting, collision tests, seeded random cities.
+//! - [`navigation`]: one UAV in transit through a city: motion, rays, observation, rewards.
 
 pub mod cancel;
+pub mod city;
 pub mod connectivity;
 pub mod field;
 pub mod generate;
 pub mod geodesy;
 pub mod landing;
 pub mod metrics;
+pub mod navigation;
 pub mod recovery;
 pub mod reward;
 pub mod scenario;

@@ -12,6 +12,7 @@ pub mod ddpg;
 pub mod land;
 pub mod lawnmower;
 pub mod lloyd;
+pub mod navigate;
 
 pub use convex::{Convex, ConvexConfig, ConvexReport, ConvexStatus, TreeKind};
 pub use lawnmower::Lawnmower;

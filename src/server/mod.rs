@@ -19,6 +19,7 @@ pub mod demo;
 pub mod error;
 pub mod handlers;
 pub mod land;
+pub mod navigate;
 pub mod protocol;
 pub mod registry;
 pub mod state;
@@ -58,6 +59,7 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("GET", "/v1/swarms/{id}/state"),
     ("GET", "/v1/scenarios/{name}/field"),
     ("POST", "/v1/land"),
+    ("POST", "/v1/navigate"),
     ("GET", "/"),
     ("GET", "/metrics"),
     ("GET", "/healthz"),
@@ -86,6 +88,7 @@ pub fn app(state: Arc<AppState>) -> Router {
         .route("/v1/swarms/{id}/state", get(handlers::swarm_state))
         .route("/v1/scenarios/{name}/field", get(handlers::scenario_field))
         .route("/v1/land", post(land::land_route))
+        .route("/v1/navigate", post(navigate::navigate_route))
         .layer(
             ServiceBuilder::new()
                 .layer(HandleErrorLayer::new(overloaded))

@@ -237,6 +237,8 @@ pub struct AppState {
     pub shutdown: CancelFlag,
     /// The costly lane's threads (`planning_threads` of them).
     pub costly_pool: super::admission::CostlyPool,
+    /// The navigators of `POST /v1/navigate` and what they keep per UAV.
+    pub navigation: super::navigate::NavService,
 }
 
 impl AppState {
@@ -255,6 +257,7 @@ impl AppState {
             shutdown: CancelFlag::new(),
             costly_pool: super::admission::CostlyPool::new(config.planning_threads),
             catalog: OnceLock::new(),
+            navigation: super::navigate::NavService::new(config.max_swarms),
             config,
         })
     }

@@ -4,9 +4,12 @@
 //!   decoding, optional connectivity shield), what `skycover train` learns on.
 //! - [`landing`]: landing on a moving platform (the landing paper's state, action and shaping
 //!   reward), what `skycover train-land` learns on.
+//! - [`nav`]: one UAV in transit through a random city (rays, goal bearing), what
+//!   `skycover train-nav` learns on with DQN, DDPG or RDPG.
 //! - [`pendulum`]: Gymnasium's Pendulum-v1, a check that the DDPG implementation learns; not used
 //!   by any service path.
 
 pub mod landing;
+pub mod nav;
 pub mod pendulum;
 pub mod swarm;
