@@ -13,4 +13,4 @@ cd "$(dirname "$0")/.."
 cargo build --release --locked
 run=policies/landing/land.train
 "${CARGO_TARGET_DIR:-target}/release/skycover" train-land land-train-altitude-noise --episodes "${EPISODES:-800}" \
-  --seed 1 --frame platform --out policies/landing/land.safetensors --run-dir "$run" --checkpoint-every 50 --resume
+  --seed 1 --frame platform --out policies/landing/land.safetensors --run-dir "$run" --checkpoint-every 50 --resume --force

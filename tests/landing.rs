@@ -93,7 +93,7 @@ fn landing_training_resumes_bit_for_bit_and_refuses_other_options() {
     let mut other = opts(&b, 9, true);
     other.frame = ActionFrame::Platform;
     let e = train_land(small(), &other).unwrap_err().to_string();
-    assert!(e.contains("frame absolute (now platform)"), "{e}");
+    assert!(e.contains("frame absolute (this run: platform)"), "{e}");
     let mut edited = small();
     edited.descent_speed = 0.4;
     let e = train_land(edited, &opts(&b, 9, true))
