@@ -324,6 +324,35 @@ async fn cheap_planners_have_capacity_of_their_own() {
     assert_eq!(statuses, vec![200, 200, 200, 503, 503, 503], "{statuses:?}");
 }
 
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn as_many_sequential_clients_as_costly_places_are_never_shed() {
+    // 4 clients, 4 places: each client sends its next request as soon as it has the answer, so
+    // a place must be free again before the answer leaves (it once was given back after it).
+    let app = app(state(ServerConfig {
+        planning_threads: 2,
+        costly_in_flight: 4,
+        ..Default::default()
+    }));
+    let body =
+        json!({"scenario": "paper-n20", "planner": "convex", "uavs": start_uavs("paper-n20")});
+    let clients: Vec<_> = (0..4)
+        .map(|_| {
+            let (app, b) = (app.clone(), body.clone());
+            tokio::spawn(async move {
+                let mut statuses = Vec::new();
+                for _ in 0..40 {
+                    statuses.push(post(&app, "/v1/plan", &b).await.status.as_u16());
+                }
+                statuses
+            })
+        })
+        .collect();
+    for c in clients {
+        let statuses = c.await.unwrap();
+        assert!(statuses.iter().all(|s| *s == 200), "{statuses:?}");
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // 4. The swarm store's byte budget.
 

@@ -27,6 +27,13 @@ pub const DEFAULT_WORK_BUDGET: f64 = 1.0e8;
 /// Lloyd need about 5e4 at N = 20 (`paper-n20`) and 1e6 at N = 200 (`large-n200`).
 pub const CHEAP_WORK: f64 = 2.0e6;
 
+/// Plans of a cheap planner estimated at or below this many work units are computed on the
+/// async worker that received the request, without a hop to a thread pool: the hop (a wake-up
+/// of another thread and back) costs more than such a plan. Hover and Lloyd at N = 20 on
+/// `paper-n20` need about 5e4, a fraction of a millisecond, so a worker is not held long enough
+/// to delay other requests more than parsing a body does.
+pub const INLINE_WORK: f64 = 1.0e5;
+
 /// A request's estimated work, by part (work units).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WorkEstimate {
@@ -47,6 +54,12 @@ impl WorkEstimate {
     /// Whether the work is small enough for the cheap lane (and known: the planner could say).
     pub fn is_cheap(&self) -> bool {
         self.plan.is_some() && self.total() <= CHEAP_WORK
+    }
+
+    /// Whether the work is small enough to compute inline, on the async worker
+    /// ([`INLINE_WORK`]; known: the planner could say).
+    pub fn is_inline(&self) -> bool {
+        self.plan.is_some() && self.total() <= INLINE_WORK
     }
 
     /// The refusal of a request over `budget`: which parts, and the budget.

@@ -228,7 +228,14 @@ fn protect_ranked(
     let last: Vec<Command> = out
         .iter()
         .zip(rank)
-        .map(|(c, &r)| if r == Rank::Held { *c } else { Command::HOVER })
+        // Speed zero with the heading kept: a repair only ever lowers speeds.
+        .map(|(c, &r)| {
+            if r == Rank::Held {
+                *c
+            } else {
+                Command { speed: 0.0, ..*c }
+            }
+        })
         .collect();
     report.slowed = count_slowed(&last);
     (last, report)

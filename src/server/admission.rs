@@ -7,8 +7,10 @@
 //!    connection, never a slot. A `Content-Encoding` other than `identity` is refused (415).
 //! 2. The handler estimates the request's work ([`crate::api::cost`]) and refuses it over
 //!    [`ServerConfig::max_request_work`] (422 `scenario_too_large`, naming the budget).
-//! 3. [`run_job`] runs the work in one of two lanes, each with its own threads (the costly
-//!    lane's at a lower scheduling priority): **cheap**
+//! 3. [`run_job`] runs the work inline on the async worker when it is tinier than a hop to
+//!    another thread (hover and Lloyd at N = 20: [`crate::api::cost::INLINE_WORK`]), else in one
+//!    of two lanes, each with its own threads (the costly lane's at a lower scheduling
+//!    priority): **cheap**
 //!    (hover and Lloyd within [`crate::api::cost::CHEAP_WORK`], evaluations, small field
 //!    grids) and **costly** (everything else: convex, DDPG, inline scenarios, unknown planners).
 //!    The costly lane queues at most [`ServerConfig::costly_in_flight`] requests and sheds the
@@ -36,6 +38,9 @@ use std::sync::Arc;
 /// Where a job runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Lane {
+    /// Work smaller than a hop to another thread ([`crate::api::cost::INLINE_WORK`]): computed
+    /// on the async worker itself.
+    Inline,
     /// Work about as costly as scoring a plan: its own threads, never behind a solver.
     Cheap,
     /// Solvers, networks, inline scenarios, anything the service cannot estimate.
@@ -51,6 +56,16 @@ impl Lane {
             Lane::Costly
         }
     }
+
+    /// The lane of a plan: inline when its planner is cheap and its estimate tiny, the cheap
+    /// lane when both are cheap, else the costly lane.
+    pub fn of_plan(cheap_planner: bool, est: &crate::api::cost::WorkEstimate) -> Lane {
+        match (cheap_planner, est.is_inline(), est.is_cheap()) {
+            (true, true, _) => Lane::Inline,
+            (true, false, true) => Lane::Cheap,
+            _ => Lane::Costly,
+        }
+    }
 }
 
 /// Sets its flag when dropped: a request future dropped by the timeout (or by a client that went
@@ -63,7 +78,8 @@ impl Drop for CancelOnDrop {
     }
 }
 
-/// Run `f` on a blocking thread of `lane`, under a cancel flag that is set when the request is
+/// Run `f` in `lane` (on this task for [`Lane::Inline`], else on a thread of the lane), under a
+/// cancel flag that is set when the request is
 /// dropped (its deadline passed) or the service shuts down. A panic inside is resumed on this
 /// task so the panic layer answers a JSON 500.
 pub async fn run_job<T: Send + 'static>(
@@ -72,7 +88,7 @@ pub async fn run_job<T: Send + 'static>(
     f: impl FnOnce() -> T + Send + 'static,
 ) -> Result<T, ApiError> {
     let queued = match lane {
-        Lane::Cheap => None,
+        Lane::Inline | Lane::Cheap => None,
         Lane::Costly => Some(
             Arc::clone(&st.costly_waiting)
                 .try_acquire_owned()
@@ -83,6 +99,9 @@ pub async fn run_job<T: Send + 'static>(
     let _cancel_on_drop = CancelOnDrop(flag.clone());
     let job_flag = flag.clone();
     let joined = match lane {
+        Lane::Inline => {
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| cancel::scope(&job_flag, f)))
+        }
         Lane::Cheap => {
             let permit = Arc::clone(&st.cheap_planning)
                 .acquire_owned()
@@ -100,11 +119,14 @@ pub async fn run_job<T: Send + 'static>(
         Lane::Costly => {
             let (tx, rx) = tokio::sync::oneshot::channel();
             st.costly_pool.submit(Box::new(move || {
-                // The queue place is held until the job really ends, cancelled or not.
-                let _held = queued;
+                // The queue place is held until the job really ends, cancelled or not, and given
+                // back before the answer is: a client that sends its next request as soon as it
+                // has the answer must find the place free.
+                let held = queued;
                 let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                     cancel::scope(&job_flag, f)
                 }));
+                drop(held);
                 let _ = tx.send(r);
             }))?;
             rx.await
