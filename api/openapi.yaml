@@ -526,6 +526,7 @@ components:
           type: array
           items: { $ref: '#/components/schemas/UavCommand' }
         planner: { type: string }
+        policy: { type: string, description: "The trained policy that planned, for planners that run one (ddpg: ddpg:general for any N; ddpg:paper-n20 when named)." }
         fallback: { type: string, description: "Why the planner fell back to a safe plan." }
         metrics: { $ref: '#/components/schemas/PlanMetrics' }
         elapsed_ms: { type: number, minimum: 0 }

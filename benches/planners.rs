@@ -1,5 +1,6 @@
-//! Planning time per control period for hover, lloyd and convex at N = 20 (paper-n20) and
-//! N = 200 (large-n200), over a closed loop, with the convex solver's status counts and what the
+//! Planning time per control period for hover, lloyd, convex and the general policy (`general`:
+//! features, network, projection and shield, as `ddpg` plans) at N = 20 (paper-n20) and N = 200
+//! (large-n200), over a closed loop, with the convex solver's status counts and what the
 //! loop achieved (coverage, connectivity, longest tree link). Prints numbers; asserts nothing.
 //!
 //! `cargo bench --bench planners` (PERIODS=n overrides the number of periods, default 30).
@@ -37,7 +38,7 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(30);
     println!(
-        "{:<11} {:<7} {:>7} {:>11} {:>11} {:>9} {:>9} {:>10} {:>9}  statuses",
+        "{:<11} {:<8} {:>7} {:>11} {:>11} {:>9} {:>9} {:>10} {:>9}  statuses",
         "scenario",
         "planner",
         "periods",
@@ -61,10 +62,13 @@ fn main() {
                 skycover::planner::ddpg::DdpgPolicy::from_bytes(stem, bytes)
                     .expect("bundled policy")
             });
+        let (stem, bytes) = skycover::planner::general::BUNDLED_GENERAL;
+        let general = skycover::planner::general::GeneralPolicy::from_bytes(stem, bytes)
+            .expect("bundled general policy");
         let planners: &[&str] = if ddpg.is_some() {
-            &["hover", "lloyd", "convex", "ddpg"]
+            &["hover", "lloyd", "convex", "general", "ddpg"]
         } else {
-            &["hover", "lloyd", "convex"]
+            &["hover", "lloyd", "convex", "general"]
         };
         for &planner in planners {
             let mut positions = s.start.clone();
@@ -79,6 +83,7 @@ fn main() {
                 let plan: Plan = match planner {
                     "hover" => Hover.plan(&world, &st).unwrap(),
                     "lloyd" => Lloyd.plan(&world, &st).unwrap(),
+                    "general" => general.plan(&world, &st).unwrap(),
                     "ddpg" => ddpg
                         .as_ref()
                         .expect("listed only when loaded")
@@ -110,7 +115,7 @@ fn main() {
             let max = times.iter().cloned().fold(0.0, f64::max);
             let statuses: Vec<String> = statuses.iter().map(|(k, v)| format!("{k}={v}")).collect();
             println!(
-                "{:<11} {:<7} {:>7} {:>11.3} {:>11.3} {:>9.3} {:>9} {:>10} {:>9}  {}",
+                "{:<11} {:<8} {:>7} {:>11.3} {:>11.3} {:>9.3} {:>9} {:>10} {:>9}  {}",
                 name,
                 planner,
                 periods,

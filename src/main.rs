@@ -249,6 +249,14 @@ enum Command {
         /// Free-text description.
         #[arg(long)]
         description: Option<String>,
+        /// Size the area and the number of Gaussians to N at the paper's density (a 1000 m
+        /// square with 10 Gaussians for N = 20, side 1000 sqrt(N / 20) m and 10 N / 20
+        /// Gaussians in general), instead of --width, --height and --bases.
+        #[arg(long, conflicts_with_all = ["width", "height", "bases"])]
+        paper_density: bool,
+        /// Episode length (periods). Default: docs/model.md's 200.
+        #[arg(long)]
+        periods: Option<u32>,
     },
     /// Run closed-loop episodes of scenarios x planners; write CSV, JSON, summary.md and plots.
     ///
@@ -312,6 +320,9 @@ enum Command {
     /// Train a navigator (DQN, DDPG or RDPG) to transit random cities (progress bar, CSV,
     /// plot, atomic checkpoints, --resume).
     TrainNav(skycover::cli::train_nav::TrainNavArgs),
+    /// Train the general swarm policy (any N, any area) by imitation of the convex planner:
+    /// behaviour cloning, then DAgger rounds on random scenarios at the paper's density.
+    TrainGeneral(skycover::cli::train_general::TrainGeneralArgs),
     /// Fly navigators through held-out random cities side by side (success, collisions,
     /// time-outs, path length against A*'s, trajectory plots).
     NavEval(skycover::batch::navigate::NavEvalArgs),
@@ -581,13 +592,25 @@ fn run(cli: Cli) -> Result<()> {
             grid_spacing,
             seed,
             description,
+            paper_density,
+            periods,
         } => {
+            let sized = if paper_density {
+                GenerateOptions::at_paper_density(uavs, seed)
+            } else {
+                GenerateOptions {
+                    width,
+                    height,
+                    bases,
+                    ..GenerateOptions::default()
+                }
+            };
             let opts = GenerateOptions {
                 name: name.clone(),
                 uavs,
-                width,
-                height,
-                bases,
+                width: sized.width,
+                height: sized.height,
+                bases: sized.bases,
                 no_fly_zones,
                 start: match grid_spacing {
                     Some(spacing) => StartFile::Grid { spacing },
@@ -598,6 +621,9 @@ fn run(cli: Cli) -> Result<()> {
             };
             let mut file = generate(&opts);
             file.description = description;
+            if periods.is_some() {
+                file.episode_length = periods;
+            }
             // Refuse to print a scenario that would not load.
             Scenario::resolve(file.clone(), &name).context("the generated scenario is invalid")?;
             println!("{}", serde_json::to_string_pretty(&file)?);
@@ -662,6 +688,10 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::TrainNav(args) => {
             let r = skycover::cli::train_nav::run(args, std::io::stderr().is_terminal())?;
+            println!("{}", serde_json::to_string_pretty(&r)?);
+        }
+        Command::TrainGeneral(args) => {
+            let r = skycover::cli::train_general::run(args, std::io::stderr().is_terminal())?;
             println!("{}", serde_json::to_string_pretty(&r)?);
         }
         Command::NavEval(args) => {

@@ -332,6 +332,7 @@ async fn planners_are_listed_with_fixed_n() {
         [
             "convex",
             "ddpg",
+            "ddpg:general",
             "ddpg:paper-n15",
             "ddpg:paper-n20",
             "hover",
@@ -344,9 +345,15 @@ async fn planners_are_listed_with_fixed_n() {
     let n_of = |name: &str| listed.iter().find(|p| p["name"] == name).unwrap()["n"].clone();
     assert_eq!(n_of("ddpg:paper-n15"), 15);
     assert_eq!(n_of("ddpg:paper-n20"), 20);
+    assert!(n_of("ddpg").is_null(), "the general policy takes any N");
+    assert!(n_of("ddpg:general").is_null());
+    let ddpg = listed.iter().find(|p| p["name"] == "ddpg").unwrap();
     assert!(
-        n_of("ddpg").is_null(),
-        "the selector takes any N it has a policy for"
+        ddpg["description"]
+            .as_str()
+            .unwrap()
+            .contains("general policy ddpg:general"),
+        "{ddpg}"
     );
 }
 
@@ -445,7 +452,8 @@ async fn noisy_reports_within_the_tolerance_are_warnings_and_beyond_it_422() {
 async fn missing_uavs_are_planned_around_listed_and_counted() {
     let app = router();
     let uavs = start_uavs("paper-n20");
-    let mut body = plan_body("ddpg", uavs.clone());
+    // A fixed-N policy: the missing UAV must be made up for it to plan at all.
+    let mut body = plan_body("ddpg:paper-n20", uavs.clone());
     body["swarm_id"] = json!("lossy");
     let r = post(&app, "/v1/plan", &body).await;
     assert_eq!(r.status, StatusCode::OK, "{}", r.text);
@@ -455,7 +463,7 @@ async fn missing_uavs_are_planned_around_listed_and_counted() {
     let c7 = first["commands"][7].clone();
     let mut lossy: Vec<Value> = uavs.clone();
     lossy.remove(7);
-    let mut body = plan_body("ddpg", lossy.clone());
+    let mut body = plan_body("ddpg:paper-n20", lossy.clone());
     body["swarm_id"] = json!("lossy");
     let r = post(&app, "/v1/plan", &body).await;
     assert_eq!(r.status, StatusCode::OK, "{}", r.text);
@@ -485,7 +493,7 @@ async fn missing_uavs_are_planned_around_listed_and_counted() {
     assert!((v["missing"][0]["y"].as_f64().unwrap() - y).abs() < 1e-9);
     // Without a swarm_id there is nothing to remember: the fixed-N policy refuses 19 UAVs.
     assert_error(
-        &post(&app, "/v1/plan", &plan_body("ddpg", lossy)).await,
+        &post(&app, "/v1/plan", &plan_body("ddpg:paper-n20", lossy)).await,
         StatusCode::UNPROCESSABLE_ENTITY,
         "swarm_size",
         "N = 20",
@@ -932,22 +940,13 @@ async fn malformed_requests_get_json_4xx_naming_the_problem() {
         e["message"].as_str().unwrap().contains("hover"),
         "lists the loaded planners"
     );
-    // A policy is trained for one N: 7 UAVs have none (15 and 20 are bundled), and a policy
-    // named explicitly refuses a swarm of another size.
+    // `ddpg` is the general policy, for any N (and says so); a fixed-N policy named explicitly
+    // refuses a swarm of another size.
     let seven: Vec<Value> = uavs[..7].to_vec();
-    let e = assert_error(
-        &post(&app, "/v1/plan", &plan_body("ddpg", seven.clone())).await,
-        StatusCode::UNPROCESSABLE_ENTITY,
-        "swarm_size",
-        "N = 7",
-    );
-    assert!(
-        e["message"]
-            .as_str()
-            .unwrap()
-            .contains("ddpg:paper-n15 (N = 15)"),
-        "{e}"
-    );
+    let r = post(&app, "/v1/plan", &plan_body("ddpg", seven.clone())).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text);
+    assert_eq!(r.json()["policy"], "ddpg:general", "{}", r.text);
+    assert_eq!(r.json()["planner"], "ddpg");
     assert_error(
         &post(&app, "/v1/plan", &plan_body("ddpg:paper-n15", seven)).await,
         StatusCode::UNPROCESSABLE_ENTITY,

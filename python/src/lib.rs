@@ -30,9 +30,7 @@ use skycover::model::reward::RewardTerms;
 use skycover::model::scenario::{Scenario as ModelScenario, BUNDLED};
 use skycover::model::swarm::Command;
 use skycover::model::{SwarmState, World};
-use skycover::planner::ddpg::{
-    DdpgPolicy, DdpgSelector, BUNDLED_POLICIES, ENCODING, ENCODING_KEY, SHIELD_KEY,
-};
+use skycover::planner::ddpg::{self as ddpg, DdpgPolicy, ENCODING, ENCODING_KEY, SHIELD_KEY};
 use skycover::planner::{by_name, sanitize, Planner as PlannerTrait, BUILT_IN};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -771,15 +769,6 @@ impl VecSwarmCore {
 // Planners and evaluation
 // ------------------------------------------------------------------------------------------
 
-fn bundled_policies() -> Vec<DdpgPolicy> {
-    BUNDLED_POLICIES
-        .iter()
-        .map(|(stem, bytes)| {
-            DdpgPolicy::from_bytes(&format!("ddpg:{stem}"), bytes).expect("bundled policies load")
-        })
-        .collect()
-}
-
 /// A planner by name: a built-in one, `ddpg` (the bundled policy for the scenario or its N),
 /// `ddpg:<bundled stem>`, or `ddpg:<path to a .safetensors policy file>`.
 fn make_planner(name: &str) -> PyResult<Box<dyn PlannerTrait>> {
@@ -787,11 +776,14 @@ fn make_planner(name: &str) -> PyResult<Box<dyn PlannerTrait>> {
         return Ok(p);
     }
     if name == "ddpg" {
-        return Ok(Box::new(DdpgSelector::new(bundled_policies())));
+        return Ok(Box::new(ddpg::selector(&ddpg::bundled())));
     }
     if let Some(rest) = name.strip_prefix("ddpg:") {
-        if let Some(p) = bundled_policies().into_iter().find(|p| p.name() == name) {
-            return Ok(Box::new(p));
+        if let Some(p) = ddpg::bundled().into_iter().find(|p| p.name() == name) {
+            return Ok(match p {
+                ddpg::LoadedPolicy::Fixed(p) => Box::new(p),
+                ddpg::LoadedPolicy::General(p) => Box::new(p),
+            });
         }
         let path = Path::new(rest);
         if path.is_file() {
@@ -813,7 +805,7 @@ fn make_planner(name: &str) -> PyResult<Box<dyn PlannerTrait>> {
 fn planner_names() -> Vec<String> {
     let mut v: Vec<String> = BUILT_IN.iter().map(|s| s.to_string()).collect();
     v.push("ddpg".into());
-    v.extend(BUNDLED_POLICIES.iter().map(|(s, _)| format!("ddpg:{s}")));
+    v.extend(ddpg::bundled().iter().map(|p| p.name().to_string()));
     v
 }
 

@@ -175,6 +175,10 @@ pub struct PlanResponse {
     pub commands: Vec<UavCommand>,
     /// The planner that produced them.
     pub planner: String,
+    /// The trained policy that planned (`ddpg:general`, `ddpg:paper-n20`, ...), for planners
+    /// that run one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy: Option<String>,
     /// Set when the planner fell back to a safe plan: why.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fallback: Option<String>,
@@ -575,6 +579,7 @@ pub fn plan_swarm_tracked(
             })
             .collect(),
         planner: planner.name().to_string(),
+        policy: planner.policy(&world.scenario, planning.ids.len()),
         fallback,
         metrics: PlanMetrics {
             scenario: out.scenario,

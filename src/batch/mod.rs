@@ -40,7 +40,7 @@ use crate::model::reward::RewardTerms;
 use crate::model::scenario::{Scenario, ScenarioFile};
 use crate::model::SwarmState;
 use crate::model::World;
-use crate::planner::ddpg::DdpgPolicy;
+use crate::planner::ddpg::LoadedPolicy;
 use crate::planner::{sanitize, PlanError, Planner};
 use anyhow::{bail, Context, Result};
 use rand::{Rng, SeedableRng};
@@ -932,21 +932,23 @@ fn resolve_planners(
                     "policy",
                 )?;
                 let pname = format!("ddpg:{stem}");
-                let policy = match DdpgPolicy::from_bytes(&pname, &bytes) {
+                let policy = match LoadedPolicy::from_bytes(&pname, &bytes) {
                     Ok(p) => p,
                     Err(e) => {
                         notes.push(format!("{pname}: skipped: {}: {e}", path.display()));
                         continue;
                     }
                 };
-                if policy.n() != n {
-                    if wanted.is_some() {
-                        notes.push(format!(
-                            "{pname}: skipped: trained for N = {}, the scenario has N = {n}",
-                            policy.n()
-                        ));
+                if let LoadedPolicy::Fixed(fixed) = &policy {
+                    if fixed.n() != n {
+                        if wanted.is_some() {
+                            notes.push(format!(
+                                "{pname}: skipped: trained for N = {}, the scenario has N = {n}",
+                                fixed.n()
+                            ));
+                        }
+                        continue;
                     }
-                    continue;
                 }
                 found += 1;
                 planners.push((
@@ -954,7 +956,7 @@ fn resolve_planners(
                         name: pname,
                         fingerprint: Some(fnv1a(&bytes)),
                     },
-                    Arc::new(policy),
+                    policy.planner(),
                 ));
             }
             if found == 0 {

@@ -6,6 +6,8 @@
 //! - [`land`]: `skycover train-land` and `skycover land-eval`, landing on a moving platform.
 //! - [`train_nav`]: `skycover train-nav`, navigators (DQN, DDPG, RDPG) on random cities, on
 //!   the same progress, CSV, plot and checkpoint code.
+//! - [`train_general`]: `skycover train-general`, the general swarm policy by imitation of
+//!   convex (behaviour cloning, DAgger rounds).
 //! - [`healthcheck`]: `skycover healthcheck`, the container probe.
 //! - [`files`]: loading scenarios and policies from disk, atomic writes.
 
@@ -13,4 +15,5 @@ pub mod files;
 pub mod healthcheck;
 pub mod land;
 pub mod train;
+pub mod train_general;
 pub mod train_nav;

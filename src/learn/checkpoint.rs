@@ -981,3 +981,58 @@ mod tests {
         assert!(decode_policy(&cut).is_err());
     }
 }
+
+/// Format of an imitation training state ([`encode_imitation_state`]).
+pub const IMITATION_STATE_FORMAT: &str = "skycover.imitation_state.v1";
+
+/// What an imitation run needs to continue: the network, its optimiser and the demonstrations
+/// gathered so far (`[rows, in]` inputs, `[rows, out]` targets).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImitationState {
+    /// The learner.
+    pub net: Mlp,
+    /// Its optimiser.
+    pub adam: Adam,
+    /// Inputs of every demonstration, row-major.
+    pub inputs: Vec<f32>,
+    /// Targets of every demonstration, row-major.
+    pub targets: Vec<f32>,
+}
+
+/// Encode an imitation training state with the caller's `metadata`.
+pub fn encode_imitation_state(
+    s: &ImitationState,
+    metadata: &BTreeMap<String, String>,
+) -> Result<Vec<u8>, CheckpointError> {
+    let mut b = Builder::new(IMITATION_STATE_FORMAT, metadata)?;
+    write_actor_meta(&mut b, &s.net);
+    b.mlp("actor", &s.net);
+    write_adam(&mut b, "adam", &s.adam);
+    let rows = s.targets.len() / s.net.out_dim();
+    b.tensor("inputs", vec![rows, s.net.in_dim()], &s.inputs);
+    b.tensor("targets", vec![rows, s.net.out_dim()], &s.targets);
+    b.finish()
+}
+
+/// Decode what [`encode_imitation_state`] wrote.
+pub fn decode_imitation_state(
+    bytes: &[u8],
+) -> Result<(ImitationState, BTreeMap<String, String>), CheckpointError> {
+    let r = Reader::new(bytes, IMITATION_STATE_FORMAT)?;
+    let mut net = read_actor_shape(&r)?;
+    r.mlp_into("actor", &mut net)?;
+    let mut adam = Adam::new(net.num_params(), 1e-3);
+    read_adam_into(&r, "adam", &mut adam)?;
+    let rows = stored_len(&r, "targets", usize::MAX)?;
+    let inputs = r.tensor("inputs", &[rows, net.in_dim()])?;
+    let targets = r.tensor("targets", &[rows, net.out_dim()])?;
+    Ok((
+        ImitationState {
+            net,
+            adam,
+            inputs,
+            targets,
+        },
+        r.user_meta(),
+    ))
+}

@@ -7,6 +7,8 @@
 //! - [`dqn`]: DQN over a finite action set (replay, target network, epsilon-greedy, Double-DQN).
 //! - [`lstm`]: a one-layer LSTM, forward and backward through time on `matrixmultiply`.
 //! - [`rdpg`]: fast recurrent DPG: LSTM actor and critic trained on sampled sub-sequences.
+//! - [`imitation`]: supervised fitting of a network to an expert's answers (behaviour cloning,
+//!   DAgger).
 //! - [`checkpoint`]: policy-only and full training-state encodings as safetensors bytes (no I/O).
 //! - [`env`]: the environments the learners train on (the swarm, Pendulum-v1). They are the only
 //!   part of `learn` that knows the model; the algorithms above see only [`ddpg::Env`].
@@ -15,6 +17,7 @@ pub mod checkpoint;
 pub mod ddpg;
 pub mod dqn;
 pub mod env;
+pub mod imitation;
 pub mod lstm;
 pub mod nn;
 pub mod rdpg;

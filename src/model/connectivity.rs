@@ -6,6 +6,7 @@ use petgraph::algo::dijkstra;
 use petgraph::graph::{NodeIndex, UnGraph};
 use serde::{Deserialize, Serialize};
 use std::cmp::Ordering;
+use std::collections::VecDeque;
 use std::ops::Add;
 
 /// How one UAV reaches the sink.
@@ -109,4 +110,76 @@ pub fn links(positions: &[Vec2], r_c: f64) -> Vec<(usize, usize)> {
         .filter_map(|e| g.edge_endpoints(e))
         .map(|(a, b)| (a.index().min(b.index()), a.index().max(b.index())))
         .collect()
+}
+
+/// Which spanning tree of the radio graph [`spanning_tree`] builds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TreeKind {
+    /// Minimum spanning tree of the sink's component (Prim from the sink): the longest tree
+    /// edge is as short as possible, so the cones leave the most slack. Default.
+    #[default]
+    MinSpanning,
+    /// Breadth-first tree from the sink (fewest hops; edges are often near r_c).
+    Bfs,
+}
+
+/// A spanning tree of the sink's component of the radio graph (edges with d <= r_c).
+pub struct SpanningTree {
+    /// Each UAV's parent toward the sink; `None` for the sink and for UAVs outside its component.
+    pub parent: Vec<Option<usize>>,
+}
+
+/// A spanning tree of the sink's component: the convex planner's connectivity cones run along
+/// it, and the general policy reads each UAV's parent from it.
+pub fn spanning_tree(positions: &[Vec2], r_c: f64, sink: usize, kind: TreeKind) -> SpanningTree {
+    let n = positions.len();
+    let mut parent = vec![None; n];
+    if sink >= n {
+        return SpanningTree { parent };
+    }
+    let r2 = r_c * r_c;
+    let d2 = |a: usize, b: usize| (positions[a] - positions[b]).norm_squared();
+    let mut in_tree = vec![false; n];
+    in_tree[sink] = true;
+    match kind {
+        TreeKind::Bfs => {
+            let graph = radio_graph(positions, r_c);
+            let mut queue = VecDeque::from([sink]);
+            while let Some(a) = queue.pop_front() {
+                let mut nbrs: Vec<usize> = graph
+                    .neighbors(petgraph::graph::NodeIndex::new(a))
+                    .map(|x| x.index())
+                    .collect();
+                nbrs.sort_unstable();
+                for b in nbrs {
+                    if !in_tree[b] {
+                        in_tree[b] = true;
+                        parent[b] = Some(a);
+                        queue.push_back(b);
+                    }
+                }
+            }
+        }
+        TreeKind::MinSpanning => {
+            // Prim, O(N^2): best[k] = (squared distance, tree node) of k's cheapest link.
+            let mut best: Vec<(f64, usize)> = (0..n).map(|k| (d2(k, sink), sink)).collect();
+            loop {
+                let next = (0..n)
+                    .filter(|&k| !in_tree[k] && best[k].0 <= r2)
+                    .min_by(|&a, &b| best[a].0.total_cmp(&best[b].0));
+                let Some(k) = next else { break };
+                in_tree[k] = true;
+                parent[k] = Some(best[k].1);
+                for m in 0..n {
+                    if !in_tree[m] {
+                        let dm = d2(m, k);
+                        if dm < best[m].0 {
+                            best[m] = (dm, k);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    SpanningTree { parent }
 }

@@ -55,6 +55,24 @@ impl Default for GenerateOptions {
     }
 }
 
+impl GenerateOptions {
+    /// The paper's density for `uavs` UAVs: the paper scenarios' 1000 m square and 10 Gaussians
+    /// for N = 20, scaled so that area per UAV and Gaussians per UAV stay the same (a square of
+    /// side 1000 sqrt(N / 20) m, 10 N / 20 Gaussians rounded, at least 3). The general policy is
+    /// trained and judged on such scenarios.
+    pub fn at_paper_density(uavs: usize, seed: u64) -> Self {
+        let side = (1000.0 * (uavs as f64 / 20.0).sqrt()).round();
+        GenerateOptions {
+            uavs,
+            width: side,
+            height: side,
+            bases: ((uavs as f64 / 2.0).round() as usize).max(3),
+            seed,
+            ..GenerateOptions::default()
+        }
+    }
+}
+
 /// A scenario file: centres uniform in the area, sigma and beta uniform in their ranges; no-fly
 /// zones uniform too but kept clear of the hub (centre of the area) by the start cluster's size
 /// plus 2 r_c, so the swarm starts outside them and can leave the hub.

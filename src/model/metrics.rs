@@ -196,6 +196,29 @@ impl CoverageGrid {
         owners
     }
 
+    /// Each UAV's Voronoi cell on the grid: its interest-weighted centroid (`None` for a cell of
+    /// zero mass) and its mass, the sum of delta over its cells (interest units; multiply by the
+    /// cell area for the integral).
+    pub fn cell_centroids_and_masses(&self, positions: &[Vec2]) -> Vec<(Option<Vec2>, f64)> {
+        let n = positions.len();
+        let mut mass = vec![0.0; n];
+        let mut moment = vec![Vec2::zeros(); n];
+        // Cells come in row-major order: count the column and row instead of dividing.
+        let (mut ix, mut iy) = (0, 0);
+        self.for_each_nearest(positions, |k, o, _| {
+            let d = self.density[k];
+            mass[o] += d;
+            moment[o] += self.centre(ix, iy) * d;
+            ix += 1;
+            if ix == self.nx {
+                (ix, iy) = (0, iy + 1);
+            }
+        });
+        (0..n)
+            .map(|i| ((mass[i] > 0.0).then(|| moment[i] / mass[i]), mass[i]))
+            .collect()
+    }
+
     /// H(P) of Cortes et al. on the grid.
     pub fn lloyd_cost(&self, positions: &[Vec2]) -> f64 {
         let mut h = 0.0;

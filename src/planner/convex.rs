@@ -79,7 +79,8 @@
 //! is always safe for connectivity, with [`Plan::fallback`] saying why.
 
 use super::{sanitize, Plan, PlanError, Planner};
-use crate::model::connectivity;
+use crate::model::connectivity::spanning_tree;
+pub use crate::model::connectivity::{SpanningTree, TreeKind};
 use crate::model::field::{InterestField, Vec2};
 use crate::model::recovery;
 use crate::model::swarm::Command;
@@ -89,21 +90,9 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
-use std::collections::VecDeque;
 
 /// clarabel's solver status, as reported in [`ConvexReport::status`].
 pub use clarabel::solver::SolverStatus as ConvexStatus;
-
-/// Which spanning tree of the radio graph carries the connectivity cones.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum TreeKind {
-    /// Minimum spanning tree of the sink's component (Prim from the sink): the longest tree
-    /// edge is as short as possible, so the cones leave the most slack. Default.
-    #[default]
-    MinSpanning,
-    /// Breadth-first tree from the sink (fewest hops; edges are often near r_c).
-    Bfs,
-}
 
 /// Weights and solver settings of [`Convex`]. Objective terms are in reward units (the paper
 /// reward's scale: interest sensed, and joules weighted like `w_energy`).
@@ -610,66 +599,6 @@ impl Rows {
         self.v.extend(other.v);
         self.b.extend(other.b);
     }
-}
-
-/// A spanning tree of the sink's component of the radio graph (edges with d <= r_c).
-pub struct SpanningTree {
-    /// Each UAV's parent toward the sink; `None` for the sink and for UAVs outside its component.
-    pub parent: Vec<Option<usize>>,
-}
-
-/// The spanning tree of the sink's component used for the connectivity cones.
-pub fn spanning_tree(positions: &[Vec2], r_c: f64, sink: usize, kind: TreeKind) -> SpanningTree {
-    let n = positions.len();
-    let mut parent = vec![None; n];
-    if sink >= n {
-        return SpanningTree { parent };
-    }
-    let r2 = r_c * r_c;
-    let d2 = |a: usize, b: usize| (positions[a] - positions[b]).norm_squared();
-    let mut in_tree = vec![false; n];
-    in_tree[sink] = true;
-    match kind {
-        TreeKind::Bfs => {
-            let graph = connectivity::radio_graph(positions, r_c);
-            let mut queue = VecDeque::from([sink]);
-            while let Some(a) = queue.pop_front() {
-                let mut nbrs: Vec<usize> = graph
-                    .neighbors(petgraph::graph::NodeIndex::new(a))
-                    .map(|x| x.index())
-                    .collect();
-                nbrs.sort_unstable();
-                for b in nbrs {
-                    if !in_tree[b] {
-                        in_tree[b] = true;
-                        parent[b] = Some(a);
-                        queue.push_back(b);
-                    }
-                }
-            }
-        }
-        TreeKind::MinSpanning => {
-            // Prim, O(N^2): best[k] = (squared distance, tree node) of k's cheapest link.
-            let mut best: Vec<(f64, usize)> = (0..n).map(|k| (d2(k, sink), sink)).collect();
-            loop {
-                let next = (0..n)
-                    .filter(|&k| !in_tree[k] && best[k].0 <= r2)
-                    .min_by(|&a, &b| best[a].0.total_cmp(&best[b].0));
-                let Some(k) = next else { break };
-                in_tree[k] = true;
-                parent[k] = Some(best[k].1);
-                for m in 0..n {
-                    if !in_tree[m] {
-                        let dm = d2(m, k);
-                        if dm < best[m].0 {
-                            best[m] = (dm, k);
-                        }
-                    }
-                }
-            }
-        }
-    }
-    SpanningTree { parent }
 }
 
 /// `h(x) = sup_{y >= x} exp(-y^2/2) max(|y^2 - 1|, 1)`: a bound on the Hessian's spectral norm of

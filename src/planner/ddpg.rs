@@ -2,6 +2,7 @@
 //! one command per UAV. See [`crate::learn::env::swarm`] for the state encoding and the action
 //! decoding, and [`crate::learn::checkpoint`] for the file format.
 
+use super::general::GeneralPolicy;
 use super::{sanitize, Plan, PlanError, Planner};
 use crate::learn::checkpoint::decode_policy;
 use crate::learn::env::swarm::{decode_action, Normalisation};
@@ -155,6 +156,10 @@ impl Planner for DdpgPolicy {
         self.shield
     }
 
+    fn policy(&self, _scenario: &crate::model::scenario::Scenario, _n: usize) -> Option<String> {
+        Some(self.name.clone())
+    }
+
     fn plan(&self, world: &World, state: &SwarmState) -> Result<Plan, PlanError> {
         if state.ids.len() != self.n {
             return Err(PlanError {
@@ -190,27 +195,35 @@ impl Planner for DdpgPolicy {
     }
 }
 
-/// The planner `ddpg`: picks, per request, the loaded policy trained on the request's scenario,
-/// else the one trained for the request's number of UAVs.
+/// The planner `ddpg`: the general policy ([`GeneralPolicy`]) for every request when one is
+/// loaded; otherwise, per request, the loaded fixed-N policy trained on the request's scenario,
+/// else the one trained for the request's number of UAVs. The fixed-N policies stay selectable
+/// by name (`ddpg:paper-n20`), for the paper's reproduction.
 #[derive(Debug, Clone)]
 pub struct DdpgSelector {
     policies: Vec<DdpgPolicy>,
+    general: Option<GeneralPolicy>,
 }
 
 impl DdpgSelector {
-    /// A selector over `policies` (in priority order for equal N).
-    pub fn new(policies: Vec<DdpgPolicy>) -> Self {
-        DdpgSelector { policies }
+    /// A selector over fixed-N `policies` (in priority order for equal N) and, when given, the
+    /// general policy that plans every request.
+    pub fn new(policies: Vec<DdpgPolicy>, general: Option<GeneralPolicy>) -> Self {
+        DdpgSelector { policies, general }
     }
 
     /// The policy a request would be planned with.
-    pub fn choose(&self, scenario: &str, n: usize) -> Result<&DdpgPolicy, PlanError> {
+    pub fn choose(&self, scenario: &str, n: usize) -> Result<&dyn Planner, PlanError> {
+        if let Some(g) = &self.general {
+            return Ok(g);
+        }
         let by_scenario = self
             .policies
             .iter()
             .find(|p| p.n == n && p.metadata.get("scenario").map(String::as_str) == Some(scenario));
         by_scenario
             .or_else(|| self.policies.iter().find(|p| p.n == n))
+            .map(|p| p as &dyn Planner)
             .ok_or_else(|| {
                 let sizes: Vec<String> = self
                     .policies
@@ -243,14 +256,32 @@ impl Planner for DdpgSelector {
             .iter()
             .map(|p| format!("{} (N = {})", p.name, p.n))
             .collect();
-        format!(
-            "the loaded DDPG policy for the request's scenario or swarm size: {}",
-            names.join(", ")
-        )
+        match &self.general {
+            Some(g) => format!(
+                "the general policy {} for any N and any scenario; fixed-N policies by name: {}",
+                g.name(),
+                names.join(", ")
+            ),
+            None => format!(
+                "the loaded DDPG policy for the request's scenario or swarm size: {}",
+                names.join(", ")
+            ),
+        }
+    }
+
+    fn swarm_size(&self) -> Option<usize> {
+        None
     }
 
     fn recovers(&self) -> bool {
-        !self.policies.is_empty() && self.policies.iter().all(|p| p.shield)
+        match &self.general {
+            Some(_) => true,
+            None => !self.policies.is_empty() && self.policies.iter().all(|p| p.shield),
+        }
+    }
+
+    fn policy(&self, s: &crate::model::scenario::Scenario, n: usize) -> Option<String> {
+        self.choose(&s.name, n).ok()?.policy(s, n)
     }
 
     fn plan(&self, world: &World, state: &SwarmState) -> Result<Plan, PlanError> {
@@ -261,4 +292,74 @@ impl Planner for DdpgSelector {
     fn work(&self, s: &crate::model::scenario::Scenario, n: usize) -> Option<f64> {
         self.choose(&s.name, n).ok()?.work(s, n)
     }
+}
+
+/// What a policy file holds: a fixed-N DDPG policy or the general policy, told apart by the
+/// encoding in its metadata.
+#[derive(Debug, Clone)]
+pub enum LoadedPolicy {
+    /// A policy for one swarm size.
+    Fixed(DdpgPolicy),
+    /// The general policy (any N).
+    General(GeneralPolicy),
+}
+
+impl LoadedPolicy {
+    /// Load a policy file's bytes as whichever kind it is; `name` is how clients select it.
+    pub fn from_bytes(name: &str, bytes: &[u8]) -> Result<Self, String> {
+        let (_, metadata) =
+            decode_policy(bytes).map_err(|e| format!("not a skycover policy file: {e}"))?;
+        if GeneralPolicy::is_general(&metadata) {
+            GeneralPolicy::from_bytes(name, bytes).map(LoadedPolicy::General)
+        } else {
+            DdpgPolicy::from_bytes(name, bytes).map(LoadedPolicy::Fixed)
+        }
+    }
+
+    /// The name clients select it by.
+    pub fn name(&self) -> &str {
+        match self {
+            LoadedPolicy::Fixed(p) => p.name(),
+            LoadedPolicy::General(p) => p.name(),
+        }
+    }
+
+    /// As a planner.
+    pub fn planner(&self) -> std::sync::Arc<dyn Planner> {
+        match self {
+            LoadedPolicy::Fixed(p) => std::sync::Arc::new(p.clone()),
+            LoadedPolicy::General(p) => std::sync::Arc::new(p.clone()),
+        }
+    }
+}
+
+/// The policies compiled into the binary, named `ddpg:<stem>`: the fixed-N paper policies and
+/// the general policy.
+pub fn bundled() -> Vec<LoadedPolicy> {
+    let (stem, bytes) = super::general::BUNDLED_GENERAL;
+    BUNDLED_POLICIES
+        .iter()
+        .chain(std::iter::once(&(stem, bytes)))
+        .map(|(stem, bytes)| {
+            LoadedPolicy::from_bytes(&format!("ddpg:{stem}"), bytes)
+                .expect("bundled policies are checked by the tests")
+        })
+        .collect()
+}
+
+/// The planner `ddpg` over `policies`: the last general one (a file loaded later replaces a
+/// bundled one) plans every request; the fixed-N ones plan when there is none.
+pub fn selector(policies: &[LoadedPolicy]) -> DdpgSelector {
+    let fixed = policies
+        .iter()
+        .filter_map(|p| match p {
+            LoadedPolicy::Fixed(p) => Some(p.clone()),
+            LoadedPolicy::General(_) => None,
+        })
+        .collect();
+    let general = policies.iter().rev().find_map(|p| match p {
+        LoadedPolicy::General(g) => Some(g.clone()),
+        LoadedPolicy::Fixed(_) => None,
+    });
+    DdpgSelector::new(fixed, general)
 }

@@ -34,29 +34,12 @@ impl Lloyd {
             .collect()
     }
 
-    /// Each UAV's cell centroid (as [`Lloyd::centroids`]) and its mass, the sum of delta over its
-    /// grid cells (interest units; multiply by the cell area for the integral).
+    /// Each UAV's cell centroid (as [`Lloyd::centroids`]) and its mass
+    /// ([`CoverageGrid::cell_centroids_and_masses`]).
+    ///
+    /// [`CoverageGrid::cell_centroids_and_masses`]: crate::model::metrics::CoverageGrid::cell_centroids_and_masses
     pub fn centroids_and_masses(world: &World, positions: &[Vec2]) -> Vec<(Option<Vec2>, f64)> {
-        let n = positions.len();
-        let grid = &world.grid;
-        let density = grid.density();
-        let (nx, _) = grid.dims();
-        let mut mass = vec![0.0; n];
-        let mut moment = vec![Vec2::zeros(); n];
-        // Cells come in row-major order: count the column and row instead of dividing.
-        let (mut ix, mut iy) = (0, 0);
-        grid.for_each_nearest(positions, |k, o, _| {
-            let d = density[k];
-            mass[o] += d;
-            moment[o] += grid.centre(ix, iy) * d;
-            ix += 1;
-            if ix == nx {
-                (ix, iy) = (0, iy + 1);
-            }
-        });
-        (0..n)
-            .map(|i| ((mass[i] > 0.0).then(|| moment[i] / mass[i]), mass[i]))
-            .collect()
+        world.grid.cell_centroids_and_masses(positions)
     }
 }
 

@@ -9,6 +9,7 @@
 
 pub mod convex;
 pub mod ddpg;
+pub mod general;
 pub mod land;
 pub mod lawnmower;
 pub mod lloyd;
@@ -77,6 +78,13 @@ pub trait Planner: Send + Sync {
     /// saturated. Default: `false`.
     fn is_cheap(&self) -> bool {
         false
+    }
+
+    /// The trained policy that plans a request of `n` UAVs in `scenario` (a policy file's name,
+    /// `ddpg:<stem>`), for planners that run one; `None` for the others. Default: `None`.
+    fn policy(&self, scenario: &Scenario, n: usize) -> Option<String> {
+        let _ = (scenario, n);
+        None
     }
 
     /// Whether the planner keeps the swarm connected and steers lost UAVs back

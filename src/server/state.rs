@@ -6,8 +6,7 @@ use super::swarms::SwarmStore;
 use crate::model::cancel::CancelFlag;
 use crate::model::scenario::{Scenario, BUNDLED, DEFAULT_SCENARIO};
 use crate::model::World;
-use crate::planner::ddpg::{DdpgPolicy, DdpgSelector, BUNDLED_POLICIES};
-use crate::planner::Planner;
+use crate::planner::ddpg::{bundled, selector, LoadedPolicy};
 use anyhow::{bail, Context, Result};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -149,9 +148,10 @@ pub fn load_scenario_dir(dir: &Path) -> Result<Vec<Scenario>> {
         .collect()
 }
 
-/// The DDPG policies in `dir` (every `*.safetensors`, in name order) as planners named
-/// `ddpg:<file stem>`, each listed with its N. A file that is not a policy is an error naming it.
-pub fn load_policies(dir: &Path) -> Result<Vec<DdpgPolicy>> {
+/// The policies in `dir` (every `*.safetensors`, in name order; fixed-N DDPG policies and
+/// general ones) as planners named `ddpg:<file stem>`. A file that is not a policy is an error
+/// naming it.
+pub fn load_policies(dir: &Path) -> Result<Vec<LoadedPolicy>> {
     let paths = crate::cli::files::policy_paths(dir)?;
     paths
         .iter()
@@ -165,19 +165,8 @@ pub fn load_policies(dir: &Path) -> Result<Vec<DdpgPolicy>> {
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_default();
-            DdpgPolicy::from_bytes(&format!("ddpg:{stem}"), &bytes)
+            LoadedPolicy::from_bytes(&format!("ddpg:{stem}"), &bytes)
                 .map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))
-        })
-        .collect()
-}
-
-/// The policies compiled into the binary (`policies/*.safetensors` at build time).
-pub fn bundled_policies() -> Vec<DdpgPolicy> {
-    BUNDLED_POLICIES
-        .iter()
-        .map(|(stem, bytes)| {
-            DdpgPolicy::from_bytes(&format!("ddpg:{stem}"), bytes)
-                .expect("bundled policies are checked by the tests")
         })
         .collect()
 }
@@ -203,7 +192,7 @@ pub fn load_catalog(scenarios_dir: Option<&Path>, policies_dir: Option<&Path>) -
     }
     let mut planners = PlannerRegistry::builtin();
     // The bundled policies, replaced by a file of the same name in `policies_dir`.
-    let mut policies = bundled_policies();
+    let mut policies = bundled();
     if let Some(dir) = policies_dir {
         for p in load_policies(dir)? {
             policies.retain(|b| b.name() != p.name());
@@ -211,10 +200,10 @@ pub fn load_catalog(scenarios_dir: Option<&Path>, policies_dir: Option<&Path>) -
         }
     }
     for p in &policies {
-        planners.add(Arc::new(p.clone()))?;
+        planners.add(p.planner())?;
     }
     if !policies.is_empty() {
-        planners.add(Arc::new(DdpgSelector::new(policies)))?;
+        planners.add(Arc::new(selector(&policies)))?;
     }
     Catalog::new(scenarios, planners)
 }

@@ -1,0 +1,330 @@
+//! The general swarm policy's view of the swarm: what one small network, shared by every UAV,
+//! reads about its UAV, and what it answers.
+//!
+//! The policy is applied to each UAV separately (one row of a batch per UAV), so one policy file
+//! serves any swarm size and any area: every input is local to the UAV and scale-free (lengths
+//! in units of the distance flown in a period, r_s or r_c; interest relative to the field's
+//! peak), and the swarm enters only through the UAV's radio neighbours and its place in the
+//! spanning tree toward the sink. Permuting the UAVs permutes the rows and nothing else.
+//!
+//! Per UAV i, [`FEATURES`] numbers (`step = tau v_max`, `r_plan = r_c - link_margin`):
+//!
+//! | # | feature |
+//! |---|---|
+//! | 0-1 | offset to the interest-weighted centroid of its Voronoi cell, / step, length clipped to 4 |
+//! | 2 | its cell's interest mass / the mean cell mass, clipped to 4 |
+//! | 3 | delta(p_i) / delta_max |
+//! | 4-5 | grad delta(p_i) r_s / delta_max, each clipped to +-4 |
+//! | 6 | radio neighbours (d <= r_c) / 8, clipped to 3 |
+//! | 7-8 | mean offset to the radio neighbours / r_c |
+//! | 9-10 | link stress: sum over neighbours of w_ij times the unit vector to j, `w_ij = clamp((d_ij - (r_plan - step)) / step, 0, 1)` (links about to leave the margin pull) |
+//! | 11 | the largest w_ij |
+//! | 12-13 | offset to its parent in the sink's minimum spanning tree / r_c (0 for the sink and for UAVs cut off) |
+//! | 14 | the parent link's stress, `clamp((d - (r_plan - step)) / step, 0, 2)` |
+//! | 15 | depth in the tree / 10, clipped to 3 (3 when cut off) |
+//! | 16 | 1 for the sink |
+//! | 17 | 1 when in the sink's component |
+//! | 18 | children in the tree / 4, clipped to 3 |
+//! | 19-20 | offset to the nearest other UAV / r_s, length clipped to 3 |
+//! | 21-24 | message passing, one round: the mean over radio neighbours of their features 0-1 and 9-10 |
+//!
+//! The answer is a velocity in units of v_max, two numbers in (-1, 1) (a tanh head), its length
+//! clipped to 1 ([`decode`]); the expert's command becomes the training target by [`target`].
+
+use crate::model::connectivity::{spanning_tree, TreeKind};
+use crate::model::field::Vec2;
+use crate::model::swarm::Command;
+use crate::model::SwarmState;
+use crate::model::World;
+
+/// Inputs per UAV.
+pub const FEATURES: usize = 25;
+/// Outputs per UAV: the velocity (x, y) / v_max.
+pub const OUTPUTS: usize = 2;
+
+/// The features of every UAV of `state` in `world`, `[N, FEATURES]` row-major.
+pub fn encode(world: &World, state: &SwarmState) -> Vec<f32> {
+    let s = &world.scenario;
+    let p = &state.positions;
+    let n = p.len();
+    let step = (s.tau * s.v_max).max(1e-9);
+    let r_plan = s.r_plan();
+    let delta_max = world
+        .grid
+        .density()
+        .iter()
+        .cloned()
+        .fold(0.0, f64::max)
+        .max(1e-12);
+    let cells = world.grid.cell_centroids_and_masses(p);
+    let mean_mass = (cells.iter().map(|c| c.1).sum::<f64>() / n.max(1) as f64).max(1e-12);
+    let tree = spanning_tree(p, s.r_c, state.sink, TreeKind::MinSpanning);
+    let mut children = vec![0usize; n];
+    for q in tree.parent.iter().flatten() {
+        children[*q] += 1;
+    }
+    let depth: Vec<Option<usize>> = (0..n)
+        .map(|i| {
+            if i == state.sink {
+                return Some(0);
+            }
+            let mut k = i;
+            let mut d = 0;
+            while let Some(q) = tree.parent[k] {
+                d += 1;
+                k = q;
+                if d > n {
+                    return None;
+                }
+            }
+            (k == state.sink && d > 0).then_some(d)
+        })
+        .collect();
+    let stress = |d: f64| ((d - (r_plan - step)) / step).clamp(0.0, 1.0);
+    let mut out = vec![0.0f32; n * FEATURES];
+    let mut neighbours: Vec<Vec<usize>> = vec![Vec::new(); n];
+    let mut nearest = vec![(f64::INFINITY, Vec2::zeros()); n];
+    let r_c2 = s.r_c * s.r_c;
+    for i in 0..n {
+        for j in i + 1..n {
+            let d = p[j] - p[i];
+            let d2 = d.norm_squared();
+            if d2 < nearest[i].0 {
+                nearest[i] = (d2, d);
+            }
+            if d2 < nearest[j].0 {
+                nearest[j] = (d2, -d);
+            }
+            if d2 <= r_c2 {
+                neighbours[i].push(j);
+                neighbours[j].push(i);
+            }
+        }
+    }
+    for i in 0..n {
+        let row = &mut out[i * FEATURES..(i + 1) * FEATURES];
+        let (centroid, mass) = cells[i];
+        let c = clip_len(centroid.map_or(Vec2::zeros(), |c| (c - p[i]) / step), 4.0);
+        row[0] = c.x as f32;
+        row[1] = c.y as f32;
+        row[2] = (mass / mean_mass).min(4.0) as f32;
+        row[3] = (s.field.value(p[i]) / delta_max) as f32;
+        let g = s.field.gradient(p[i]) * (s.r_s / delta_max);
+        row[4] = g.x.clamp(-4.0, 4.0) as f32;
+        row[5] = g.y.clamp(-4.0, 4.0) as f32;
+        let nb = &neighbours[i];
+        row[6] = (nb.len() as f64 / 8.0).min(3.0) as f32;
+        if !nb.is_empty() {
+            let mean = nb.iter().map(|&j| p[j] - p[i]).sum::<Vec2>() / nb.len() as f64;
+            row[7] = (mean.x / s.r_c) as f32;
+            row[8] = (mean.y / s.r_c) as f32;
+        }
+        let (mut pull, mut worst) = (Vec2::zeros(), 0.0f64);
+        for &j in nb {
+            let d = p[j] - p[i];
+            let len = d.norm();
+            if len > 1e-9 {
+                let w = stress(len);
+                pull += d * (w / len);
+                worst = worst.max(w);
+            }
+        }
+        row[9] = pull.x as f32;
+        row[10] = pull.y as f32;
+        row[11] = worst as f32;
+        if let Some(q) = tree.parent[i] {
+            let d = p[q] - p[i];
+            row[12] = (d.x / s.r_c) as f32;
+            row[13] = (d.y / s.r_c) as f32;
+            row[14] = ((d.norm() - (r_plan - step)) / step).clamp(0.0, 2.0) as f32;
+        }
+        row[15] = depth[i].map_or(3.0, |d| (d as f64 / 10.0).min(3.0)) as f32;
+        row[16] = (i == state.sink) as u8 as f32;
+        row[17] = depth[i].is_some() as u8 as f32;
+        row[18] = (children[i] as f64 / 4.0).min(3.0) as f32;
+        if nearest[i].0.is_finite() {
+            let o = clip_len(nearest[i].1 / s.r_s, 3.0);
+            row[19] = o.x as f32;
+            row[20] = o.y as f32;
+        }
+    }
+    // One round of message passing: the neighbours' centroid offsets and link stress.
+    for i in 0..n {
+        let nb = &neighbours[i];
+        if nb.is_empty() {
+            continue;
+        }
+        let mut sum = [0.0f32; 4];
+        for &j in nb {
+            let r = &out[j * FEATURES..];
+            for (k, f) in [0, 1, 9, 10].into_iter().enumerate() {
+                sum[k] += r[f];
+            }
+        }
+        for (k, v) in sum.into_iter().enumerate() {
+            out[i * FEATURES + 21 + k] = v / nb.len() as f32;
+        }
+    }
+    out
+}
+
+fn clip_len(v: Vec2, max: f64) -> Vec2 {
+    let len = v.norm();
+    if len > max {
+        v * (max / len)
+    } else {
+        v
+    }
+}
+
+/// The commands of the network's outputs (`[N, OUTPUTS]`): a velocity in units of v_max, its
+/// length clipped to 1. Non-finite outputs hover.
+pub fn decode(out: &[f32], v_max: f64) -> Vec<Command> {
+    out.chunks_exact(OUTPUTS)
+        .map(|a| {
+            let v = Vec2::new(a[0] as f64, a[1] as f64);
+            let len = v.norm();
+            if !len.is_finite() || len < 1e-6 {
+                return Command::HOVER;
+            }
+            Command::toward(v * v_max, 1.0, v_max)
+        })
+        .collect()
+}
+
+/// The training target of a command: its velocity / v_max, the inverse of [`decode`].
+pub fn target(c: &Command, v_max: f64) -> [f32; OUTPUTS] {
+    let v = c.direction() * (c.speed / v_max).clamp(0.0, 1.0);
+    [v.x as f32, v.y as f32]
+}
+
+/// Imitation data: per UAV and period, its features and the expert's target.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Demonstrations {
+    /// `[len, FEATURES]` row-major.
+    pub features: Vec<f32>,
+    /// `[len, OUTPUTS]` row-major.
+    pub targets: Vec<f32>,
+}
+
+impl Demonstrations {
+    /// Number of (UAV, period) samples.
+    pub fn len(&self) -> usize {
+        self.targets.len() / OUTPUTS
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.targets.is_empty()
+    }
+
+    /// Append `state`'s features with the expert's commands as targets.
+    pub fn record(&mut self, world: &World, state: &SwarmState, expert: &[Command]) {
+        self.features.extend(encode(world, state));
+        let v_max = world.scenario.v_max;
+        for c in expert {
+            self.targets.extend(target(c, v_max));
+        }
+    }
+}
+
+/// Fly one episode of `periods` periods from `start` with the commands of `fly`, recording at
+/// every period the state's features and the commands of `expert` at that state. With `fly` the
+/// expert itself this is behaviour cloning's data; with `fly` the learner it is a DAgger round's
+/// (Ross et al. 2011): the expert labels the states the learner visits. Returns the number of
+/// periods flown (fewer when `stop` says so).
+pub fn demonstrate(
+    world: &World,
+    start: Vec<Vec2>,
+    periods: u32,
+    mut fly: impl FnMut(&SwarmState, &[Command]) -> Vec<Command>,
+    mut expert: impl FnMut(&SwarmState) -> Vec<Command>,
+    out: &mut Demonstrations,
+) -> u32 {
+    let s = &world.scenario;
+    let sensed = start.iter().map(|p| world.sensed_at(*p)).collect();
+    let mut state = SwarmState {
+        ids: s.default_ids(),
+        positions: start,
+        sensed,
+        sink: s.sink,
+    };
+    for period in 0..periods {
+        if crate::model::cancel::requested() {
+            return period;
+        }
+        let labels = expert(&state);
+        out.record(world, &state, &labels);
+        let commands = fly(&state, &labels);
+        let moved = world.step(&state.positions, &commands, state.sink);
+        state.positions = moved.positions;
+        state.sensed = moved.sensed;
+    }
+    periods
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::scenario::Scenario;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn decode_inverts_target() {
+        let v_max = 20.0;
+        for (speed, heading) in [(0.0, 0.0), (5.0, 1.0), (20.0, 4.0), (12.5, 6.0)] {
+            let c = Command { speed, heading };
+            let t = target(&c, v_max);
+            let back = decode(&t, v_max)[0];
+            assert!((back.speed - speed).abs() < 1e-4, "{back:?} vs {c:?}");
+            if speed > 0.0 {
+                let dh = (back.heading - heading + PI).rem_euclid(2.0 * PI) - PI;
+                assert!(dh.abs() < 1e-5, "{back:?} vs {c:?}");
+            }
+        }
+        // Longer than 1: clipped to full speed.
+        assert_eq!(decode(&[3.0, 4.0], v_max)[0].speed, v_max);
+    }
+
+    #[test]
+    fn features_are_permutation_equivariant_and_hand_checked() {
+        let world = World::new(Scenario::embedded_default());
+        let s = &world.scenario;
+        // Sink at the hub, UAV 1 150 m east (a link 150 m long: r_plan 150, so stress
+        // (150 - 130) / 20 = 1), UAV 2 100 m north of the sink.
+        let h = s.hub;
+        let positions = vec![h, h + Vec2::new(150.0, 0.0), h + Vec2::new(0.0, 100.0)];
+        let state = |positions: Vec<Vec2>, sink| SwarmState {
+            ids: (0..positions.len()).map(|i| format!("u{i}")).collect(),
+            sensed: positions.iter().map(|p| world.sensed_at(*p)).collect(),
+            positions,
+            sink,
+        };
+        assert_eq!(
+            s.r_c - s.link_margin,
+            150.0,
+            "the hand values assume r_plan 150"
+        );
+        let f = encode(&world, &state(positions.clone(), 0));
+        let row = |i: usize| &f[i * FEATURES..(i + 1) * FEATURES];
+        // UAV 1: one neighbour (the sink, 150 m west), stress 1 pulling west, parent the sink.
+        assert_eq!(row(1)[6], 1.0 / 8.0);
+        assert!((row(1)[9] + 1.0).abs() < 1e-6 && row(1)[10].abs() < 1e-6);
+        assert_eq!(row(1)[11], 1.0);
+        assert!((row(1)[12] + 150.0 / 160.0).abs() < 1e-6);
+        assert_eq!((row(1)[15], row(1)[16], row(1)[17]), (0.1, 0.0, 1.0));
+        // The sink: two children, no parent; UAV 2 (100 m, inside r_plan - step) no stress.
+        assert_eq!((row(0)[16], row(0)[18], row(0)[12]), (1.0, 0.5, 0.0));
+        assert_eq!(row(2)[11], 0.0);
+        // Nearest other UAV of UAV 2: the sink, 100 m south = 1.25 r_s.
+        assert!((row(2)[20] + 1.25).abs() < 1e-6);
+        // Swap UAVs 1 and 2: the rows swap, nothing else changes.
+        let g = encode(
+            &world,
+            &state(vec![positions[0], positions[2], positions[1]], 0),
+        );
+        assert_eq!(&g[FEATURES..2 * FEATURES], row(2));
+        assert_eq!(&g[2 * FEATURES..], row(1));
+        assert_eq!(&g[..FEATURES], row(0));
+    }
+}

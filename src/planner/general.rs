@@ -1,0 +1,310 @@
+//! The general swarm policy as a planner: one small network shared by every UAV
+//! ([`crate::learn::env::general`] says what it reads and answers), so one policy file plans for
+//! any swarm size and any area. It is trained by imitation of the convex planner (behaviour
+//! cloning, then DAgger rounds on the states it flies into; `skycover train-general`), and flies
+//! through the connectivity shield ([`crate::model::shield`]), as in training.
+
+use super::convex::link_bounds;
+use super::{sanitize, Plan, PlanError, Planner};
+use crate::learn::checkpoint::decode_policy;
+use crate::learn::env::general::{decode, encode, FEATURES, OUTPUTS};
+use crate::learn::nn::{Mlp, Workspace};
+use crate::model::connectivity::{spanning_tree, TreeKind};
+use crate::model::field::Vec2;
+use crate::model::generate::{generate, GenerateOptions};
+use crate::model::scenario::{Scenario, StartFile};
+use crate::model::swarm::Command;
+use crate::model::SwarmState;
+use crate::model::World;
+use std::collections::BTreeMap;
+
+/// Policy-file metadata key of the per-UAV encoding, and its value for this version.
+pub const ENCODING_KEY: &str = "encoding";
+/// See [`ENCODING_KEY`].
+pub const ENCODING: &str = "general-v1: per UAV 25 local scale-free features (learn::env::general), one network shared by every UAV; action per UAV velocity / v_max";
+
+/// The bundled general policy (file stem, safetensors bytes), reproduced by
+/// `scripts/train-general-policy.sh`.
+pub const BUNDLED_GENERAL: (&str, &[u8]) = (
+    "general",
+    include_bytes!("../../policies/general.safetensors"),
+);
+
+/// A loaded general policy.
+#[derive(Debug, Clone)]
+pub struct GeneralPolicy {
+    name: String,
+    actor: Mlp,
+    metadata: BTreeMap<String, String>,
+}
+
+impl GeneralPolicy {
+    /// Load a policy from the bytes of a policy file; `name` is how clients select it.
+    pub fn from_bytes(name: &str, bytes: &[u8]) -> Result<Self, String> {
+        let (actor, metadata) =
+            decode_policy(bytes).map_err(|e| format!("not a skycover policy file: {e}"))?;
+        Self::from_actor(name, actor, metadata)
+    }
+
+    /// A policy of a trained actor and its metadata (checked like a file's).
+    pub fn from_actor(
+        name: &str,
+        actor: Mlp,
+        metadata: BTreeMap<String, String>,
+    ) -> Result<Self, String> {
+        match metadata.get(ENCODING_KEY) {
+            Some(e) if e == ENCODING => {}
+            Some(e) => {
+                return Err(format!(
+                    "policy uses encoding {e:?}; the general policy reads {ENCODING:?}"
+                ))
+            }
+            None => return Err(format!("policy metadata lacks {ENCODING_KEY}")),
+        }
+        if actor.in_dim() != FEATURES || actor.out_dim() != OUTPUTS {
+            return Err(format!(
+                "general policy has an actor of {} inputs and {} outputs (expected {FEATURES} and {OUTPUTS})",
+                actor.in_dim(),
+                actor.out_dim()
+            ));
+        }
+        Ok(GeneralPolicy {
+            name: name.to_string(),
+            actor,
+            metadata,
+        })
+    }
+
+    /// Whether a policy file holds a general policy (rather than a fixed-N one).
+    pub fn is_general(metadata: &BTreeMap<String, String>) -> bool {
+        metadata.get(ENCODING_KEY).map(String::as_str) == Some(ENCODING)
+    }
+
+    /// The policy file's metadata (how it was trained).
+    pub fn metadata(&self) -> &BTreeMap<String, String> {
+        &self.metadata
+    }
+
+    /// The network's own commands, before the shield: each UAV's row through the shared
+    /// actor; the sink hovers unless it may move.
+    pub fn raw_commands(&self, world: &World, state: &SwarmState) -> Vec<Command> {
+        let n = state.positions.len();
+        if n == 0 {
+            return Vec::new();
+        }
+        let x = encode(world, state);
+        let mut ws = Workspace::new();
+        let y = self.actor.forward(&x, n, &mut ws);
+        let v_max = world.scenario.v_max;
+        let mut commands: Vec<Command> = decode(y, v_max)
+            .into_iter()
+            .map(|c| sanitize(c, v_max))
+            .collect();
+        if !world.scenario.sink_moves {
+            commands[state.sink] = Command::HOVER;
+        }
+        commands
+    }
+}
+
+impl Planner for GeneralPolicy {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn description(&self) -> String {
+        format!(
+            "general swarm policy: one network shared by every UAV, any N and any area, trained by imitation of convex on random fields (N {}), flown through the connectivity shield",
+            self.metadata
+                .get("train.n_range")
+                .map(String::as_str)
+                .unwrap_or("?"),
+        )
+    }
+
+    fn work(&self, s: &Scenario, n: usize) -> Option<f64> {
+        // The Voronoi pass, the pairwise features and the spanning tree, the network per UAV,
+        // and the shield's checks (at worst 1 + 6 + 8 steps and Dijkstras).
+        let (nx, ny) = crate::model::metrics::grid_dims(&s.area, s.cell);
+        let step = n as f64 * (s.samples_per_period() * s.field.bases().len()) as f64;
+        let checks = (1 + crate::model::shield::PER_UAV_ROUNDS + 8) as f64;
+        Some(
+            (2 * nx * ny + ny * n + 3 * n * n) as f64
+                + (n * self.actor.macs_per_sample()) as f64
+                + checks * (step + (n * n) as f64),
+        )
+    }
+
+    fn recovers(&self) -> bool {
+        true
+    }
+
+    fn policy(&self, _scenario: &Scenario, _n: usize) -> Option<String> {
+        Some(self.name.clone())
+    }
+
+    fn plan(&self, world: &World, state: &SwarmState) -> Result<Plan, PlanError> {
+        let commands = self.raw_commands(world, state);
+        let commands = project_onto_tree(world, &state.positions, &commands, state.sink);
+        let commands =
+            crate::model::shield::shield(world, &state.positions, &commands, state.sink).0;
+        Ok(Plan {
+            commands,
+            fallback: None,
+        })
+    }
+}
+
+/// Sweeps of [`project_onto_tree`] at most.
+pub const PROJECTION_SWEEPS: usize = 200;
+
+/// Move commanded displacements into the connectivity constraints the convex planner keeps:
+/// every edge of the sink's minimum spanning tree at most its bound after the period
+/// ([`super::convex::link_bounds`]: the planning radius, or for a longer edge its length less a
+/// quarter of a period's flight), every move at most `tau v_max` and inside the area. It is a
+/// projection by sweeps over the tree's edges, sink outward (position-based dynamics): an edge
+/// too long is shortened by moving both ends toward each other (only the child when the parent
+/// is the fixed sink), then every move is clipped to the speed limit and the area, until no
+/// edge is more than a micrometre too long or [`PROJECTION_SWEEPS`] are done. UAVs cut off
+/// from the sink keep their commands. It keeps most of a policy's intent where the shield,
+/// which only slows UAVs, would stop them; the shield still checks the result.
+pub fn project_onto_tree(
+    world: &World,
+    positions: &[Vec2],
+    commands: &[Command],
+    sink: usize,
+) -> Vec<Command> {
+    let s = &world.scenario;
+    let n = positions.len();
+    if n < 2 || sink >= n {
+        return commands.to_vec();
+    }
+    let reach = s.tau * s.v_max * (1.0 - 1e-9);
+    let tree = spanning_tree(positions, s.r_c, sink, TreeKind::MinSpanning);
+    // Edges (child, parent) in breadth-first order from the sink.
+    let mut children = vec![Vec::new(); n];
+    for (c, p) in tree.parent.iter().enumerate() {
+        if let Some(p) = p {
+            children[*p].push(c);
+        }
+    }
+    let mut edges = Vec::with_capacity(n);
+    let mut queue = std::collections::VecDeque::from([sink]);
+    while let Some(p) = queue.pop_front() {
+        for &c in &children[p] {
+            edges.push((c, p));
+            queue.push_back(c);
+        }
+    }
+    if edges.is_empty() {
+        return commands.to_vec();
+    }
+    let bounds: Vec<f64> = link_bounds(positions, &edges, s.r_c, s.r_plan(), 0.25 * reach)
+        .into_iter()
+        .map(|b| b * (1.0 - 1e-5))
+        .collect();
+    let fixed = |i: usize| i == sink && !s.sink_moves;
+    let mut u: Vec<Vec2> = commands
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            if fixed(i) {
+                Vec2::zeros()
+            } else {
+                c.direction() * (c.speed * s.tau)
+            }
+        })
+        .collect();
+    for _ in 0..PROJECTION_SWEEPS {
+        let mut worst = 0.0f64;
+        for (&(c, p), &b) in edges.iter().zip(&bounds) {
+            let d = (positions[c] + u[c]) - (positions[p] + u[p]);
+            let len = d.norm();
+            if len > b {
+                let fix = d * ((len - b) / len);
+                if fixed(p) {
+                    u[c] -= fix;
+                } else {
+                    u[c] -= fix * 0.5;
+                    u[p] += fix * 0.5;
+                }
+                worst = worst.max(len - b);
+            }
+        }
+        for (i, ui) in u.iter_mut().enumerate() {
+            let len = ui.norm();
+            if len > reach {
+                *ui *= reach / len;
+            }
+            *ui = s.area.clamp(positions[i] + *ui) - positions[i];
+        }
+        if worst < 1e-6 {
+            break;
+        }
+    }
+    (0..n)
+        .map(|i| {
+            if fixed(i) || (i != sink && tree.parent[i].is_none()) {
+                commands[i]
+            } else {
+                sanitize(Command::toward(u[i], s.tau, s.v_max), s.v_max)
+            }
+        })
+        .collect()
+}
+
+/// A random scenario at the paper's density for `n` UAVs ([`GenerateOptions::at_paper_density`],
+/// generator seed `seed`), `periods` long, the swarm starting on the paper's 10 m ring with every
+/// UAV but the sink moved by up to `jitter_m`: what the general policy trains and is judged on.
+pub fn random_world(n: usize, seed: u64, periods: u32) -> World {
+    let opts = GenerateOptions {
+        name: format!("random-n{n}-s{seed}"),
+        ..GenerateOptions::at_paper_density(n, seed)
+    };
+    let mut file = generate(&opts);
+    file.episode_length = Some(periods.max(1));
+    file.start = Some(StartFile::Ring { radius: 10.0 });
+    let scenario = Scenario::resolve(file, "random").expect("generated scenarios are valid");
+    World::new(scenario)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::connectivity::reach;
+
+    #[test]
+    fn the_bundled_policy_plans_any_size_and_keeps_the_swarm_connected() {
+        let (stem, bytes) = BUNDLED_GENERAL;
+        let p = GeneralPolicy::from_bytes(stem, bytes).expect("the bundled policy loads");
+        for n in [1, 2, 7, 33, 120] {
+            let w = random_world(n, 5, 20);
+            let s = &w.scenario;
+            let mut state = SwarmState {
+                ids: s.default_ids(),
+                sensed: s.start.iter().map(|q| w.sensed_at(*q)).collect(),
+                positions: s.start.clone(),
+                sink: s.sink,
+            };
+            for _ in 0..20 {
+                let plan = p.plan(&w, &state).unwrap();
+                assert_eq!(plan.commands.len(), n);
+                for c in &plan.commands {
+                    assert!(c.speed.is_finite() && (0.0..=s.v_max).contains(&c.speed));
+                }
+                let moved = w.step(&state.positions, &plan.commands, state.sink);
+                state.positions = moved.positions;
+                state.sensed = moved.sensed;
+            }
+            let r = reach(&state.positions, s.r_c, s.sink);
+            assert!(r.iter().all(|r| r.connected), "N = {n}: the swarm broke");
+        }
+    }
+
+    #[test]
+    fn a_fixed_size_policy_file_is_refused_with_a_reason() {
+        let (_, bytes) = crate::planner::ddpg::BUNDLED_POLICIES[0];
+        let e = GeneralPolicy::from_bytes("x", bytes).unwrap_err();
+        assert!(e.contains("encoding"), "{e}");
+    }
+}

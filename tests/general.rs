@@ -1,0 +1,252 @@
+//! The general swarm policy: its training shell (rounds, checkpoints, resume, refusals), the
+//! projection it flies through, and the bundled policy on swarms of sizes it never saw.
+
+use skycover::learn::env::general::{encode, FEATURES};
+use skycover::model::connectivity::reach;
+use skycover::model::field::Vec2;
+use skycover::model::scenario::{Scenario, StartFile};
+use skycover::model::swarm::Command;
+use skycover::model::{SwarmState, World};
+use skycover::planner::general::{project_onto_tree, random_world, GeneralPolicy};
+use skycover::planner::Planner;
+use std::path::{Path, PathBuf};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("skycover-general-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn cli(dir: &Path, args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_skycover"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+const TINY: &[&str] = &[
+    "train-general",
+    "--episodes",
+    "2",
+    "--periods",
+    "6",
+    "--n-min",
+    "4",
+    "--n-max",
+    "9",
+    "--epochs",
+    "2",
+    "--validation",
+    "1",
+    "--hidden",
+    "16",
+];
+
+fn run_tiny(dir: &Path, rounds: &str, extra: &[&str]) -> std::process::Output {
+    let mut args = TINY.to_vec();
+    args.extend(["--rounds", rounds]);
+    args.extend(extra);
+    cli(dir, &args)
+}
+
+#[test]
+fn a_resumed_run_ends_with_the_policy_of_an_uninterrupted_one() {
+    let dir = tmp("resume");
+    let whole = run_tiny(&dir, "3", &["--out", "whole/general.safetensors"]);
+    assert!(
+        whole.status.success(),
+        "{}",
+        String::from_utf8_lossy(&whole.stderr)
+    );
+    let first = run_tiny(&dir, "2", &["--out", "split/general.safetensors"]);
+    assert!(
+        first.status.success(),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    let rounds = std::fs::read_to_string(dir.join("split/general.train/rounds.csv")).unwrap();
+    assert_eq!(
+        rounds.lines().count(),
+        3,
+        "header and two rounds:\n{rounds}"
+    );
+    let rest = run_tiny(
+        &dir,
+        "3",
+        &["--out", "split/general.safetensors", "--resume"],
+    );
+    let err = String::from_utf8_lossy(&rest.stderr);
+    assert!(rest.status.success(), "{err}");
+    assert!(err.contains("resuming at round 2 of 3"), "{err}");
+    let a = std::fs::read(dir.join("whole/general.safetensors")).unwrap();
+    let b = std::fs::read(dir.join("split/general.safetensors")).unwrap();
+    assert!(
+        a == b,
+        "the resumed run's policy differs from the uninterrupted run's"
+    );
+    let p = GeneralPolicy::from_bytes("ddpg:general", &a).unwrap();
+    assert_eq!(p.metadata()["train.rounds"], "3");
+    // The curve's rows are the uninterrupted run's too (but for their wall times).
+    let strip = |s: String| -> Vec<String> {
+        s.lines()
+            .map(|l| l.rsplit_once(',').map_or(l, |(a, _)| a).to_string())
+            .collect()
+    };
+    assert_eq!(
+        strip(std::fs::read_to_string(dir.join("whole/general.train/rounds.csv")).unwrap()),
+        strip(std::fs::read_to_string(dir.join("split/general.train/rounds.csv")).unwrap())
+    );
+}
+
+#[test]
+fn training_refuses_to_overwrite_and_to_resume_with_other_options() {
+    let dir = tmp("refuse");
+    let ok = run_tiny(&dir, "1", &["--out", "p.safetensors"]);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let again = run_tiny(&dir, "1", &["--out", "p.safetensors"]);
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert!(!again.status.success() && err.contains("--force"), "{err}");
+    let mut other = TINY.to_vec();
+    other.extend(["--rounds", "2", "--out", "p.safetensors", "--resume"]);
+    let i = other.iter().position(|a| *a == "16").unwrap();
+    other[i] = "24";
+    let changed = cli(&dir, &other);
+    let err = String::from_utf8_lossy(&changed.stderr);
+    assert!(
+        !changed.status.success() && err.contains("hidden 16 (this run: 24)"),
+        "{err}"
+    );
+    let bad = run_tiny(&dir, "1", &["--out", "q.safetensors", "--n-min", "1"]);
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(!bad.status.success() && err.contains("--n-min"), "{err}");
+}
+
+fn state(world: &World, positions: Vec<Vec2>) -> SwarmState {
+    SwarmState {
+        ids: (0..positions.len()).map(|i| format!("u{i}")).collect(),
+        sensed: positions.iter().map(|p| world.sensed_at(*p)).collect(),
+        positions,
+        sink: 0,
+    }
+}
+
+#[test]
+fn the_projection_shortens_only_what_is_too_long() {
+    // paper-n20: r_c 160, link margin 10 (r_plan 150), v_max 20, tau 1; the sink is fixed.
+    let world = World::new(Scenario::embedded_default());
+    let h = world.scenario.hub;
+    let east = Command {
+        speed: 20.0,
+        heading: 0.0,
+    };
+    // Sink, a 140 m east of it, b 140 m east of a; both commanded 20 m east.
+    let p = vec![h, h + Vec2::new(140.0, 0.0), h + Vec2::new(280.0, 0.0)];
+    let out = project_onto_tree(&world, &p, &[Command::HOVER, east, east], 0);
+    // a may end 150 m (less the 1e-5 numerical shrink) from the fixed sink: 10 m of flight;
+    // b, 140 m behind a, ends the same 150 m from a: all but 3 mm of its 20 m.
+    let bound = 150.0 * (1.0 - 1e-5);
+    assert!(
+        (out[1].speed - (bound - 140.0)).abs() < 1e-5,
+        "{:?}",
+        out[1]
+    );
+    assert!(out[1].heading.abs() < 1e-9);
+    assert!(
+        (out[2].speed - (2.0 * bound - 280.0)).abs() < 1e-5,
+        "{:?}",
+        out[2]
+    );
+    assert_eq!(out[0], Command::HOVER);
+    // Moves that break nothing are left alone.
+    let west = Command {
+        speed: 20.0,
+        heading: std::f64::consts::PI,
+    };
+    let kept = project_onto_tree(&world, &p, &[Command::HOVER, west, west], 0);
+    assert!((kept[1].speed - 20.0).abs() < 1e-6 && (kept[2].speed - 20.0).abs() < 1e-6);
+    assert!((kept[1].heading - std::f64::consts::PI).abs() < 1e-9);
+}
+
+#[test]
+fn the_bundled_policy_keeps_swarms_it_never_saw_connected_and_spreads_them() {
+    let (stem, bytes) = skycover::planner::general::BUNDLED_GENERAL;
+    let policy = GeneralPolicy::from_bytes(stem, bytes).unwrap();
+    // Held-out generator seeds (the report's range), sizes inside and beyond training's 10..200.
+    for n in [12, 75, 300] {
+        let world = random_world(n, 9_500_000 + n as u64, 60);
+        let s = &world.scenario;
+        let mut st = state(&world, s.start.clone());
+        let start_cov = world.grid.coverage(&st.positions, s.r_s).coverage_interest;
+        for _ in 0..60 {
+            let plan = policy.plan(&world, &st).unwrap();
+            let moved = world.step(&st.positions, &plan.commands, st.sink);
+            assert!(
+                reach(&moved.positions, s.r_c, st.sink)
+                    .iter()
+                    .all(|r| r.connected),
+                "N = {n}: a UAV was cut off"
+            );
+            st.positions = moved.positions;
+            st.sensed = moved.sensed;
+        }
+        let cov = world.grid.coverage(&st.positions, s.r_s).coverage_interest;
+        // Hovering on the 10 m start ring covers a few per cent at most; spread, the swarm
+        // covers several times that.
+        assert!(
+            cov > 3.0 * start_cov,
+            "N = {n}: coverage {cov} from {start_cov}"
+        );
+    }
+}
+
+#[test]
+fn features_do_not_depend_on_the_area_s_scale_where_the_model_does_not() {
+    // Double every length of a scenario (area, field, r_s, r_c, margin, v_max): the features,
+    // all scale-free, stay the same.
+    let base = random_world(20, 42, 10).scenario;
+    let mut file = base.to_file();
+    let k = 2.0;
+    let area = file.area.as_mut().unwrap();
+    area.width *= k;
+    area.height *= k;
+    for b in file.field.as_mut().unwrap() {
+        b.x *= k;
+        b.y *= k;
+        b.sigma *= k;
+    }
+    for key in [&mut file.r_s, &mut file.r_c, &mut file.v_max] {
+        *key = key.map(|v| v * k);
+    }
+    file.link_margin = Some(base.link_margin * k);
+    file.metrics.as_mut().unwrap().cell = Some(base.cell * k);
+    if let Some(h) = file.hub.as_mut() {
+        h.x *= k;
+        h.y *= k;
+    }
+    file.start = Some(StartFile::Ring { radius: 10.0 * k });
+    let scaled = Scenario::resolve(file, "scaled").unwrap();
+    let (w1, w2) = (World::new(base), World::new(scaled));
+    let p1: Vec<Vec2> = (0..20)
+        .map(|i| w1.scenario.hub + Vec2::new(37.0 * (i % 5) as f64, 41.0 * (i / 5) as f64))
+        .collect();
+    let p2: Vec<Vec2> = p1
+        .iter()
+        .map(|p| w2.scenario.hub + (p - w1.scenario.hub) * k)
+        .collect();
+    let (f1, f2) = (encode(&w1, &state(&w1, p1)), encode(&w2, &state(&w2, p2)));
+    assert_eq!(f1.len(), 20 * FEATURES);
+    for (i, (a, b)) in f1.iter().zip(&f2).enumerate() {
+        assert!(
+            (a - b).abs() < 1e-3,
+            "feature {} of UAV {}: {a} vs {b}",
+            i % FEATURES,
+            i / FEATURES
+        );
+    }
+}
