@@ -1,7 +1,7 @@
 //! Request and response bodies shared by the CLI (`skycover evaluate`) and the HTTP service
 //! (`POST /v1/evaluate`). Defined once, here (the per-UAV reports and their validation live in
 //! [`crate::model::state`]); the plan bodies
-//! (`POST /v1/plan`) live beside them in `api/plan.rs`, and the landing bodies
+//! (`POST /v1/plan`) live beside them in `src/api/plan.rs`, and the landing bodies
 //! (`POST /v1/land`) in [`land`].
 
 use crate::model::metrics::CoverageMetrics;
