@@ -72,7 +72,7 @@ def main():
             for ref in MD_MENTION.findall(line):
                 if ref.rsplit("/", 1)[-1] not in WRITTEN:
                     refs.add(ref)
-            # Tests build their fixture trees (policies/tiny.safetensors, ...) in temporary folders.
+            # Tests build their fixture trees (a policies folder, ...) in temporary folders.
             if not name.startswith("tests/"):
                 refs.update(FOLDER_PATH.findall(line))
             for ref in sorted(refs):

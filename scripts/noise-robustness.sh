@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# "Noisy reports": the noise-robustness tables in README.md, regenerated.
+# "Noisy reports": the noise-robustness tables of docs/noise-robustness.md, regenerated.
 # Flies convex and the bundled DDPG policies on paper-n15 and paper-n20 in four variants of each
 # scenario: as bundled (link_margin 10 m, adaptive_margin 4); `-fixed` (adaptive_margin 0: the
 # 10 m margin alone); `-margin20` (link_margin 20 m, adaptive_margin 0); `-smooth`
@@ -8,7 +8,7 @@
 # tried on seeds 1 and 101-103). The
 # planner sees noisy reports; every figure is scored on the true positions (skycover run
 # --position-noise/--sensed-noise/--telemetry-loss). Writes docs/noise-results/summary.md (one
-# noise table per scenario variant), episodes.csv, and table.md (the README's table, made by
+# noise table per scenario variant), episodes.csv, and table.md (docs/noise-robustness.md's table, made by
 # scripts/noise-table.py); the bulky per-period files stay in a temporary directory. Same
 # binary, same output.
 set -euo pipefail
@@ -40,4 +40,4 @@ done
 mkdir -p docs/noise-results
 cp "$TMP/run/summary.md" "$TMP/run/episodes.csv" docs/noise-results/
 python3 scripts/noise-table.py docs/noise-results/episodes.csv >docs/noise-results/table.md
-echo "wrote docs/noise-results/summary.md and table.md (the README's table)"
+echo "wrote docs/noise-results/summary.md and table.md (docs/noise-robustness.md's table)"

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The README's noise-robustness table from a noise batch's episodes.csv (scripts/noise-robustness.sh).
+"""docs/noise-robustness.md's table from a noise batch's episodes.csv (scripts/noise-robustness.sh).
 
 One row per scenario variant and planner; per noise level the true figures averaged over the
 episodes: connected_fraction, the longest run of periods a UAV stayed cut off (worst episode),

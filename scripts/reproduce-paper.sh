@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# "Reproducing the paper": the comparison in README.md, regenerated.
+# "Reproducing the paper": the comparison in docs/reproducing-the-paper.md, regenerated.
 # Runs both paper scenarios with every planner (DDPG from policies/*.safetensors, convex, Lloyd,
 # the lawnmower survey, hover), 3 episodes each from seed 1, into docs/paper-results (summary.md, episodes.csv,
 # steps.csv, plots/). Same seed and same binary: byte-identical summary.md and episodes.csv.
