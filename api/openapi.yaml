@@ -291,6 +291,45 @@ paths:
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
         '500': { $ref: '#/components/responses/Internal' }
         '503': { $ref: '#/components/responses/Unavailable' }
+  /openapi.json:
+    get:
+      operationId: openapiJson
+      summary: This document, as JSON (the same document as /openapi.yaml).
+      responses:
+        '200':
+          description: The OpenAPI document.
+          content:
+            application/json:
+              schema: { type: object, required: [openapi, info, paths] }
+        '405': { $ref: '#/components/responses/MethodNotAllowed' }
+        '500': { $ref: '#/components/responses/Internal' }
+        '503': { $ref: '#/components/responses/Unavailable' }
+  /docs:
+    get:
+      operationId: docs
+      summary: This document as a browsable page (Redoc, served by the service itself; works offline).
+      responses:
+        '200':
+          description: The page; it loads /docs/redoc.standalone.js and /openapi.json.
+          content:
+            text/html:
+              schema: { type: string }
+        '405': { $ref: '#/components/responses/MethodNotAllowed' }
+        '500': { $ref: '#/components/responses/Internal' }
+        '503': { $ref: '#/components/responses/Unavailable' }
+  /docs/redoc.standalone.js:
+    get:
+      operationId: docsScript
+      summary: Redoc 2.5.4's standalone bundle (MIT), the script of /docs.
+      responses:
+        '200':
+          description: The script.
+          content:
+            text/javascript:
+              schema: { type: string }
+        '405': { $ref: '#/components/responses/MethodNotAllowed' }
+        '500': { $ref: '#/components/responses/Internal' }
+        '503': { $ref: '#/components/responses/Unavailable' }
   /v1/navigate:
     post:
       operationId: navigate

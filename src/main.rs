@@ -37,9 +37,20 @@ enum Command {
     },
     /// Serve the planner HTTP API (see api/openapi.yaml) until SIGTERM or Ctrl-C.
     Serve {
-        /// Address to listen on.
+        /// Address to listen on: HOST:PORT, HOST or an IP address (`localhost:8080`,
+        /// `0.0.0.0`, `[::1]:9000`); without a port, port 8080 (or --port).
         #[arg(long, default_value = "127.0.0.1:8080")]
-        addr: std::net::SocketAddr,
+        addr: String,
+        /// Port to listen on; replaces the port of --addr.
+        #[arg(long, env = "PORT")]
+        port: Option<u16>,
+        /// Which log lines to write: a level (error, warn, info, debug, trace, off) or
+        /// directives (`skycover::request=off,info`) [default: RUST_LOG when set, else info].
+        #[arg(long)]
+        log_level: Option<String>,
+        /// Log lines as text, or as JSON objects (one a line) for log collectors.
+        #[arg(long, value_enum, default_value = "text")]
+        log_format: skycover::server::logging::LogFormat,
         /// Also serve every `*.json` scenario in this directory.
         #[arg(long)]
         scenarios: Option<std::path::PathBuf>,
@@ -315,6 +326,23 @@ enum Command {
     /// Fly navigators through held-out random cities side by side (success, collisions,
     /// time-outs, path length against A*'s, trajectory plots).
     NavEval(skycover::batch::navigate::NavEvalArgs),
+    /// One plan: read a `POST /v1/plan` body, print its answer (the service's code, no server).
+    Plan {
+        /// The request body: a JSON file, or `-` for standard input.
+        #[arg(long, short)]
+        input: String,
+        /// Also load every `*.json` scenario in this directory (as `serve --scenarios`).
+        #[arg(long)]
+        scenarios: Option<PathBuf>,
+        /// Also load the DDPG policies in this directory (as `serve --policies`).
+        #[arg(long)]
+        policies: Option<PathBuf>,
+    },
+    /// Print a shell completion script: `skycover completions bash > ~/.local/share/bash-completion/completions/skycover`.
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
     /// Exit 0 when an http:// URL answers 2xx (the container HEALTHCHECK; needs no curl).
     Healthcheck {
         /// The URL to GET.
@@ -341,6 +369,9 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Serve {
             addr,
+            port,
+            log_level,
+            log_format,
             scenarios,
             policies,
             max_in_flight,
@@ -355,6 +386,8 @@ fn run(cli: Cli) -> Result<()> {
                     "--max-request-work must be a finite number > 0, got {max_request_work}"
                 );
             }
+            let addr = skycover::server::listen_addr(&addr, port)?;
+            skycover::server::logging::init(log_level.as_deref(), log_format)?;
             skycover::server::serve(skycover::server::ServeOptions {
                 addr,
                 scenarios,
@@ -667,6 +700,29 @@ fn run(cli: Cli) -> Result<()> {
         Command::NavEval(args) => {
             let rows = skycover::batch::navigate::run(&args)?;
             println!("{}", serde_json::to_string_pretty(&rows)?);
+        }
+        Command::Plan {
+            input,
+            scenarios,
+            policies,
+        } => {
+            let text = read_input(&input)?;
+            let resp = skycover::cli::plan::plan(
+                &text,
+                &input,
+                scenarios.as_deref(),
+                policies.as_deref(),
+            )?;
+            println!("{}", serde_json::to_string_pretty(&resp)?);
+        }
+        Command::Completions { shell } => {
+            use clap::CommandFactory;
+            clap_complete::generate(
+                shell,
+                &mut Cli::command(),
+                "skycover",
+                &mut std::io::stdout(),
+            );
         }
         Command::Healthcheck { url, timeout } => {
             if !(timeout.is_finite() && timeout > 0.0) {

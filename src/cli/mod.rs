@@ -7,10 +7,12 @@
 //! - [`train_nav`]: `skycover train-nav`, navigators (DQN, DDPG, RDPG) on random cities, on
 //!   the same progress, CSV, plot and checkpoint code.
 //! - [`healthcheck`]: `skycover healthcheck`, the container probe.
+//! - [`plan`]: `skycover plan`, one `POST /v1/plan` through the service's code, no socket.
 //! - [`files`]: loading scenarios and policies from disk, atomic writes.
 
 pub mod files;
 pub mod healthcheck;
 pub mod land;
+pub mod plan;
 pub mod train;
 pub mod train_nav;

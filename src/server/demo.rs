@@ -73,6 +73,33 @@ pub fn check(st: &AppState, d: &DemoOptions) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Plan the demo's first period once, unrecorded (no swarm_id), so a planner that cannot plan
+/// the demo's scenario (no policy for its N, over the work budget, ...) is refused at start
+/// with the service's own error instead of failing every period.
+pub async fn trial(st: &Arc<AppState>, d: &DemoOptions) -> anyhow::Result<()> {
+    let world = st
+        .catalog()
+        .and_then(|c| c.scenarios.get(&d.scenario).cloned())
+        .ok_or_else(|| anyhow::anyhow!("--demo-scenario {:?} is not loaded", d.scenario))?;
+    let req = PlanRequest {
+        swarm_id: None,
+        scenario: ScenarioSpec::Name(d.scenario.clone()),
+        planner: d.planner.clone(),
+        uavs: start(&world),
+        sink: None,
+    };
+    match handlers::plan_request(st, req).await {
+        Ok(_) => Ok(()),
+        Err(e) => anyhow::bail!(
+            "--demo-planner {:?} cannot plan --demo-scenario {:?}: {} ({})",
+            d.planner,
+            d.scenario,
+            e.message,
+            e.code
+        ),
+    }
+}
+
 fn start(world: &World) -> Vec<UavState> {
     world
         .scenario
@@ -95,7 +122,7 @@ pub async fn run(st: Arc<AppState>, d: DemoOptions) {
         .catalog()
         .and_then(|c| c.scenarios.get(&d.scenario).cloned())
     else {
-        eprintln!("demo: scenario {:?} is not loaded", d.scenario);
+        tracing::warn!("demo: scenario {:?} is not loaded", d.scenario);
         return;
     };
     let episode = world.scenario.episode_length.max(1);
@@ -141,7 +168,7 @@ pub async fn run(st: Arc<AppState>, d: DemoOptions) {
             Err(e) => {
                 failures += 1;
                 if failures <= 3 {
-                    eprintln!("demo: plan call failed ({}): {}", e.code, e.message);
+                    tracing::warn!("demo: plan call failed ({}): {}", e.code, e.message);
                 }
                 uavs = start(&world);
                 period = 0;

@@ -4,7 +4,7 @@ use super::admission::{run_job, Lane};
 use super::error::{quote, ApiError, ApiJson};
 use super::state::{AppState, Catalog};
 use super::swarms::{SwarmRecord, SwarmView, MAX_LINKS, MAX_ZONES};
-use super::telemetry;
+use super::telemetry::{self, RequestFacts};
 use crate::api::{
     check_budget, cost, evaluate, evaluate_response_is_finite, non_finite_error,
     plan_swarm_tracked, prepare_inline_within, EvaluateResponse, PlanRequest, PlanResponse,
@@ -175,11 +175,12 @@ fn check_swarm_id(id: &str) -> Result<(), ApiError> {
 }
 
 /// `POST /v1/plan`.
-pub async fn plan(
-    State(st): Shared,
-    ApiJson(req): ApiJson<PlanRequest>,
-) -> Result<Json<PlanResponse>, ApiError> {
-    plan_request(&st, req).await.map(Json)
+pub async fn plan(State(st): Shared, ApiJson(req): ApiJson<PlanRequest>) -> Response {
+    let facts = RequestFacts {
+        planner: Some(req.planner.clone()),
+        n: Some(req.uavs.len()),
+    };
+    facts.attach(plan_request(&st, req).await.map(Json).into_response())
 }
 
 /// The body of `POST /v1/plan` (also what `serve --demo` calls each period): validate, plan on
@@ -322,8 +323,19 @@ fn swarm_view(world: &World, state: &SwarmState) -> SwarmView {
 pub async fn evaluate_route(
     State(st): Shared,
     ApiJson(req): ApiJson<ServiceEvaluateRequest>,
-) -> Result<Json<EvaluateResponse>, ApiError> {
-    let cat = catalog(&st)?;
+) -> Response {
+    let facts = RequestFacts {
+        planner: None,
+        n: Some(req.uavs.len()),
+    };
+    facts.attach(evaluate_request(&st, req).await.map(Json).into_response())
+}
+
+async fn evaluate_request(
+    st: &Arc<AppState>,
+    req: ServiceEvaluateRequest,
+) -> Result<EvaluateResponse, ApiError> {
+    let cat = catalog(st)?;
     let (name, body) = req.into_parts();
     let world = named_world(
         &cat,
@@ -333,14 +345,14 @@ pub async fn evaluate_route(
     let n = body.uavs.len();
     let est = cost::estimate(&world.scenario, n, false, Some(0.0));
     check_budget(&est, &world.scenario, n, st.config.max_request_work)?;
-    let resp = run_job(&st, Lane::of(est.is_cheap()), move || {
+    let resp = run_job(st, Lane::of(est.is_cheap()), move || {
         evaluate(&world, &body)
     })
     .await??;
     if !evaluate_response_is_finite(&resp) {
         return Err(non_finite_error().into());
     }
-    Ok(Json(resp))
+    Ok(resp)
 }
 
 /// `GET /v1/scenarios`.
@@ -714,6 +726,51 @@ pub const OPENAPI_YAML: &str = include_str!("../../api/openapi.yaml");
 /// `GET /openapi.yaml`.
 pub async fn openapi() -> Response {
     ([(header::CONTENT_TYPE, "application/yaml")], OPENAPI_YAML).into_response()
+}
+
+/// The OpenAPI document as JSON, converted once from the YAML (the one source).
+pub fn openapi_json_text() -> &'static str {
+    static JSON: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    JSON.get_or_init(|| {
+        let doc: serde_json::Value =
+            serde_norway::from_str(OPENAPI_YAML).expect("api/openapi.yaml is valid YAML");
+        serde_json::to_string(&doc).expect("a JSON value serializes")
+    })
+}
+
+/// `GET /openapi.json`.
+pub async fn openapi_json() -> Response {
+    (
+        [(header::CONTENT_TYPE, "application/json")],
+        openapi_json_text(),
+    )
+        .into_response()
+}
+
+/// The API documentation page: Redoc over `/openapi.json`.
+pub const DOCS_HTML: &str = include_str!("../../web/docs.html");
+/// Redoc's standalone bundle (web/vendor/redoc, MIT), served so `/docs` works offline.
+pub const REDOC_JS: &str = include_str!("../../web/vendor/redoc/redoc.standalone.js");
+
+/// `GET /docs`.
+pub async fn docs() -> Response {
+    (
+        [(header::CONTENT_TYPE, "text/html; charset=utf-8")],
+        DOCS_HTML,
+    )
+        .into_response()
+}
+
+/// `GET /docs/redoc.standalone.js`.
+pub async fn redoc_js() -> Response {
+    (
+        [
+            (header::CONTENT_TYPE, "text/javascript; charset=utf-8"),
+            (header::CACHE_CONTROL, "public, max-age=86400"),
+        ],
+        REDOC_JS,
+    )
+        .into_response()
 }
 
 /// Fallback: JSON 404.

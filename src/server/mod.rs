@@ -19,6 +19,7 @@ pub mod demo;
 pub mod error;
 pub mod handlers;
 pub mod land;
+pub mod logging;
 pub mod navigate;
 pub mod protocol;
 pub mod registry;
@@ -65,6 +66,9 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("GET", "/healthz"),
     ("GET", "/readyz"),
     ("GET", "/openapi.yaml"),
+    ("GET", "/openapi.json"),
+    ("GET", "/docs"),
+    ("GET", "/docs/redoc.standalone.js"),
 ];
 
 async fn overloaded(_e: BoxError) -> axum::response::Response {
@@ -103,6 +107,9 @@ pub fn app(state: Arc<AppState>) -> Router {
         .route("/healthz", get(handlers::healthz))
         .route("/readyz", get(handlers::readyz))
         .route("/openapi.yaml", get(handlers::openapi))
+        .route("/openapi.json", get(handlers::openapi_json))
+        .route("/docs", get(handlers::docs))
+        .route("/docs/redoc.standalone.js", get(handlers::redoc_js))
         .merge(api)
         .fallback(handlers::not_found)
         .layer(middleware::from_fn_with_state(
@@ -190,6 +197,49 @@ pub async fn shutdown_signal() {
     }
 }
 
+/// The port `serve` listens on when neither `--addr` nor `--port` names one.
+pub const DEFAULT_PORT: u16 = 8080;
+
+/// Where `serve` listens: `addr` is `HOST:PORT`, `HOST`, an IP address or `[IPv6]:PORT`
+/// (a host name is resolved, its first address used); `port`, when given, replaces the port.
+/// Errors say what was wrong with the address.
+pub fn listen_addr(addr: &str, port: Option<u16>) -> anyhow::Result<SocketAddr> {
+    use std::net::{IpAddr, ToSocketAddrs};
+    let addr = addr.trim();
+    let with_port = |a: SocketAddr| SocketAddr::new(a.ip(), port.unwrap_or(a.port()));
+    if let Ok(a) = addr.parse::<SocketAddr>() {
+        return Ok(with_port(a));
+    }
+    let bare = addr.trim_start_matches('[').trim_end_matches(']');
+    if let Ok(ip) = bare.parse::<IpAddr>() {
+        return Ok(SocketAddr::new(ip, port.unwrap_or(DEFAULT_PORT)));
+    }
+    let (host, given) = match addr.rsplit_once(':') {
+        Some((h, p)) if !h.contains(':') => {
+            let p = p.parse::<u16>().map_err(|_| {
+                anyhow::anyhow!("--addr {addr:?}: the port {p:?} is not a number from 0 to 65535")
+            })?;
+            (h, Some(p))
+        }
+        _ => (addr, None),
+    };
+    if host.is_empty() {
+        anyhow::bail!("--addr {addr:?}: no host (for every interface use 0.0.0.0:PORT)");
+    }
+    let p = port.or(given).unwrap_or(DEFAULT_PORT);
+    let found: Vec<SocketAddr> = (host, p)
+        .to_socket_addrs()
+        .map_err(|e| anyhow::anyhow!("--addr {addr:?}: cannot resolve host {host:?}: {e}"))?
+        .collect();
+    // IPv4 first: `localhost` then listens where `curl localhost:PORT` tries first everywhere.
+    found
+        .iter()
+        .find(|a| a.is_ipv4())
+        .or(found.first())
+        .copied()
+        .ok_or_else(|| anyhow::anyhow!("--addr {addr:?}: host {host:?} has no address"))
+}
+
 /// Options of `skycover serve`.
 #[derive(Debug, Clone)]
 pub struct ServeOptions {
@@ -244,7 +294,11 @@ pub fn serve(opts: ServeOptions) -> anyhow::Result<()> {
         println!("dashboard: http://{local}/");
         let demo_task = match opts.demo.clone() {
             Some(d) => {
-                if let Err(e) = demo::check(&state, &d) {
+                let checked = match demo::check(&state, &d) {
+                    Ok(()) => demo::trial(&state, &d).await,
+                    Err(e) => Err(e),
+                };
+                if let Err(e) = checked {
                     server.abort();
                     return Err(e);
                 }

@@ -6,6 +6,7 @@
 //!   (histogram): `path` is the matched route template (`/v1/swarms/{id}/metrics`), or
 //!   `unmatched`; `method` is one of the standard methods or `other`. Bounded cardinality.
 //! - `http_requests_in_flight`: requests being handled.
+//! - `build_info{version,os,arch}` (always 1) and `start_time_seconds`.
 //! - `planning_duration_seconds{planner}` (histogram): time inside `Planner::plan`.
 //! - `plan_fallbacks_total{planner}`: plans that fell back to a safe command.
 //! - `missing_uavs_total`, `recovering_uavs_total`, `input_warnings_total`: over all plan calls,
@@ -17,6 +18,7 @@
 //!   `swarm_reward` `{swarm_id}`: the last call of each of the `gauge_swarms` most recently
 //!   used swarms only (default 32), so client-invented ids cannot grow the label set.
 
+use super::logging::REQUEST_TARGET;
 use super::swarms::SwarmStore;
 use axum::extract::{MatchedPath, Request};
 use axum::http::Method;
@@ -44,6 +46,7 @@ pub fn prometheus() -> &'static PrometheusHandle {
         let handle = recorder.handle();
         if metrics::set_global_recorder(recorder).is_ok() {
             describe();
+            build_info();
         }
         handle
     })
@@ -86,6 +89,31 @@ fn describe() {
     );
 }
 
+/// `skycover_build_info{version, os, arch} 1`, the usual constant gauge that says which build
+/// answers, and `skycover_start_time_seconds`, when the process's recorder was installed.
+fn build_info() {
+    metrics::describe_gauge!(
+        "skycover_build_info",
+        "Always 1; the labels say which build of skycover this is."
+    );
+    metrics::gauge!(
+        "skycover_build_info",
+        "version" => env!("CARGO_PKG_VERSION"),
+        "os" => std::env::consts::OS,
+        "arch" => std::env::consts::ARCH,
+    )
+    .set(1.0);
+    metrics::describe_gauge!(
+        "skycover_start_time_seconds",
+        metrics::Unit::Seconds,
+        "When the service started, in seconds since the Unix epoch."
+    );
+    let since_epoch = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64());
+    metrics::gauge!("skycover_start_time_seconds").set(since_epoch.floor());
+}
+
 fn method_label(m: &Method) -> &'static str {
     match *m {
         Method::GET => "GET",
@@ -116,7 +144,27 @@ impl Drop for InFlight {
     }
 }
 
-/// Middleware: count and time every request by method, matched route and status.
+/// What a handler knows of its request that the request's log line carries: the planner (or
+/// controller, navigator) asked for and the number of UAVs. Handlers put it in the response's
+/// extensions; [`track`] reads it.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RequestFacts {
+    /// The planner, navigator or landing controller named by the request.
+    pub planner: Option<String>,
+    /// The number of UAVs reported.
+    pub n: Option<usize>,
+}
+
+impl RequestFacts {
+    /// Attach these facts to `resp`.
+    pub fn attach(self, mut resp: Response) -> Response {
+        resp.extensions_mut().insert(self);
+        resp
+    }
+}
+
+/// Middleware: count and time every request by method, matched route and status, and write
+/// its log line (route, status, planner, N, duration; target [`REQUEST_TARGET`]).
 pub async fn track(req: Request, next: Next) -> Response {
     let _in_flight = InFlight::enter();
     let start = Instant::now();
@@ -127,14 +175,26 @@ pub async fn track(req: Request, next: Next) -> Response {
         .map(|p| p.as_str().to_string())
         .unwrap_or_else(|| "unmatched".to_string());
     let resp = next.run(req).await;
+    let seconds = start.elapsed().as_secs_f64();
+    let status = resp.status().as_u16();
+    let facts = resp.extensions().get::<RequestFacts>();
+    let (planner, n) = (
+        facts.and_then(|f| f.planner.as_deref()),
+        facts.and_then(|f| f.n),
+    );
+    let duration_ms = (seconds * 1e6).round() / 1e3;
+    if status >= 500 {
+        tracing::warn!(target: REQUEST_TARGET, method, route = %path, status, planner, n, duration_ms, "request");
+    } else {
+        tracing::info!(target: REQUEST_TARGET, method, route = %path, status, planner, n, duration_ms, "request");
+    }
     let labels = [
         ("method", method.to_string()),
         ("path", path),
-        ("status", resp.status().as_u16().to_string()),
+        ("status", status.to_string()),
     ];
     metrics::counter!("skycover_http_requests_total", &labels).increment(1);
-    metrics::histogram!("skycover_http_request_duration_seconds", &labels)
-        .record(start.elapsed().as_secs_f64());
+    metrics::histogram!("skycover_http_request_duration_seconds", &labels).record(seconds);
     resp
 }
 
