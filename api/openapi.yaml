@@ -32,12 +32,100 @@ paths:
         content:
           application/json:
             schema: { $ref: '#/components/schemas/PlanRequest' }
+            examples:
+              convex_three_uavs:
+                summary: "Three UAVs of paper-n20 near its hub, convex planner, recorded as swarm my-swarm"
+                value: {
+                    "swarm_id": "my-swarm",
+                    "scenario": "paper-n20",
+                    "planner": "convex",
+                    "uavs": [
+                      {
+                        "id": "u0",
+                        "x": 500,
+                        "y": 500
+                      },
+                      {
+                        "id": "u1",
+                        "x": 510,
+                        "y": 500
+                      },
+                      {
+                        "id": "u2",
+                        "x": 495,
+                        "y": 508.66
+                      }
+                    ]
+                  }
+              unknown_planner:
+                summary: "A planner that is not loaded (422 unknown_planner)"
+                value: {
+                    "scenario": "paper-n20",
+                    "planner": "nope",
+                    "uavs": [
+                      {
+                        "id": "u0",
+                        "x": 500,
+                        "y": 500
+                      }
+                    ]
+                  }
       responses:
         '200':
           description: The plan.
           content:
             application/json:
               schema: { $ref: '#/components/schemas/PlanResponse' }
+              examples:
+                convex_three_uavs:
+                  summary: "The plan"
+                  value: {
+                      "commands": [
+                        {
+                          "id": "u0",
+                          "speed": 0.0,
+                          "heading": 0.0
+                        },
+                        {
+                          "id": "u1",
+                          "speed": 20.0,
+                          "heading": 5.25998
+                        },
+                        {
+                          "id": "u2",
+                          "speed": 20.0,
+                          "heading": 2.51205
+                        }
+                      ],
+                      "planner": "convex",
+                      "metrics": {
+                        "scenario": "paper-n20",
+                        "terms": {
+                          "interest": 4.12482,
+                          "spread": 0.0,
+                          "connected": 3.0,
+                          "energy_j": 320.0,
+                          "collisions": 0.0,
+                          "coverage_connected": 0.0358491
+                        },
+                        "reward_mode": "paper",
+                        "reward": 6.80482,
+                        "coverage": {
+                          "coverage_interest": 0.0358491,
+                          "coverage_area": 0.0294,
+                          "connected_fraction": 1.0,
+                          "lloyd_cost": 48468500000.0,
+                          "energy_j": 320.0,
+                          "collisions": 0.0
+                        }
+                      },
+                      "elapsed_ms": 0.501668,
+                      "valid_for_s": 1.0,
+                      "link_margin_m": 10.0,
+                      "warnings": [],
+                      "recovering": [],
+                      "missing": []
+                    }
         '400': { $ref: '#/components/responses/BadRequest' }
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
         '408': { $ref: '#/components/responses/BodyTimeout' }
@@ -55,12 +143,107 @@ paths:
         content:
           application/json:
             schema: { $ref: '#/components/schemas/EvaluateRequest' }
+            examples:
+              one_period:
+                summary: "api/examples/evaluate.json: three UAVs, two of them moving"
+                value: {
+                    "uavs": [
+                      {
+                        "id": "u0",
+                        "x": 500,
+                        "y": 500
+                      },
+                      {
+                        "id": "u1",
+                        "x": 510,
+                        "y": 500
+                      },
+                      {
+                        "id": "u2",
+                        "x": 495,
+                        "y": 508.66
+                      }
+                    ],
+                    "commands": [
+                      {
+                        "id": "u0",
+                        "speed": 0,
+                        "heading": 0
+                      },
+                      {
+                        "id": "u1",
+                        "speed": 20,
+                        "heading": 0
+                      },
+                      {
+                        "id": "u2",
+                        "speed": 15,
+                        "heading": 2.0944
+                      }
+                    ]
+                  }
       responses:
         '200':
           description: The swarm after the period.
           content:
             application/json:
               schema: { $ref: '#/components/schemas/EvaluateResponse' }
+              examples:
+                one_period:
+                  summary: "The swarm after the period"
+                  value: {
+                      "scenario": "paper-n20",
+                      "uavs": [
+                        {
+                          "id": "u0",
+                          "x": 500.0,
+                          "y": 500.0,
+                          "sensed": 1.36779,
+                          "connected": true,
+                          "hops": 0,
+                          "path_m": 0.0,
+                          "in_no_fly_zone": false
+                        },
+                        {
+                          "id": "u1",
+                          "x": 530.0,
+                          "y": 500.0,
+                          "sensed": 1.35867,
+                          "connected": true,
+                          "hops": 1,
+                          "path_m": 30.0,
+                          "in_no_fly_zone": false
+                        },
+                        {
+                          "id": "u2",
+                          "x": 487.5,
+                          "y": 521.65,
+                          "sensed": 1.16404,
+                          "connected": true,
+                          "hops": 1,
+                          "path_m": 24.9998,
+                          "in_no_fly_zone": false
+                        }
+                      ],
+                      "terms": {
+                        "interest": 3.8905,
+                        "spread": 0.0,
+                        "connected": 3.0,
+                        "energy_j": 280.0,
+                        "collisions": 0.0,
+                        "coverage_connected": 0.031502
+                      },
+                      "reward_mode": "paper",
+                      "reward": 6.6105,
+                      "metrics": {
+                        "coverage_interest": 0.031502,
+                        "coverage_area": 0.029,
+                        "connected_fraction": 1.0,
+                        "lloyd_cost": 49742000000.0,
+                        "energy_j": 280.0,
+                        "collisions": 0.0
+                      }
+                    }
         '400': { $ref: '#/components/responses/BadRequest' }
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
         '408': { $ref: '#/components/responses/BodyTimeout' }
@@ -79,6 +262,34 @@ paths:
           content:
             application/json:
               schema: { $ref: '#/components/schemas/ScenarioList' }
+              examples:
+                bundled:
+                  summary: "The bundled scenarios"
+                  value: {
+                      "default": "paper-n20",
+                      "scenarios": [
+                        {
+                          "name": "large-n200",
+                          "n": 200,
+                          "description": "Large swarm: N = 200 on 3 km x 3 km, 40 Gaussians, lattice start (40 m spacing)"
+                        },
+                        {
+                          "name": "paper-n15",
+                          "n": 15,
+                          "description": "Paper scenario (docs/model.md defaults), N = 15"
+                        },
+                        {
+                          "name": "paper-n20",
+                          "n": 20,
+                          "description": "Paper scenario (docs/model.md defaults), N = 20; the embedded default"
+                        },
+                        {
+                          "name": "urban-nofly-n20",
+                          "n": 20,
+                          "description": "Paper parameters with 8 circular no-fly zones (urban obstacles), N = 20"
+                        }
+                      ]
+                    }
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
         '500': { $ref: '#/components/responses/Internal' }
         '503': { $ref: '#/components/responses/Unavailable' }
@@ -87,13 +298,180 @@ paths:
       operationId: getScenario
       summary: One scenario with every default filled in (a valid scenario file).
       parameters:
-        - { name: name, in: path, required: true, schema: { type: string } }
+        - { name: name, in: path, required: true, schema: { type: string }, examples: { paper_n15: { value: "paper-n15" }, unknown_scenario: { value: "nope" } } }
       responses:
         '200':
           description: The resolved scenario.
           content:
             application/json:
               schema: { $ref: '#/components/schemas/ScenarioFile' }
+              examples:
+                paper_n15:
+                  summary: "paper-n15 with every default filled in"
+                  value: {
+                      "name": "paper-n15",
+                      "description": "Paper scenario (docs/model.md defaults), N = 15",
+                      "area": {
+                        "width": 1000.0,
+                        "height": 1000.0
+                      },
+                      "uav_count": 15,
+                      "sink": 0,
+                      "sink_moves": false,
+                      "hub": {
+                        "x": 500.0,
+                        "y": 500.0
+                      },
+                      "start": {
+                        "positions": [
+                          {
+                            "x": 500.0,
+                            "y": 500.0
+                          },
+                          {
+                            "x": 510.0,
+                            "y": 500.0
+                          },
+                          {
+                            "x": 509.01,
+                            "y": 504.339
+                          },
+                          {
+                            "x": 506.235,
+                            "y": 507.818
+                          },
+                          {
+                            "x": 502.225,
+                            "y": 509.749
+                          },
+                          {
+                            "x": 497.775,
+                            "y": 509.749
+                          },
+                          {
+                            "x": 493.765,
+                            "y": 507.818
+                          },
+                          {
+                            "x": 490.99,
+                            "y": 504.339
+                          },
+                          {
+                            "x": 490.0,
+                            "y": 500.0
+                          },
+                          {
+                            "x": 490.99,
+                            "y": 495.661
+                          },
+                          {
+                            "x": 493.765,
+                            "y": 492.182
+                          },
+                          {
+                            "x": 497.775,
+                            "y": 490.251
+                          },
+                          {
+                            "x": 502.225,
+                            "y": 490.251
+                          },
+                          {
+                            "x": 506.235,
+                            "y": 492.182
+                          },
+                          {
+                            "x": 509.01,
+                            "y": 495.661
+                          }
+                        ]
+                      },
+                      "r_s": 80.0,
+                      "r_c": 160.0,
+                      "link_margin": 10.0,
+                      "report_smoothing": 0.0,
+                      "adaptive_margin": 4.0,
+                      "e0": 8.0,
+                      "tau": 1.0,
+                      "v_max": 20.0,
+                      "f": 4.0,
+                      "episode_length": 200,
+                      "field": [
+                        {
+                          "x": 157.8,
+                          "y": 167.99,
+                          "sigma": 120.43,
+                          "beta": 0.863
+                        },
+                        {
+                          "x": 601.26,
+                          "y": 359.36,
+                          "sigma": 58.31,
+                          "beta": 0.925
+                        },
+                        {
+                          "x": 364.46,
+                          "y": 989.97,
+                          "sigma": 70.02,
+                          "beta": 0.692
+                        },
+                        {
+                          "x": 521.25,
+                          "y": 257.31,
+                          "sigma": 92.66,
+                          "beta": 0.763
+                        },
+                        {
+                          "x": 302.97,
+                          "y": 75.77,
+                          "sigma": 82.29,
+                          "beta": 0.609
+                        },
+                        {
+                          "x": 438.23,
+                          "y": 819.74,
+                          "sigma": 52.35,
+                          "beta": 0.538
+                        },
+                        {
+                          "x": 278.65,
+                          "y": 481.9,
+                          "sigma": 138.61,
+                          "beta": 0.539
+                        },
+                        {
+                          "x": 145.3,
+                          "y": 977.11,
+                          "sigma": 120.34,
+                          "beta": 0.714
+                        },
+                        {
+                          "x": 573.32,
+                          "y": 339.14,
+                          "sigma": 99.63,
+                          "beta": 0.758
+                        },
+                        {
+                          "x": 227.75,
+                          "y": 38.5,
+                          "sigma": 110.66,
+                          "beta": 0.721
+                        }
+                      ],
+                      "no_fly_zones": [],
+                      "reward": {
+                        "mode": "paper",
+                        "w_interest": 1.0,
+                        "w_spread": 0.001,
+                        "w_connect": 1.0,
+                        "w_energy": 0.001,
+                        "w_collision": 10.0
+                      },
+                      "metrics": {
+                        "cell": 10.0
+                      },
+                      "seed": 7
+                    }
         '404': { $ref: '#/components/responses/NotFound' }
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
         '500': { $ref: '#/components/responses/Internal' }
@@ -108,6 +486,43 @@ paths:
           content:
             application/json:
               schema: { $ref: '#/components/schemas/PlannerList' }
+              examples:
+                bundled:
+                  summary: "What a plain `skycover serve` loads"
+                  value: {
+                      "planners": [
+                        {
+                          "name": "convex",
+                          "description": "receding-horizon second-order cone program (clarabel): interest, coverage and spreading against energy, connectivity kept by cones on a spanning tree; hovers when a solve fails"
+                        },
+                        {
+                          "name": "ddpg",
+                          "description": "the loaded DDPG policy for the request's scenario or swarm size: ddpg:paper-n15 (N = 15), ddpg:paper-n20 (N = 20)"
+                        },
+                        {
+                          "name": "ddpg:paper-n15",
+                          "description": "DDPG policy trained on paper-n15 (500 episodes, coverage reward, flown through the connectivity shield)",
+                          "n": 15
+                        },
+                        {
+                          "name": "ddpg:paper-n20",
+                          "description": "DDPG policy trained on paper-n20 (500 episodes, coverage reward, flown through the connectivity shield)",
+                          "n": 20
+                        },
+                        {
+                          "name": "hover",
+                          "description": "every UAV hovers: the baseline that spends no energy"
+                        },
+                        {
+                          "name": "lawnmower",
+                          "description": "lawnmower survey (QGroundControl's survey pattern, the operators' default): one strip per UAV, flown as a boustrophedon loop with lanes at most the sensing diameter apart; ignores the field, connectivity and no-fly zones"
+                        },
+                        {
+                          "name": "lloyd",
+                          "description": "Lloyd / centroidal-Voronoi coverage weighted by the interest field (Cortes et al. 2004); ignores connectivity"
+                        }
+                      ]
+                    }
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
         '500': { $ref: '#/components/responses/Internal' }
         '503': { $ref: '#/components/responses/Unavailable' }
@@ -121,6 +536,29 @@ paths:
           content:
             application/json:
               schema: { $ref: '#/components/schemas/SwarmList' }
+              examples:
+                after_one_plan:
+                  summary: "After the plan example (swarm my-swarm)"
+                  value: {
+                      "swarms": [
+                        {
+                          "swarm_id": "my-swarm",
+                          "scenario": "paper-n20",
+                          "calls": 1,
+                          "last": {
+                            "time_ms": 1797210343740,
+                            "planner": "convex",
+                            "coverage_interest": 0.0358491,
+                            "connected_fraction": 1.0,
+                            "energy_j": 320.0,
+                            "reward": 6.80482
+                          }
+                        }
+                      ],
+                      "max_swarms": 1024,
+                      "history_len": 512,
+                      "evicted": 0
+                    }
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
         '500': { $ref: '#/components/responses/Internal' }
         '503': { $ref: '#/components/responses/Unavailable' }
@@ -129,13 +567,65 @@ paths:
       operationId: swarmMetrics
       summary: A swarm's recent plan calls (bounded ring), last positions and commands.
       parameters:
-        - { name: id, in: path, required: true, schema: { type: string } }
+        - { name: id, in: path, required: true, schema: { type: string }, examples: { my_swarm: { value: "my-swarm" } } }
       responses:
         '200':
           description: The swarm's history.
           content:
             application/json:
               schema: { $ref: '#/components/schemas/SwarmMetrics' }
+              examples:
+                my_swarm:
+                  summary: "After the plan example"
+                  value: {
+                      "swarm_id": "my-swarm",
+                      "scenario": "paper-n20",
+                      "calls": 1,
+                      "history": [
+                        {
+                          "time_ms": 1797210343740,
+                          "planner": "convex",
+                          "coverage_interest": 0.0358491,
+                          "connected_fraction": 1.0,
+                          "energy_j": 320.0,
+                          "reward": 6.80482
+                        }
+                      ],
+                      "last_positions": [
+                        {
+                          "id": "u0",
+                          "x": 500.0,
+                          "y": 500.0
+                        },
+                        {
+                          "id": "u1",
+                          "x": 510.0,
+                          "y": 500.0
+                        },
+                        {
+                          "id": "u2",
+                          "x": 495.0,
+                          "y": 508.66
+                        }
+                      ],
+                      "last_commands": [
+                        {
+                          "id": "u0",
+                          "speed": 0.0,
+                          "heading": 0.0
+                        },
+                        {
+                          "id": "u1",
+                          "speed": 20.0,
+                          "heading": 5.25998
+                        },
+                        {
+                          "id": "u2",
+                          "speed": 20.0,
+                          "heading": 2.51205
+                        }
+                      ]
+                    }
         '404': { $ref: '#/components/responses/NotFound' }
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
         '500': { $ref: '#/components/responses/Internal' }
@@ -150,13 +640,91 @@ paths:
         themselves (at most 4096; `links_truncated` says when some were dropped), and the
         scenario's radii, area, sink and no-fly zones.
       parameters:
-        - { name: id, in: path, required: true, schema: { type: string } }
+        - { name: id, in: path, required: true, schema: { type: string }, examples: { my_swarm: { value: "my-swarm" } } }
       responses:
         '200':
           description: The swarm's last state.
           content:
             application/json:
               schema: { $ref: '#/components/schemas/SwarmStateView' }
+              examples:
+                my_swarm:
+                  summary: "After the plan example"
+                  value: {
+                      "swarm_id": "my-swarm",
+                      "scenario": "paper-n20",
+                      "calls": 1,
+                      "last": {
+                        "time_ms": 1797210343740,
+                        "planner": "convex",
+                        "coverage_interest": 0.0358491,
+                        "connected_fraction": 1.0,
+                        "energy_j": 320.0,
+                        "reward": 6.80482
+                      },
+                      "area": {
+                        "width": 1000.0,
+                        "height": 1000.0
+                      },
+                      "r_s": 80.0,
+                      "r_c": 160.0,
+                      "sink": 0,
+                      "positions": [
+                        {
+                          "id": "u0",
+                          "x": 500.0,
+                          "y": 500.0
+                        },
+                        {
+                          "id": "u1",
+                          "x": 510.0,
+                          "y": 500.0
+                        },
+                        {
+                          "id": "u2",
+                          "x": 495.0,
+                          "y": 508.66
+                        }
+                      ],
+                      "commands": [
+                        {
+                          "id": "u0",
+                          "speed": 0.0,
+                          "heading": 0.0
+                        },
+                        {
+                          "id": "u1",
+                          "speed": 20.0,
+                          "heading": 5.25998
+                        },
+                        {
+                          "id": "u2",
+                          "speed": 20.0,
+                          "heading": 2.51205
+                        }
+                      ],
+                      "connected": [
+                        true,
+                        true,
+                        true
+                      ],
+                      "links": [
+                        [
+                          0,
+                          1
+                        ],
+                        [
+                          0,
+                          2
+                        ],
+                        [
+                          1,
+                          2
+                        ]
+                      ],
+                      "links_truncated": false,
+                      "no_fly_zones": []
+                    }
         '404': { $ref: '#/components/responses/NotFound' }
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
         '500': { $ref: '#/components/responses/Internal' }
@@ -170,8 +738,9 @@ paths:
         of the area (the other side in proportion), row-major with y outer, row 0 at the
         southern edge.
       parameters:
-        - { name: name, in: path, required: true, schema: { type: string } }
+        - { name: name, in: path, required: true, schema: { type: string }, examples: { paper_n20_4x4: { value: "paper-n20" } } }
         - name: cells
+          examples: { paper_n20_4x4: { value: 4 } }
           in: query
           required: false
           description: Cells along the longer side, 1-200 (default 50); others get 422 `invalid_value`.
@@ -182,6 +751,44 @@ paths:
           content:
             application/json:
               schema: { $ref: '#/components/schemas/FieldGrid' }
+              examples:
+                paper_n20_4x4:
+                  summary: "paper-n20 on 4 x 4 cells"
+                  value: {
+                      "scenario": "paper-n20",
+                      "area": {
+                        "width": 1000.0,
+                        "height": 1000.0
+                      },
+                      "nx": 4,
+                      "ny": 4,
+                      "cell_w": 250.0,
+                      "cell_h": 250.0,
+                      "max": 1.6421,
+                      "values": [
+                        1.18517,
+                        0.830523,
+                        0.215505,
+                        0.000958515,
+                        0.411121,
+                        0.553097,
+                        1.6421,
+                        0.00753952,
+                        0.181486,
+                        0.252211,
+                        0.0249335,
+                        0.000156642,
+                        0.496856,
+                        0.414497,
+                        0.00131057,
+                        9.33101e-07
+                      ],
+                      "no_fly_zones": [],
+                      "hub": {
+                        "x": 500.0,
+                        "y": 500.0
+                      }
+                    }
         '404': { $ref: '#/components/responses/NotFound' }
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
         '422': { $ref: '#/components/responses/Unprocessable' }
@@ -203,12 +810,80 @@ paths:
         content:
           application/json:
             schema: { $ref: '#/components/schemas/LandRequest' }
+            examples:
+              relative_ddpg:
+                summary: "The bundled DDPG controller, the state relative to the platform"
+                value: {
+                    "relative": {
+                      "x": 1.2,
+                      "y": -0.7,
+                      "z": 2.5,
+                      "vx": 0.3,
+                      "vy": -0.1
+                    },
+                    "platform_velocity": {
+                      "vx": 1.0,
+                      "vy": 0.0
+                    }
+                  }
+              absolute_pd:
+                summary: "The PD baseline, both absolute states"
+                value: {
+                    "controller": "pd",
+                    "uav": {
+                      "x": 3.2,
+                      "y": 4.3,
+                      "z": 2.8,
+                      "vx": 1.3,
+                      "vy": -0.1
+                    },
+                    "platform": {
+                      "x": 2.0,
+                      "y": 5.0,
+                      "z": 0.3,
+                      "vx": 1.0,
+                      "vy": 0.0
+                    }
+                  }
       responses:
         '200':
           description: The velocity reference.
           content:
             application/json:
               schema: { $ref: '#/components/schemas/LandResponse' }
+              examples:
+                relative_ddpg:
+                  summary: "The DDPG controller's velocity reference"
+                  value: {
+                      "controller": "ddpg",
+                      "vx": -0.92689,
+                      "vy": 1.19248,
+                      "vz": -0.3,
+                      "relative": {
+                        "x": 1.2,
+                        "y": -0.7,
+                        "z": 2.5,
+                        "vx": 0.3,
+                        "vy": -0.1
+                      },
+                      "touchdown": false
+                    }
+                absolute_pd:
+                  summary: "The PD tracker's velocity reference"
+                  value: {
+                      "controller": "pd",
+                      "vx": -0.5,
+                      "vy": 0.86,
+                      "vz": -0.3,
+                      "relative": {
+                        "x": 1.2,
+                        "y": -0.7,
+                        "z": 2.5,
+                        "vx": 0.3,
+                        "vy": -0.1
+                      },
+                      "touchdown": false
+                    }
         '400': { $ref: '#/components/responses/BadRequest' }
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
         '413': { $ref: '#/components/responses/TooLarge' }
@@ -262,6 +937,12 @@ paths:
           content:
             application/json:
               schema: { $ref: '#/components/schemas/Health' }
+              examples:
+                alive:
+                  summary: "Alive"
+                  value: {
+                      "status": "ok"
+                    }
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
         '500': { $ref: '#/components/responses/Internal' }
         '503': { $ref: '#/components/responses/Unavailable' }
@@ -275,6 +956,12 @@ paths:
           content:
             application/json:
               schema: { $ref: '#/components/schemas/Health' }
+              examples:
+                ready:
+                  summary: "Scenarios and policies are loaded"
+                  value: {
+                      "status": "ready"
+                    }
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
         '500': { $ref: '#/components/responses/Internal' }
         '503': { $ref: '#/components/responses/Unavailable' }
@@ -346,12 +1033,77 @@ paths:
         content:
           application/json:
             schema: { $ref: '#/components/schemas/NavigateRequest' }
+            examples:
+              rdpg_with_obstacles:
+                summary: "RDPG, the rays cast from two sent obstacles"
+                value: {
+                    "navigator": "rdpg",
+                    "uav_id": "u7",
+                    "position": {
+                      "x": 20,
+                      "y": 30
+                    },
+                    "heading": 0.3,
+                    "goal": {
+                      "x": 180,
+                      "y": 150
+                    },
+                    "area": {
+                      "width": 200,
+                      "height": 200
+                    },
+                    "obstacles": [
+                      {
+                        "shape": "circle",
+                        "x": 60,
+                        "y": 50,
+                        "radius": 8
+                      },
+                      {
+                        "shape": "rect",
+                        "x": 110,
+                        "y": 90,
+                        "half_width": 10,
+                        "half_height": 6
+                      }
+                    ]
+                  }
       responses:
         '200':
           description: The command for the next step.
           content:
             application/json:
               schema: { $ref: '#/components/schemas/NavigateResponse' }
+              examples:
+                rdpg_with_obstacles:
+                  summary: "The next step"
+                  value: {
+                      "navigator": "rdpg",
+                      "uav_id": "u7",
+                      "speed": 4.0,
+                      "heading": 0.799864,
+                      "yaw": 0.499864,
+                      "yaw_command": 0.954669,
+                      "goal_distance": 200.0,
+                      "goal_bearing": 0.343501,
+                      "reached": false,
+                      "rays": [
+                        30.7659,
+                        30.2377,
+                        33.7266,
+                        40.0,
+                        40.0,
+                        40.0,
+                        40.0,
+                        40.0,
+                        40.0,
+                        40.0,
+                        40.0,
+                        40.0,
+                        27.263
+                      ],
+                      "steps": 1
+                    }
         '400': { $ref: '#/components/responses/BadRequest' }
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
         '413': { $ref: '#/components/responses/TooLarge' }
@@ -371,6 +1123,15 @@ components:
       content:
         application/json:
           schema: { $ref: '#/components/schemas/ErrorBody' }
+          examples:
+            unknown_scenario:
+              summary: "A scenario that is not loaded"
+              value: {
+                  "error": {
+                    "code": "unknown_scenario",
+                    "message": "unknown scenario \"nope\"; known scenarios: large-n200, paper-n15, paper-n20, urban-nofly-n20"
+                  }
+                }
     MethodNotAllowed:
       description: The path exists but not with this method.
       content:
@@ -407,6 +1168,16 @@ components:
       content:
         application/json:
           schema: { $ref: '#/components/schemas/ErrorBody' }
+          examples:
+            unknown_planner:
+              summary: "A planner that is not loaded"
+              value: {
+                  "error": {
+                    "code": "unknown_planner",
+                    "message": "unknown planner \"nope\"; loaded planners: convex, ddpg, ddpg:paper-n15, ddpg:paper-n20, hover, lawnmower, lloyd",
+                    "field": "planner"
+                  }
+                }
     Internal:
       description: A bug on the server side (a panic is caught and reported like this).
       content:
