@@ -233,9 +233,10 @@ enum Command {
     },
     /// Write a new random scenario (docs/model.md's paper style) to standard output.
     NewScenario {
-        /// Scenario name.
-        #[arg(long, default_value = "generated")]
-        name: String,
+        /// Scenario name. Without it the file carries no name, so the name a scenario file
+        /// gets by default is its file's stem (`> scenarios/windy-n30.json` is `windy-n30`).
+        #[arg(long)]
+        name: Option<String>,
         /// Number of UAVs including the sink.
         #[arg(long, default_value_t = 20)]
         uavs: usize,
@@ -616,7 +617,7 @@ fn run(cli: Cli) -> Result<()> {
             description,
         } => {
             let opts = GenerateOptions {
-                name: name.clone(),
+                name: name.clone().unwrap_or_default(),
                 uavs,
                 width,
                 height,
@@ -631,8 +632,10 @@ fn run(cli: Cli) -> Result<()> {
             };
             let mut file = generate(&opts);
             file.description = description;
+            file.name = name.clone();
             // Refuse to print a scenario that would not load.
-            Scenario::resolve(file.clone(), &name).context("the generated scenario is invalid")?;
+            Scenario::resolve(file.clone(), name.as_deref().unwrap_or("new-scenario"))
+                .context("the generated scenario is invalid")?;
             println!("{}", serde_json::to_string_pretty(&file)?);
         }
         Command::Run {
@@ -675,11 +678,15 @@ fn run(cli: Cli) -> Result<()> {
             };
             let done = batch::run(&opts)?;
             if done.reports {
-                eprintln!("{} runs; reports in {}", done.runs, done.out.display());
+                eprintln!(
+                    "{}; reports in {}",
+                    batch::plural(done.runs, "run"),
+                    done.out.display()
+                );
             } else {
                 eprintln!(
-                    "shard {shard}: {} runs; raw results in {} (combine with `skycover merge`)",
-                    done.runs,
+                    "shard {shard}: {}; raw results in {} (combine with `skycover merge`)",
+                    batch::plural(done.runs, "run"),
                     done.out.display()
                 );
             }
@@ -687,9 +694,9 @@ fn run(cli: Cli) -> Result<()> {
         Command::Merge { dirs, out } => {
             let done = batch::merge(&dirs, &out)?;
             eprintln!(
-                "merged {} shards, {} runs; reports in {}",
-                dirs.len(),
-                done.runs,
+                "merged {}, {}; reports in {}",
+                batch::plural(dirs.len(), "shard"),
+                batch::plural(done.runs, "run"),
                 done.out.display()
             );
         }

@@ -585,3 +585,82 @@ fn completions_are_valid_bash_naming_every_subcommand() {
         String::from_utf8_lossy(&check.stderr)
     );
 }
+
+// ---------------------------------------------------------------------------------------------
+// Scenario files and policies a user adds, and the batch's wording.
+
+#[test]
+fn new_scenarios_take_their_file_names_and_clashes_name_both_files() {
+    let dir = tempfile::tempdir().unwrap();
+    for (file, seed) in [("windy-n12.json", "1"), ("calm-n12.json", "2")] {
+        let out = skycover()
+            .args(["new-scenario", "--uavs", "12", "--seed", seed])
+            .output()
+            .unwrap();
+        assert!(out.status.success());
+        let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert!(v.get("name").is_none(), "no --name, no name field: {v}");
+        std::fs::write(dir.path().join(file), &out.stdout).unwrap();
+    }
+    let cat = load_catalog(Some(dir.path()), None).unwrap();
+    assert!(cat.scenarios.contains_key("windy-n12") && cat.scenarios.contains_key("calm-n12"));
+
+    // Two files naming the same scenario: the error names both files.
+    let named = |name: &str| {
+        let out = skycover()
+            .args(["new-scenario", "--uavs", "5", "--name", name])
+            .output()
+            .unwrap();
+        out.stdout
+    };
+    std::fs::write(dir.path().join("a.json"), named("twin")).unwrap();
+    std::fs::write(dir.path().join("b.json"), named("twin")).unwrap();
+    let e = format!("{:#}", load_catalog(Some(dir.path()), None).err().unwrap());
+    assert!(
+        e.contains("b.json") && e.contains("a.json") && e.contains("\"twin\""),
+        "{e}"
+    );
+    std::fs::write(dir.path().join("b.json"), named("paper-n20")).unwrap();
+    let e = format!("{:#}", load_catalog(Some(dir.path()), None).err().unwrap());
+    assert!(e.contains("b.json") && e.contains("bundled"), "{e}");
+}
+
+#[test]
+fn a_policy_file_replacing_a_bundled_one_is_said_at_load() {
+    let dir = tempfile::tempdir().unwrap();
+    let bundled = concat!(env!("CARGO_MANIFEST_DIR"), "/policies/paper-n20.safetensors");
+    std::fs::copy(bundled, dir.path().join("paper-n20.safetensors")).unwrap();
+    let out = Captured::default();
+    let sub = logging::subscriber(
+        logging::filter(Some("info")).unwrap(),
+        LogFormat::Text,
+        out.clone(),
+    );
+    tracing::subscriber::with_default(sub, || {
+        load_catalog(None, Some(dir.path())).unwrap();
+    });
+    let text = String::from_utf8(out.0.lock().unwrap().clone()).unwrap();
+    assert!(
+        text.contains("policy ddpg:paper-n20 from") && text.contains("replaces the bundled one"),
+        "{text}"
+    );
+}
+
+#[test]
+fn one_episode_reports_no_spread_and_counts_read_right() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = skycover()
+        .args(["run", "paper-n15", "--planners", "hover", "--episodes", "1", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("1 run; reports in"), "{err}");
+    let md = std::fs::read_to_string(dir.path().join("summary.md")).unwrap();
+    assert!(md.contains("(1 episode per scenario and planner;"), "{md}");
+    let row = md.lines().find(|l| l.starts_with("| hover |")).unwrap();
+    assert!(!row.contains('±'), "{row}");
+    // Hovering spends no energy (docs/model.md Eq. 5-6): the energy cell reads 0.
+    assert!(row.contains("| 0.00 |"), "{row}");
+}

@@ -228,11 +228,16 @@ fn python_reads_the_policy_file() {
         .args(["-c", "import safetensors, numpy"])
         .output();
     if !matches!(probe, Ok(ref o) if o.status.success()) {
-        if std::env::var_os("CI").is_some() {
-            panic!("python3 with safetensors and numpy is required in CI (pip install safetensors numpy)");
+        // A missing tool fails the test (an "ok" would claim a check that did not run), unless
+        // the skip is asked for by name, as the README's test section says.
+        if std::env::var("SKYCOVER_SKIP_SAFETENSORS").as_deref() == Ok("1") {
+            eprintln!("python3 with safetensors and numpy missing; skipped because SKYCOVER_SKIP_SAFETENSORS=1");
+            return;
         }
-        eprintln!("skipped: python3 with safetensors and numpy not installed");
-        return;
+        panic!(
+            "python3 with safetensors and numpy is not installed: `python3 -m pip install safetensors numpy` \
+             provides them (or set SKYCOVER_SKIP_SAFETENSORS=1 to skip this check)"
+        );
     }
     let d = tmp("python");
     train(small(), &opts(&d, 1, false)).unwrap();

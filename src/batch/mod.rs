@@ -101,6 +101,15 @@ impl FromStr for Shard {
     }
 }
 
+/// `n` and the word, plural unless n is 1: "1 episode", "3 episodes".
+pub fn plural(n: usize, word: &str) -> String {
+    if n == 1 {
+        format!("1 {word}")
+    } else {
+        format!("{n} {word}s")
+    }
+}
+
 impl std::fmt::Display for Shard {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "{}/{}", self.index, self.count)
@@ -630,15 +639,21 @@ pub fn summary_markdown(manifest: &Manifest, stats: &[EpisodeStats]) -> String {
     let mut md = String::from("# Batch summary\n\n");
     let _ = writeln!(
         md,
-        "Seed {} ({} episodes per scenario and planner; episode k uses seed {} + k: every UAV but the \
+        "Seed {} ({} per scenario and planner; episode k uses seed {} + k: every UAV but the \
          sink starts up to {} m from the scenario's start, the sink at the hub).",
-        o.seed, o.episodes, o.seed, o.jitter_m
+        o.seed,
+        plural(o.episodes as usize, "episode"),
+        o.seed,
+        o.jitter_m
     );
-    md.push_str(
+    md.push_str(if o.episodes > 1 {
         "Each cell: the mean over episodes of the episode's mean over its periods, \
          ± the sample standard deviation over episodes. Per-period values: `steps.csv`; \
-         per-episode means and final values: `episodes.csv`.\n",
-    );
+         per-episode means and final values: `episodes.csv`.\n"
+    } else {
+        "Each cell: the episode's mean over its periods (one episode: no standard deviation). \
+         Per-period values: `steps.csv`; per-episode means and final values: `episodes.csv`.\n"
+    });
     for sc in &manifest.scenarios {
         let n = sc.file.uav_count.unwrap_or(0);
         let len = sc.file.episode_length.unwrap_or(0);
@@ -671,7 +686,12 @@ pub fn summary_markdown(manifest: &Manifest, stats: &[EpisodeStats]) -> String {
             for (c, how) in SUMMARY_COLUMNS {
                 let xs: Vec<f64> = eps.iter().filter_map(|e| e.mean.get(c)).collect();
                 let (m, s) = mean_std(&xs);
-                let _ = write!(md, " {} ± {} |", fmt_num(m, how), fmt_num(s, how));
+                // One episode has no spread to report; "± 0" would claim one.
+                if xs.len() > 1 {
+                    let _ = write!(md, " {} ± {} |", fmt_num(m, how), fmt_num(s, how));
+                } else {
+                    let _ = write!(md, " {} |", fmt_num(m, how));
+                }
             }
             md.push('\n');
         }
@@ -1079,7 +1099,12 @@ pub fn run(opts: &BatchOptions) -> Result<BatchOutcome> {
             .expect("valid template")
             .progress_chars("=> "),
         );
-        b.set_prefix(format!("batch {}", opts.shard));
+        // The shard only when there are several ("batch 0/1" read as a count of runs).
+        b.set_prefix(if opts.shard.count > 1 {
+            format!("batch, shard {}", opts.shard)
+        } else {
+            "batch".to_string()
+        });
         b
     } else {
         indicatif::ProgressBar::hidden()

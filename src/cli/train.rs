@@ -323,9 +323,9 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
     }
     if agent.episodes() > start_episode {
         eprintln!(
-            "train {}: {} episodes done; evaluating the policy and hovering (one episode each)",
+            "train {}: {} done; evaluating the policy and hovering (one episode each)",
             s.name,
-            agent.episodes()
+            crate::batch::plural(agent.episodes() as usize, "episode")
         );
     }
     if agent.episodes() == start_episode {

@@ -10,7 +10,7 @@ use crate::planner::ddpg::{DdpgPolicy, DdpgSelector, BUNDLED_POLICIES};
 use crate::planner::Planner;
 use anyhow::{bail, Context, Result};
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Duration;
 use tokio::sync::Semaphore;
@@ -127,8 +127,9 @@ impl Catalog {
     }
 }
 
-/// Every `*.json` in `dir`, in name order, each validated (errors name the file and field).
-pub fn load_scenario_dir(dir: &Path) -> Result<Vec<Scenario>> {
+/// Every `*.json` in `dir`, in name order, each validated (errors name the file and field),
+/// with its path.
+pub fn load_scenario_dir(dir: &Path) -> Result<Vec<(PathBuf, Scenario)>> {
     let entries = std::fs::read_dir(dir)
         .with_context(|| format!("cannot read scenario directory {}", dir.display()))?;
     let mut paths: Vec<_> = entries
@@ -144,7 +145,10 @@ pub fn load_scenario_dir(dir: &Path) -> Result<Vec<Scenario>> {
                 crate::cli::files::MAX_SCENARIO_BYTES,
                 "scenario file",
             )?;
-            Ok(Scenario::from_json(&text, &p.display().to_string())?)
+            Ok((
+                p.clone(),
+                Scenario::from_json(&text, &p.display().to_string())?,
+            ))
         })
         .collect()
 }
@@ -190,14 +194,24 @@ pub fn load_catalog(scenarios_dir: Option<&Path>, policies_dir: Option<&Path>) -
         .map(|(n, _)| Scenario::bundled(n).expect("bundled"))
         .collect();
     if let Some(dir) = scenarios_dir {
-        for s in load_scenario_dir(dir)? {
-            if scenarios.iter().any(|b| b.name == s.name) {
+        let mut from_dir: Vec<(PathBuf, String)> = Vec::new();
+        for (path, s) in load_scenario_dir(dir)? {
+            if let Some((first, _)) = from_dir.iter().find(|(_, n)| *n == s.name) {
                 bail!(
-                    "scenario {:?} in {} has the name of one already loaded; rename it",
+                    "{}: scenario name {:?} is also the name of {}; give one of them another `name` (or remove the field: the file name is used)",
+                    path.display(),
                     s.name,
-                    dir.display()
+                    first.display()
                 );
             }
+            if scenarios.iter().any(|b| b.name == s.name) {
+                bail!(
+                    "{}: scenario name {:?} is the name of a bundled scenario; give it another `name`",
+                    path.display(),
+                    s.name
+                );
+            }
+            from_dir.push((path, s.name.clone()));
             scenarios.push(s);
         }
     }
@@ -206,6 +220,13 @@ pub fn load_catalog(scenarios_dir: Option<&Path>, policies_dir: Option<&Path>) -
     let mut policies = bundled_policies();
     if let Some(dir) = policies_dir {
         for p in load_policies(dir)? {
+            if policies.iter().any(|b| b.name() == p.name()) {
+                tracing::info!(
+                    "policy {} from {} replaces the bundled one of that name",
+                    p.name(),
+                    dir.display()
+                );
+            }
             policies.retain(|b| b.name() != p.name());
             policies.push(p);
         }
