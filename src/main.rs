@@ -288,9 +288,10 @@ enum Command {
         /// Output directory. Default: runs/batch, or runs/batch/shard-I for shard I.
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Directory of DDPG policy files.
-        #[arg(long, default_value = "policies")]
-        policies: PathBuf,
+        /// Directory of DDPG policy files, added to the policies compiled into the binary (a
+        /// file replaces the bundled policy of its stem) [default: ./policies, when it exists].
+        #[arg(long)]
+        policies: Option<PathBuf>,
         /// Do only shard I of N (0-based): runs j with j mod N == I.
         #[arg(long)]
         shard: Option<batch::Shard>,
@@ -668,7 +669,13 @@ fn run(cli: Cli) -> Result<()> {
                 episodes,
                 seed,
                 out,
-                policies,
+                policies: match policies {
+                    Some(dir) if !dir.is_dir() => {
+                        anyhow::bail!("--policies {}: not a directory", dir.display())
+                    }
+                    Some(dir) => dir,
+                    None => PathBuf::from("policies"),
+                },
                 shard,
                 progress: std::io::stderr().is_terminal(),
                 export_geo: export_geo.then_some(batch::GeoExport {

@@ -486,7 +486,10 @@ fn unknown_planner_is_an_error_listing_the_known_ones() {
 
 #[test]
 fn ddpg_without_policies_is_skipped_with_a_warning_naming_the_directory() {
+    // No policy fits N = 4: not the bundled ones (N = 15, 20), none in the (empty) folder.
     let d = tmp("no-policies");
+    let empty = d.join("empty-policies");
+    std::fs::create_dir_all(&empty).unwrap();
     let o = skycover(
         &[
             "run",
@@ -496,7 +499,7 @@ fn ddpg_without_policies_is_skipped_with_a_warning_naming_the_directory() {
             "--episodes",
             "1",
             "--policies",
-            "/nonexistent/pol",
+            empty.to_str().unwrap(),
             "--out",
             d.to_str().unwrap(),
         ],
@@ -505,7 +508,7 @@ fn ddpg_without_policies_is_skipped_with_a_warning_naming_the_directory() {
     assert!(o.status.success());
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(
-        e.contains("warning") && e.contains("/nonexistent/pol"),
+        e.contains("warning") && e.contains("empty-policies") && e.contains("fit N = 4"),
         "{e}"
     );
     // Nothing runnable at all is an error.
@@ -515,11 +518,17 @@ fn ddpg_without_policies_is_skipped_with_a_warning_naming_the_directory() {
         "--planners",
         "ddpg",
         "--policies",
-        "/nonexistent/pol",
+        empty.to_str().unwrap(),
         "--out",
         d.to_str().unwrap(),
     ]);
     assert!(e.contains("nothing to run"), "{e}");
+    // A folder that is not there is a typo to point out, not a reason to skip.
+    let e = fails(&["run", "near.json", "--policies", "/nonexistent/pol"]);
+    assert!(
+        e.contains("--policies /nonexistent/pol: not a directory"),
+        "{e}"
+    );
 }
 
 #[test]

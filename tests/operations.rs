@@ -628,7 +628,10 @@ fn new_scenarios_take_their_file_names_and_clashes_name_both_files() {
 #[test]
 fn a_policy_file_replacing_a_bundled_one_is_said_at_load() {
     let dir = tempfile::tempdir().unwrap();
-    let bundled = concat!(env!("CARGO_MANIFEST_DIR"), "/policies/paper-n20.safetensors");
+    let bundled = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/policies/paper-n20.safetensors"
+    );
     std::fs::copy(bundled, dir.path().join("paper-n20.safetensors")).unwrap();
     let out = Captured::default();
     let sub = logging::subscriber(
@@ -650,7 +653,15 @@ fn a_policy_file_replacing_a_bundled_one_is_said_at_load() {
 fn one_episode_reports_no_spread_and_counts_read_right() {
     let dir = tempfile::tempdir().unwrap();
     let out = skycover()
-        .args(["run", "paper-n15", "--planners", "hover", "--episodes", "1", "--out"])
+        .args([
+            "run",
+            "paper-n15",
+            "--planners",
+            "hover",
+            "--episodes",
+            "1",
+            "--out",
+        ])
         .arg(dir.path())
         .output()
         .unwrap();
@@ -663,4 +674,35 @@ fn one_episode_reports_no_spread_and_counts_read_right() {
     assert!(!row.contains('±'), "{row}");
     // Hovering spends no energy (docs/model.md Eq. 5-6): the energy cell reads 0.
     assert!(row.contains("| 0.00 |"), "{row}");
+}
+
+#[test]
+fn run_flies_the_bundled_policies_outside_the_repository_as_serve_does() {
+    // A folder with no policies/ in it: `ddpg` still finds the compiled-in paper-n15 policy.
+    let dir = tempfile::tempdir().unwrap();
+    let out = skycover()
+        .current_dir(dir.path())
+        .args(["run", "paper-n15", "--planners", "ddpg", "--episodes", "1"])
+        .args(["--out", "out"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let md = std::fs::read_to_string(dir.path().join("out/summary.md")).unwrap();
+    assert!(md.contains("| ddpg:paper-n15 |"), "{md}");
+    // An explicit folder that is not there is an error, not a silent skip.
+    let out = skycover()
+        .current_dir(dir.path())
+        .args([
+            "run",
+            "paper-n15",
+            "--planners",
+            "ddpg",
+            "--policies",
+            "nope",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--policies nope: not a directory"));
 }

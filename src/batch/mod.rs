@@ -938,6 +938,19 @@ fn resolve_planners(
         if name == "ddpg" || name.starts_with("ddpg:") {
             let wanted = name.strip_prefix("ddpg:");
             let mut found = 0;
+            // As `serve` loads them: the policies compiled into the binary, each replaced by a
+            // file of the same stem in `policies`, then that folder's other files.
+            let mut sources: Vec<(String, String, std::borrow::Cow<'static, [u8]>)> =
+                crate::planner::ddpg::BUNDLED_POLICIES
+                    .iter()
+                    .map(|(stem, bytes)| {
+                        (
+                            stem.to_string(),
+                            "the bundled policy".to_string(),
+                            std::borrow::Cow::Borrowed(*bytes),
+                        )
+                    })
+                    .collect();
             for path in policy_files(policies) {
                 let stem = path
                     .file_stem()
@@ -951,11 +964,18 @@ fn resolve_planners(
                     crate::cli::files::MAX_POLICY_BYTES,
                     "policy",
                 )?;
+                sources.retain(|(s, _, _)| *s != stem);
+                sources.push((stem, path.display().to_string(), bytes.into()));
+            }
+            for (stem, origin, bytes) in sources {
+                if wanted.is_some_and(|w| w != stem) {
+                    continue;
+                }
                 let pname = format!("ddpg:{stem}");
                 let policy = match DdpgPolicy::from_bytes(&pname, &bytes) {
                     Ok(p) => p,
                     Err(e) => {
-                        notes.push(format!("{pname}: skipped: {}: {e}", path.display()));
+                        notes.push(format!("{pname}: skipped: {origin}: {e}"));
                         continue;
                     }
                 };
@@ -979,7 +999,7 @@ fn resolve_planners(
             }
             if found == 0 {
                 notes.push(format!(
-                    "{name}: skipped: no policy file in {} fits N = {n}",
+                    "{name}: skipped: neither the bundled policies nor a policy file in {} fit N = {n}",
                     policies.display()
                 ));
             }
