@@ -1,4 +1,5 @@
-# The service and a Prometheus that scrapes it. From the repository root:
+# The service, a Prometheus that scrapes it and a Grafana with the skycover dashboard
+# (http://localhost:3000, anonymous viewer; docker/grafana/). From the repository root:
 #   docker compose -f docker/compose.yaml -p skycover up --build
 services:
   skycover:
@@ -27,5 +28,21 @@ services:
       skycover:
         condition: service_healthy
     restart: unless-stopped
+  grafana:
+    image: grafana/grafana:11.3.0
+    environment:
+      GF_AUTH_ANONYMOUS_ENABLED: "true"
+      GF_AUTH_ANONYMOUS_ORG_ROLE: Viewer
+      GF_DASHBOARDS_DEFAULT_HOME_DASHBOARD_PATH: /etc/grafana/dashboards/skycover.json
+    volumes:
+      - ./grafana/provisioning:/etc/grafana/provisioning:ro
+      - ./grafana/dashboards:/etc/grafana/dashboards:ro
+      - grafana-data:/var/lib/grafana
+    ports:
+      - "3000:3000"
+    depends_on:
+      - prometheus
+    restart: unless-stopped
 volumes:
   prometheus-data: {}
+  grafana-data: {}

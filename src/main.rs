@@ -234,7 +234,7 @@ enum Command {
     /// Write a new random scenario (docs/model.md's paper style) to standard output.
     NewScenario {
         /// Scenario name. Without it the file carries no name, so the name a scenario file
-        /// gets by default is its file's stem (`> scenarios/windy-n30.json` is `windy-n30`).
+        /// gets by default is its file's stem (`skycover new-scenario > windy-n30.json` is `windy-n30`).
         #[arg(long)]
         name: Option<String>,
         /// Number of UAVs including the sink.
