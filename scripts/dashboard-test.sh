@@ -9,7 +9,8 @@
 # `/`: once with --dump-dom, asserting on the status the page's script writes into
 # <body data-rendered="swarm=demo uavs=N links=L disconnected=D cells=C charts=4 points=P">
 # (N UAVs drawn, the field heat map drew its cells, 4 charts with more than one point each),
-# and once with --screenshot, saved to target/dashboard.png. The server is stopped on exit.
+# and once with --screenshot, saved to target/dashboard.png; then /docs, asserting that Redoc drew
+# the API document's operations and examples. The server is stopped on exit.
 #
 # Environment: CARGO_TARGET_DIR (default ./target), CHROMIUM (default /usr/bin/chromium),
 # DEMO_SCENARIO (default paper-n20, N = 20), DEMO_PLANNER (default convex).
@@ -127,4 +128,15 @@ chromium_run --screenshot="$SHOT" --window-size=1280,900 "$URL/#swarm=demo" >/de
 }
 [ -s "$SHOT" ] || fail "no screenshot at $SHOT"
 echo "dashboard-test: screenshot $SHOT"
+
+# The API documentation page renders from what the service serves: Redoc draws the document's
+# operations (their summaries) and examples into the DOM.
+chromium_run --dump-dom "$URL/docs" >"$WORK/docs.html" || {
+	tail -20 "$WORK/chromium.log" >&2
+	fail "chromium --dump-dom /docs failed"
+}
+for text in "Commands for the next control period" "Velocity references for a UAV landing" "Three UAVs of paper-n20"; do
+	grep -q "$text" "$WORK/docs.html" || fail "/docs did not render \"$text\""
+done
+echo "dashboard-test: /docs rendered the API document"
 echo "dashboard-test: OK"

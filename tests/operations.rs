@@ -93,17 +93,7 @@ fn status_of(doc: &Value, op: &Value, name: &str) -> Option<StatusCode> {
 }
 
 fn validate(schema: &Value, value: &Value, what: &str) {
-    let doc = openapi();
-    let mut schema = schema.clone();
-    schema
-        .as_object_mut()
-        .unwrap()
-        .insert("components".into(), doc["components"].clone());
-    let v = jsonschema::options()
-        .with_draft(jsonschema::Draft::Draft202012)
-        .build(&schema)
-        .unwrap();
-    let errors: Vec<String> = v.iter_errors(value).map(|e| e.to_string()).collect();
+    let errors = common::schema_errors(schema, value);
     assert!(
         errors.is_empty(),
         "{what} does not match its schema: {errors:?}"

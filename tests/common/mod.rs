@@ -128,23 +128,28 @@ pub fn conforms(method: &str, path: &str, r: &Resp) {
     if media != "application/json" {
         return;
     }
-    let mut schema = media_obj["schema"].clone();
-    schema
-        .as_object_mut()
-        .unwrap()
-        .insert("components".into(), doc["components"].clone());
-    let validator = jsonschema::options()
-        .with_draft(jsonschema::Draft::Draft202012)
-        .build(&schema)
-        .unwrap_or_else(|e| panic!("schema for {method} {path} {status}: {e}"));
-    let body = r.json();
-    let errors: Vec<String> = validator
-        .iter_errors(&body)
-        .map(|e| format!("{} at {}", e, e.instance_path))
-        .collect();
+    let errors = schema_errors(&media_obj["schema"], &r.json());
     assert!(
         errors.is_empty(),
         "{method} {path} {status}: {errors:?}\nbody: {}",
         r.text
     );
+}
+
+/// Where `value` breaks `schema`, a schema of api/openapi.yaml (its `$ref`s resolved against the
+/// document's components).
+pub fn schema_errors(schema: &Value, value: &Value) -> Vec<String> {
+    let mut schema = schema.clone();
+    schema
+        .as_object_mut()
+        .unwrap()
+        .insert("components".into(), openapi()["components"].clone());
+    let validator = jsonschema::options()
+        .with_draft(jsonschema::Draft::Draft202012)
+        .build(&schema)
+        .unwrap_or_else(|e| panic!("schema {schema}: {e}"));
+    validator
+        .iter_errors(value)
+        .map(|e| format!("{} at {}", e, e.instance_path))
+        .collect()
 }
