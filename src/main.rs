@@ -37,9 +37,20 @@ enum Command {
     },
     /// Serve the planner HTTP API (see api/openapi.yaml) until SIGTERM or Ctrl-C.
     Serve {
-        /// Address to listen on.
+        /// Address to listen on: HOST:PORT, HOST or an IP address (`localhost:8080`,
+        /// `0.0.0.0`, `[::1]:9000`); without a port, port 8080 (or --port).
         #[arg(long, default_value = "127.0.0.1:8080")]
-        addr: std::net::SocketAddr,
+        addr: String,
+        /// Port to listen on; replaces the port of --addr.
+        #[arg(long, env = "PORT")]
+        port: Option<u16>,
+        /// Which log lines to write: a level (error, warn, info, debug, trace, off) or
+        /// directives (`skycover::request=off,info`) [default: RUST_LOG when set, else info].
+        #[arg(long)]
+        log_level: Option<String>,
+        /// Log lines as text, or as JSON objects (one a line) for log collectors.
+        #[arg(long, value_enum, default_value = "text")]
+        log_format: skycover::server::logging::LogFormat,
         /// Also serve every `*.json` scenario in this directory.
         #[arg(long)]
         scenarios: Option<std::path::PathBuf>,
@@ -222,9 +233,10 @@ enum Command {
     },
     /// Write a new random scenario (docs/model.md's paper style) to standard output.
     NewScenario {
-        /// Scenario name.
-        #[arg(long, default_value = "generated")]
-        name: String,
+        /// Scenario name. Without it the file carries no name, so the name a scenario file
+        /// gets by default is its file's stem (`skycover new-scenario > windy-n30.json` is `windy-n30`).
+        #[arg(long)]
+        name: Option<String>,
         /// Number of UAVs including the sink.
         #[arg(long, default_value_t = 20)]
         uavs: usize,
@@ -284,9 +296,10 @@ enum Command {
         /// Output directory. Default: runs/batch, or runs/batch/shard-I for shard I.
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Directory of DDPG policy files.
-        #[arg(long, default_value = "policies")]
-        policies: PathBuf,
+        /// Directory of DDPG policy files, added to the policies compiled into the binary (a
+        /// file replaces the bundled policy of its stem) [default: ./policies, when it exists].
+        #[arg(long)]
+        policies: Option<PathBuf>,
         /// Do only shard I of N (0-based): runs j with j mod N == I.
         #[arg(long)]
         shard: Option<batch::Shard>,
@@ -326,6 +339,23 @@ enum Command {
     /// Fly navigators through held-out random cities side by side (success, collisions,
     /// time-outs, path length against A*'s, trajectory plots).
     NavEval(skycover::batch::navigate::NavEvalArgs),
+    /// One plan: read a `POST /v1/plan` body, print its answer (the service's code, no server).
+    Plan {
+        /// The request body: a JSON file, or `-` for standard input.
+        #[arg(long, short)]
+        input: String,
+        /// Also load every `*.json` scenario in this directory (as `serve --scenarios`).
+        #[arg(long)]
+        scenarios: Option<PathBuf>,
+        /// Also load the DDPG policies in this directory (as `serve --policies`).
+        #[arg(long)]
+        policies: Option<PathBuf>,
+    },
+    /// Print a shell completion script: `skycover completions bash > ~/.local/share/bash-completion/completions/skycover`.
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
     /// Exit 0 when an http:// URL answers 2xx (the container HEALTHCHECK; needs no curl).
     Healthcheck {
         /// The URL to GET.
@@ -352,6 +382,9 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Serve {
             addr,
+            port,
+            log_level,
+            log_format,
             scenarios,
             policies,
             max_in_flight,
@@ -366,6 +399,8 @@ fn run(cli: Cli) -> Result<()> {
                     "--max-request-work must be a finite number > 0, got {max_request_work}"
                 );
             }
+            let addr = skycover::server::listen_addr(&addr, port)?;
+            skycover::server::logging::init(log_level.as_deref(), log_format)?;
             skycover::server::serve(skycover::server::ServeOptions {
                 addr,
                 scenarios,
@@ -606,7 +641,7 @@ fn run(cli: Cli) -> Result<()> {
                 }
             };
             let opts = GenerateOptions {
-                name: name.clone(),
+                name: name.clone().unwrap_or_default(),
                 uavs,
                 width: sized.width,
                 height: sized.height,
@@ -624,8 +659,10 @@ fn run(cli: Cli) -> Result<()> {
             if periods.is_some() {
                 file.episode_length = periods;
             }
+            file.name = name.clone();
             // Refuse to print a scenario that would not load.
-            Scenario::resolve(file.clone(), &name).context("the generated scenario is invalid")?;
+            Scenario::resolve(file.clone(), name.as_deref().unwrap_or("new-scenario"))
+                .context("the generated scenario is invalid")?;
             println!("{}", serde_json::to_string_pretty(&file)?);
         }
         Command::Run {
@@ -658,7 +695,13 @@ fn run(cli: Cli) -> Result<()> {
                 episodes,
                 seed,
                 out,
-                policies,
+                policies: match policies {
+                    Some(dir) if !dir.is_dir() => {
+                        anyhow::bail!("--policies {}: not a directory", dir.display())
+                    }
+                    Some(dir) => dir,
+                    None => PathBuf::from("policies"),
+                },
                 shard,
                 progress: std::io::stderr().is_terminal(),
                 export_geo: export_geo.then_some(batch::GeoExport {
@@ -668,11 +711,15 @@ fn run(cli: Cli) -> Result<()> {
             };
             let done = batch::run(&opts)?;
             if done.reports {
-                eprintln!("{} runs; reports in {}", done.runs, done.out.display());
+                eprintln!(
+                    "{}; reports in {}",
+                    batch::plural(done.runs, "run"),
+                    done.out.display()
+                );
             } else {
                 eprintln!(
-                    "shard {shard}: {} runs; raw results in {} (combine with `skycover merge`)",
-                    done.runs,
+                    "shard {shard}: {}; raw results in {} (combine with `skycover merge`)",
+                    batch::plural(done.runs, "run"),
                     done.out.display()
                 );
             }
@@ -680,9 +727,9 @@ fn run(cli: Cli) -> Result<()> {
         Command::Merge { dirs, out } => {
             let done = batch::merge(&dirs, &out)?;
             eprintln!(
-                "merged {} shards, {} runs; reports in {}",
-                dirs.len(),
-                done.runs,
+                "merged {}, {}; reports in {}",
+                batch::plural(dirs.len(), "shard"),
+                batch::plural(done.runs, "run"),
                 done.out.display()
             );
         }
@@ -697,6 +744,29 @@ fn run(cli: Cli) -> Result<()> {
         Command::NavEval(args) => {
             let rows = skycover::batch::navigate::run(&args)?;
             println!("{}", serde_json::to_string_pretty(&rows)?);
+        }
+        Command::Plan {
+            input,
+            scenarios,
+            policies,
+        } => {
+            let text = read_input(&input)?;
+            let resp = skycover::cli::plan::plan(
+                &text,
+                &input,
+                scenarios.as_deref(),
+                policies.as_deref(),
+            )?;
+            println!("{}", serde_json::to_string_pretty(&resp)?);
+        }
+        Command::Completions { shell } => {
+            use clap::CommandFactory;
+            clap_complete::generate(
+                shell,
+                &mut Cli::command(),
+                "skycover",
+                &mut std::io::stdout(),
+            );
         }
         Command::Healthcheck { url, timeout } => {
             if !(timeout.is_finite() && timeout > 0.0) {

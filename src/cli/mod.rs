@@ -9,11 +9,13 @@
 //! - [`train_general`]: `skycover train-general`, the general swarm policy by imitation of
 //!   convex (behaviour cloning, DAgger rounds).
 //! - [`healthcheck`]: `skycover healthcheck`, the container probe.
+//! - [`plan`]: `skycover plan`, one `POST /v1/plan` through the service's code, no socket.
 //! - [`files`]: loading scenarios and policies from disk, atomic writes.
 
 pub mod files;
 pub mod healthcheck;
 pub mod land;
+pub mod plan;
 pub mod train;
 pub mod train_general;
 pub mod train_nav;

@@ -333,13 +333,19 @@ impl LoadedPolicy {
     }
 }
 
+/// The policy files compiled into the binary, (file stem, bytes): the fixed-N paper policies
+/// and the general policy.
+pub fn bundled_files() -> impl Iterator<Item = (&'static str, &'static [u8])> {
+    BUNDLED_POLICIES
+        .iter()
+        .copied()
+        .chain(std::iter::once(super::general::BUNDLED_GENERAL))
+}
+
 /// The policies compiled into the binary, named `ddpg:<stem>`: the fixed-N paper policies and
 /// the general policy.
 pub fn bundled() -> Vec<LoadedPolicy> {
-    let (stem, bytes) = super::general::BUNDLED_GENERAL;
-    BUNDLED_POLICIES
-        .iter()
-        .chain(std::iter::once(&(stem, bytes)))
+    bundled_files()
         .map(|(stem, bytes)| {
             LoadedPolicy::from_bytes(&format!("ddpg:{stem}"), bytes)
                 .expect("bundled policies are checked by the tests")
