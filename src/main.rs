@@ -66,6 +66,20 @@ enum Command {
         /// Wall time between the demo's plan calls (ms).
         #[arg(long, default_value_t = 500, requires = "demo")]
         demo_period_ms: u64,
+        /// Where swarm histories live: `memory` (this process) or a Redis URL
+        /// (`redis://HOST:PORT/DB`) shared by every replica (docs/swarm-store.md).
+        #[arg(long, env = "SKYCOVER_SWARM_STORE", default_value = "memory",
+              value_parser = skycover::server::store::SwarmStoreSpec::parse)]
+        swarm_store: skycover::server::store::SwarmStoreSpec,
+        /// Seconds Redis keeps a swarm after its last plan call.
+        #[arg(long, env = "SKYCOVER_SWARM_STORE_TTL", default_value_t = 86400,
+              value_parser = clap::value_parser!(u64).range(1..))]
+        swarm_store_ttl: u64,
+        /// Longest a Redis read or write of the swarm store may take (ms); a plan call then
+        /// goes on without it.
+        #[arg(long, env = "SKYCOVER_SWARM_STORE_TIMEOUT_MS", default_value_t = 200,
+              value_parser = clap::value_parser!(u64).range(1..=60000))]
+        swarm_store_timeout_ms: u64,
     },
     /// Print a scenario with every default filled in (bundled name or path).
     Scenario {
@@ -349,6 +363,9 @@ fn run(cli: Cli) -> Result<()> {
             demo_planner,
             demo_scenario,
             demo_period_ms,
+            swarm_store,
+            swarm_store_ttl,
+            swarm_store_timeout_ms,
         } => {
             if !(max_request_work.is_finite() && max_request_work > 0.0) {
                 anyhow::bail!(
@@ -367,6 +384,9 @@ fn run(cli: Cli) -> Result<()> {
                 config: skycover::server::ServerConfig {
                     max_in_flight,
                     max_request_work,
+                    swarm_store,
+                    swarm_store_ttl: std::time::Duration::from_secs(swarm_store_ttl),
+                    swarm_store_timeout: std::time::Duration::from_millis(swarm_store_timeout_ms),
                     ..Default::default()
                 },
             })?

@@ -3,6 +3,7 @@
 use super::admission::{run_job, Lane};
 use super::error::{quote, ApiError, ApiJson};
 use super::state::{AppState, Catalog};
+use super::store::{RecordedCall, StoreError, StoreHealth};
 use super::swarms::{SwarmRecord, SwarmView, MAX_LINKS, MAX_ZONES};
 use super::telemetry;
 use crate::api::{
@@ -30,6 +31,10 @@ type Shared = State<Arc<AppState>>;
 pub struct Health {
     /// `ok` (alive) or `ready`.
     pub status: String,
+    /// The swarm store's state (`/readyz` only). Planning answers whatever it is, so a store
+    /// that is down does not make the service unready.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub swarm_store: Option<StoreHealth>,
 }
 
 /// One entry of `GET /v1/scenarios`.
@@ -238,10 +243,12 @@ pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanRe
         sink,
     } = req;
     let record_view = swarm_id.is_some();
-    let memory = swarm_id.as_ref().and_then(|id| {
-        let store = st.swarms.lock().unwrap_or_else(|p| p.into_inner());
-        store.get(id).map(|e| e.memory.clone())
-    });
+    // A store that cannot answer (within its short timeout) is no reason to refuse the plan:
+    // the swarm is planned as a new one.
+    let memory = match &swarm_id {
+        Some(id) => st.swarms.memory(id).await.ok().flatten(),
+        None => None,
+    };
     let (planned, uavs, view) = run_job(st, lane, move || {
         let world = match (named, scenario) {
             (Some(w), _) => w,
@@ -277,20 +284,16 @@ pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanRe
             reward: resp.metrics.reward,
         };
         st.swarms
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .record_with_view(
-                &id,
-                &resp.metrics.scenario,
+            .record(RecordedCall {
+                swarm_id: id,
+                scenario: resp.metrics.scenario.clone(),
                 record,
-                uavs,
-                resp.commands.clone(),
+                positions: uavs,
+                commands: resp.commands.clone(),
                 view,
-            );
-        st.swarms
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .set_memory(&id, planned.memory);
+                memory: planned.memory,
+            })
+            .await;
     }
     Ok(resp)
 }
@@ -389,26 +392,21 @@ pub async fn planners(State(st): Shared) -> Result<Json<PlannerList>, ApiError> 
     }))
 }
 
+/// The dashboard routes' answer when the swarm store cannot be read: 503, never stale or
+/// empty data.
+fn store_unavailable(e: StoreError) -> ApiError {
+    ApiError::new(
+        StatusCode::SERVICE_UNAVAILABLE,
+        "swarm_store_unavailable",
+        format!(
+            "{e}; swarm histories cannot be read until it answers again (planning still answers)"
+        ),
+    )
+}
+
 /// `GET /v1/swarms`.
-pub async fn swarms(State(st): Shared) -> Json<SwarmList> {
-    let store = st.swarms.lock().unwrap_or_else(|p| p.into_inner());
-    Json(SwarmList {
-        swarms: store
-            .recent(usize::MAX)
-            .into_iter()
-            .filter_map(|(id, e)| {
-                Some(SwarmSummary {
-                    swarm_id: id.to_string(),
-                    scenario: e.scenario.clone(),
-                    calls: e.calls,
-                    last: e.history.back()?.clone(),
-                })
-            })
-            .collect(),
-        max_swarms: store.max_swarms(),
-        history_len: store.history_len(),
-        evicted: store.evicted(),
-    })
+pub async fn swarms(State(st): Shared) -> Result<Json<SwarmList>, ApiError> {
+    st.swarms.list().await.map(Json).map_err(store_unavailable)
 }
 
 /// `GET /v1/swarms/{id}/metrics`.
@@ -416,15 +414,19 @@ pub async fn swarm_metrics(
     State(st): Shared,
     Path(id): Path<String>,
 ) -> Result<Json<SwarmMetrics>, ApiError> {
-    let store = st.swarms.lock().unwrap_or_else(|p| p.into_inner());
-    let e = store.get(&id).ok_or_else(|| unknown_swarm(&id))?;
+    let e = st
+        .swarms
+        .swarm(&id, true)
+        .await
+        .map_err(store_unavailable)?
+        .ok_or_else(|| unknown_swarm(&id))?;
     Ok(Json(SwarmMetrics {
-        swarm_id: id.clone(),
-        scenario: e.scenario.clone(),
+        swarm_id: id,
+        scenario: e.scenario,
         calls: e.calls,
-        history: e.history.iter().cloned().collect(),
-        last_positions: e.last_positions.clone(),
-        last_commands: e.last_commands.clone(),
+        history: e.history,
+        last_positions: e.last_positions,
+        last_commands: e.last_commands,
     }))
 }
 
@@ -486,20 +488,20 @@ pub async fn swarm_state(
     State(st): Shared,
     Path(id): Path<String>,
 ) -> Result<Json<SwarmStateView>, ApiError> {
-    let store = st.swarms.lock().unwrap_or_else(|p| p.into_inner());
-    let e = store.get(&id).ok_or_else(|| unknown_swarm(&id))?;
-    let last = e
-        .history
-        .back()
-        .cloned()
+    let mut e = st
+        .swarms
+        .swarm(&id, false)
+        .await
+        .map_err(store_unavailable)?
         .ok_or_else(|| unknown_swarm(&id))?;
-    let v = &e.view;
+    let last = e.history.pop().ok_or_else(|| unknown_swarm(&id))?;
+    let v = e.view;
     let n = e.last_positions.len();
-    let mut connected = v.connected.clone();
+    let mut connected = v.connected;
     connected.resize(n, false);
     Ok(Json(SwarmStateView {
-        swarm_id: id.clone(),
-        scenario: e.scenario.clone(),
+        swarm_id: id,
+        scenario: e.scenario,
         calls: e.calls,
         last,
         area: AreaView {
@@ -509,12 +511,12 @@ pub async fn swarm_state(
         r_s: v.r_s,
         r_c: v.r_c,
         sink: v.sink.min(n.saturating_sub(1)),
-        positions: e.last_positions.clone(),
-        commands: e.last_commands.clone(),
+        positions: e.last_positions,
+        commands: e.last_commands,
         connected,
         links: v.links.iter().map(|&(a, b)| [a, b]).collect(),
         links_truncated: v.links_truncated,
-        no_fly_zones: v.no_fly_zones.clone(),
+        no_fly_zones: v.no_fly_zones,
     }))
 }
 
@@ -679,10 +681,8 @@ pub async fn dashboard() -> Response {
 
 /// `GET /metrics`: Prometheus text format.
 pub async fn metrics(State(st): Shared) -> Response {
-    let text = {
-        let store = st.swarms.lock().unwrap_or_else(|p| p.into_inner());
-        telemetry::render(&store, st.config.gauge_swarms)
-    };
+    let gauges = st.swarms.gauges(st.config.gauge_swarms).await;
+    let text = telemetry::render(&gauges);
     (
         [(
             header::CONTENT_TYPE,
@@ -697,14 +697,16 @@ pub async fn metrics(State(st): Shared) -> Response {
 pub async fn healthz() -> Json<Health> {
     Json(Health {
         status: "ok".into(),
+        swarm_store: None,
     })
 }
 
-/// `GET /readyz`: scenarios and policies are loaded.
+/// `GET /readyz`: scenarios and policies are loaded; the body says how the swarm store is.
 pub async fn readyz(State(st): Shared) -> Result<Json<Health>, ApiError> {
     catalog(&st)?;
     Ok(Json(Health {
         status: "ready".into(),
+        swarm_store: Some(st.swarms.health().await),
     }))
 }
 

@@ -23,6 +23,7 @@ pub mod navigate;
 pub mod protocol;
 pub mod registry;
 pub mod state;
+pub mod store;
 pub mod swarms;
 pub mod telemetry;
 
@@ -241,6 +242,12 @@ pub fn serve(opts: ServeOptions) -> anyhow::Result<()> {
             catalog.planners.names().join(", ")
         );
         state.set_catalog(catalog);
+        let store = state.swarms.health().await;
+        match &store.error {
+            None => println!("swarm store: {} ({})", store.backend, store.state),
+            // Planning answers without it; the store is retried on every call.
+            Some(e) => println!("swarm store: {} ({}): {e}", store.backend, store.state),
+        }
         println!("dashboard: http://{local}/");
         let demo_task = match opts.demo.clone() {
             Some(d) => {

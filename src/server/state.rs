@@ -2,7 +2,7 @@
 //! [`Catalog`]), the swarm histories, and the bound on planning threads.
 
 use super::registry::PlannerRegistry;
-use super::swarms::SwarmStore;
+use super::store::{StoreLimits, SwarmBackend, SwarmStoreSpec};
 use crate::model::cancel::CancelFlag;
 use crate::model::scenario::{Scenario, BUNDLED, DEFAULT_SCENARIO};
 use crate::model::World;
@@ -11,7 +11,7 @@ use crate::planner::Planner;
 use anyhow::{bail, Context, Result};
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 use tokio::sync::Semaphore;
 
@@ -59,6 +59,14 @@ pub struct ServerConfig {
     /// Bytes the swarm store may hold (estimated: ids, positions, commands, links, history);
     /// beyond it the least recently used swarms are evicted. Default 64 MiB.
     pub swarm_store_bytes: usize,
+    /// Where swarm histories live: in the process (default) or in Redis, shared by replicas
+    /// (docs/swarm-store.md).
+    pub swarm_store: SwarmStoreSpec,
+    /// How long Redis keeps a swarm after its last plan call. Default 24 h.
+    pub swarm_store_ttl: Duration,
+    /// Longest a Redis read or write of the swarm store may take; a plan call then goes on
+    /// without it. Default 200 ms.
+    pub swarm_store_timeout: Duration,
 }
 
 impl Default for ServerConfig {
@@ -84,6 +92,9 @@ impl Default for ServerConfig {
             costly_in_flight: 16,
             max_request_work: crate::api::cost::DEFAULT_WORK_BUDGET,
             swarm_store_bytes: 64 << 20,
+            swarm_store: SwarmStoreSpec::Memory,
+            swarm_store_ttl: Duration::from_secs(24 * 3600),
+            swarm_store_timeout: Duration::from_millis(200),
         }
     }
 }
@@ -225,8 +236,8 @@ pub struct AppState {
     /// Limits and sizes.
     pub config: ServerConfig,
     catalog: OnceLock<Arc<Catalog>>,
-    /// The swarms' histories.
-    pub swarms: Mutex<SwarmStore>,
+    /// The swarms' histories (the back end `config.swarm_store` names).
+    pub swarms: Arc<dyn SwarmBackend>,
     /// Permits sized `planning_threads` (the costly lane's threads are `costly_pool`'s).
     pub planning: Arc<Semaphore>,
     /// Permits for the cheap lane's jobs (`cheap_threads`).
@@ -246,11 +257,16 @@ impl AppState {
     /// [`AppState::set_catalog`].
     pub fn new(config: ServerConfig) -> Arc<AppState> {
         Arc::new(AppState {
-            swarms: Mutex::new(SwarmStore::with_byte_budget(
-                config.max_swarms,
-                config.swarm_history,
-                config.swarm_store_bytes,
-            )),
+            swarms: super::store::open(
+                &config.swarm_store,
+                StoreLimits {
+                    max_swarms: config.max_swarms,
+                    history_len: config.swarm_history,
+                    byte_budget: config.swarm_store_bytes,
+                    ttl: config.swarm_store_ttl,
+                    timeout: config.swarm_store_timeout,
+                },
+            ),
             planning: Arc::new(Semaphore::new(config.planning_threads.max(1))),
             cheap_planning: Arc::new(Semaphore::new(config.cheap_threads.max(1))),
             costly_waiting: Arc::new(Semaphore::new(config.costly_in_flight.max(1))),

@@ -10,14 +10,18 @@
 //! - `plan_fallbacks_total{planner}`: plans that fell back to a safe command.
 //! - `missing_uavs_total`, `recovering_uavs_total`, `input_warnings_total`: over all plan calls,
 //!   UAVs planned around without a report, UAVs being steered back, and reported values clamped.
-//! - `swarms_tracked`, `swarms_evicted_total`: the swarm store; `swarm_store_bytes` and
-//!   `swarm_store_budget_bytes`: its estimated size and its byte budget.
+//! - `swarm_store_up`: whether the swarm store answered the scrape;
+//!   `swarm_store_write_failures_total`: plan calls it failed to record (Redis unreachable or
+//!   slower than its timeout).
+//! - `swarms_tracked`, `swarms_evicted_total`: the swarm store (left out while it does not
+//!   answer); `swarm_store_bytes` and `swarm_store_budget_bytes`: the in-memory store's
+//!   estimated size and byte budget.
 //! - `swarm_missing_uavs{swarm_id}`: UAVs missing from the last call (most recent swarms).
 //! - `swarm_coverage_interest`, `swarm_connected_fraction`, `swarm_energy_joules`,
 //!   `swarm_reward` `{swarm_id}`: the last call of each of the `gauge_swarms` most recently
 //!   used swarms only (default 32), so client-invented ids cannot grow the label set.
 
-use super::swarms::SwarmStore;
+use super::store::StoreGauges;
 use axum::extract::{MatchedPath, Request};
 use axum::http::Method;
 use axum::middleware::Next;
@@ -84,6 +88,17 @@ fn describe() {
         "skycover_plan_fallbacks_total",
         "Plans where the planner fell back to a safe command, by planner."
     );
+    metrics::describe_counter!(
+        "skycover_swarm_store_write_failures_total",
+        "Plan calls whose record the swarm store did not take (unreachable, or over its timeout)."
+    );
+    // Registered at zero so a scrape shows the series before the first failure.
+    metrics::counter!("skycover_swarm_store_write_failures_total").increment(0);
+}
+
+/// Count one plan call the swarm store failed to record.
+pub fn record_store_write_failure() {
+    metrics::counter!("skycover_swarm_store_write_failures_total").increment(1);
 }
 
 fn method_label(m: &Method) -> &'static str {
@@ -170,7 +185,7 @@ fn escape_label(v: &str) -> String {
 }
 
 /// The exposition text: the recorder's metrics followed by the swarm store's.
-pub fn render(store: &SwarmStore, gauge_swarms: usize) -> String {
+pub fn render(store: &StoreGauges) -> String {
     let handle = prometheus();
     handle.run_upkeep();
     let mut out = handle.render();
@@ -179,29 +194,41 @@ pub fn render(store: &SwarmStore, gauge_swarms: usize) -> String {
     }
     let _ = writeln!(
         out,
-        "# HELP skycover_swarms_tracked Swarms whose history the service holds."
+        "# HELP skycover_swarm_store_up Whether the swarm store answered this scrape (1) or not (0)."
     );
-    let _ = writeln!(out, "# TYPE skycover_swarms_tracked gauge");
-    let _ = writeln!(out, "skycover_swarms_tracked {}", store.len());
-    let _ = writeln!(out, "# HELP skycover_swarms_evicted_total Swarms evicted from the history (least recently used first).");
-    let _ = writeln!(out, "# TYPE skycover_swarms_evicted_total counter");
-    let _ = writeln!(out, "skycover_swarms_evicted_total {}", store.evicted());
-    let _ = writeln!(out, "# HELP skycover_swarm_store_bytes Estimated bytes the swarm store holds (ids, positions, commands, links, history).");
-    let _ = writeln!(out, "# TYPE skycover_swarm_store_bytes gauge");
-    let _ = writeln!(out, "skycover_swarm_store_bytes {}", store.bytes());
-    let _ = writeln!(out, "# HELP skycover_swarm_store_budget_bytes Bytes the swarm store may hold before it evicts the least recently used swarms.");
-    let _ = writeln!(out, "# TYPE skycover_swarm_store_budget_bytes gauge");
-    let budget = store.byte_budget();
-    let _ = writeln!(
-        out,
-        "skycover_swarm_store_budget_bytes {}",
-        if budget == usize::MAX {
-            "+Inf".to_string()
-        } else {
-            budget.to_string()
-        }
-    );
-    let recent = store.recent(gauge_swarms);
+    let _ = writeln!(out, "# TYPE skycover_swarm_store_up gauge");
+    let _ = writeln!(out, "skycover_swarm_store_up {}", u8::from(store.up));
+    // What the store could not tell is left out rather than exported as 0.
+    if let Some(tracked) = store.tracked {
+        let _ = writeln!(
+            out,
+            "# HELP skycover_swarms_tracked Swarms whose history the service holds."
+        );
+        let _ = writeln!(out, "# TYPE skycover_swarms_tracked gauge");
+        let _ = writeln!(out, "skycover_swarms_tracked {tracked}");
+    }
+    if let Some(evicted) = store.evicted {
+        let _ = writeln!(out, "# HELP skycover_swarms_evicted_total Swarms evicted from the history (least recently used first).");
+        let _ = writeln!(out, "# TYPE skycover_swarms_evicted_total counter");
+        let _ = writeln!(out, "skycover_swarms_evicted_total {evicted}");
+    }
+    if let Some((bytes, budget)) = store.bytes {
+        let _ = writeln!(out, "# HELP skycover_swarm_store_bytes Estimated bytes the swarm store holds (ids, positions, commands, links, history).");
+        let _ = writeln!(out, "# TYPE skycover_swarm_store_bytes gauge");
+        let _ = writeln!(out, "skycover_swarm_store_bytes {bytes}");
+        let _ = writeln!(out, "# HELP skycover_swarm_store_budget_bytes Bytes the swarm store may hold before it evicts the least recently used swarms.");
+        let _ = writeln!(out, "# TYPE skycover_swarm_store_budget_bytes gauge");
+        let _ = writeln!(
+            out,
+            "skycover_swarm_store_budget_bytes {}",
+            if budget == usize::MAX {
+                "+Inf".to_string()
+            } else {
+                budget.to_string()
+            }
+        );
+    }
+    let recent = &store.recent;
     type Get = fn(&super::swarms::SwarmRecord) -> f64;
     let families: [(&str, &str, Get); 4] = [
         (
@@ -231,18 +258,26 @@ pub fn render(store: &SwarmStore, gauge_swarms: usize) -> String {
         "# HELP {name} UAVs missing from the last plan call and planned around (most recent swarms only)."
     );
     let _ = writeln!(out, "# TYPE {name} gauge");
-    for (id, e) in &recent {
-        let missing = e.memory.missing_calls.iter().filter(|c| **c > 0).count();
-        let _ = writeln!(out, "{name}{{swarm_id=\"{}\"}} {missing}", escape_label(id));
+    for r in recent {
+        let _ = writeln!(
+            out,
+            "{name}{{swarm_id=\"{}\"}} {}",
+            escape_label(&r.swarm_id),
+            r.missing
+        );
     }
     for (name, help, get) in families {
         let _ = writeln!(out, "# HELP {name} {help}");
         let _ = writeln!(out, "# TYPE {name} gauge");
-        for (id, e) in &recent {
-            if let Some(last) = e.history.back() {
+        for r in recent {
+            if let Some(last) = &r.last {
                 let v = get(last);
                 if v.is_finite() {
-                    let _ = writeln!(out, "{name}{{swarm_id=\"{}\"}} {v}", escape_label(id));
+                    let _ = writeln!(
+                        out,
+                        "{name}{{swarm_id=\"{}\"}} {v}",
+                        escape_label(&r.swarm_id)
+                    );
                 }
             }
         }
