@@ -268,7 +268,7 @@ paths:
   /readyz:
     get:
       operationId: readyz
-      summary: Scenarios and policies are loaded (503 `not_ready` until then).
+      summary: Scenarios and policies are loaded (503 `not_ready` until then); the body reports the swarm store's state.
       responses:
         '200':
           description: Ready.
@@ -377,7 +377,8 @@ components:
       description: |
         Overloaded (`overloaded`: the in-flight limit, or the costly lane's queue for convex,
         DDPG and inline scenarios), timed out (`timeout`: the work is cancelled), shutting down
-        (`shutting_down`) or still loading (`not_ready`).
+        (`shutting_down`), still loading (`not_ready`), or, on the `/v1/swarms` routes, the
+        swarm store (Redis) not answering (`swarm_store_unavailable`).
       headers:
         Retry-After:
           description: Seconds to wait before retrying (on `overloaded` and `timeout`).
@@ -396,7 +397,7 @@ components:
           additionalProperties: false
           required: [code, message]
           properties:
-            code: { type: string, description: "Machine-readable kind, e.g. malformed_json, invalid_body, invalid_value, duplicate_id, missing_id, unknown_id, swarm_size, unknown_scenario, unknown_planner, unknown_controller, body_too_large, unsupported_media_type, not_found, method_not_allowed, overloaded, timeout, not_ready, internal." }
+            code: { type: string, description: "Machine-readable kind, e.g. malformed_json, invalid_body, invalid_value, duplicate_id, missing_id, unknown_id, swarm_size, unknown_scenario, unknown_planner, unknown_controller, body_too_large, unsupported_media_type, not_found, method_not_allowed, overloaded, timeout, not_ready, swarm_store_unavailable, internal." }
             message: { type: string, description: "What was wrong and what was expected." }
             field: { type: string, description: "JSON path of the offending field (uavs[3].x)." }
     UavState:
@@ -777,6 +778,18 @@ components:
       required: [status]
       properties:
         status: { type: string, enum: [ok, ready] }
+        swarm_store:
+          description: >
+            `/readyz` only: the swarm store's state. The service stays ready while the store is
+            unavailable (planning answers without it); the swarm routes answer 503
+            `swarm_store_unavailable` until it is back.
+          type: object
+          additionalProperties: false
+          required: [backend, state]
+          properties:
+            backend: { type: string, enum: [memory, redis] }
+            state: { type: string, enum: [up, unavailable] }
+            error: { type: string, description: "Why the store is unavailable." }
     LandState:
       type: object
       additionalProperties: false
