@@ -1,4 +1,5 @@
-# Prometheus scraping the skycover service (docker/compose.yaml: service name `skycover`).
+# Prometheus scraping both replicas of the skycover service (docker/compose.yaml: services
+# `skycover-a` and `skycover-b`).
 global:
   scrape_interval: 15s
   evaluation_interval: 15s
@@ -6,4 +7,4 @@ scrape_configs:
   - job_name: skycover
     metrics_path: /metrics
     static_configs:
-      - targets: ["skycover:8080"]
+      - targets: ["skycover-a:8080", "skycover-b:8080"]

@@ -76,7 +76,8 @@ if command -v kubectl >/dev/null; then
     ok "kubectl kustomize docker/k8s renders: $kinds"
     for want in "kind: Deployment" "kind: Service" "kind: HorizontalPodAutoscaler" "kind: Job" \
       "completionMode: Indexed" "apiVersion: autoscaling/v2" "path: /healthz" "path: /readyz" \
-      'JOB_COMPLETION_INDEX)/4' "runAsNonRoot: true"; do
+      'JOB_COMPLETION_INDEX)/4' "runAsNonRoot: true" "name: skycover-redis" \
+      "value: redis://skycover-redis:6379/0"; do
       echo "$out" | grep -qF -- "$want" && ok "rendered manifests contain '$want'" ||
         bad "rendered manifests lack '$want'"
     done

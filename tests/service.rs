@@ -203,7 +203,10 @@ async fn health_and_readiness() {
     assert_eq!(r.status, StatusCode::OK);
     assert_eq!(r.json(), json!({"status": "ok"}));
     let r = get(&app, "/readyz").await;
-    assert_eq!(r.json(), json!({"status": "ready"}));
+    assert_eq!(
+        r.json(),
+        json!({"status": "ready", "swarm_store": {"backend": "memory", "state": "up"}})
+    );
 
     // Before the catalog is loaded: alive, not ready, the API says so.
     let loading = app_loading();

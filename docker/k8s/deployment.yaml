@@ -33,6 +33,11 @@ spec:
           image: skycover
           imagePullPolicy: IfNotPresent
           # The image's entrypoint: skycover serve --addr 0.0.0.0:8080
+          env:
+            # Every replica reads and writes swarm histories in one Redis (redis.yaml), so a
+            # dashboard behind the Service sees one history whichever replica answers.
+            - name: SKYCOVER_SWARM_STORE
+              value: redis://skycover-redis:6379/0
           ports:
             - name: http
               containerPort: 8080

@@ -9,6 +9,7 @@ resources:
   - deployment.yaml
   - service.yaml
   - hpa.yaml
+  - redis.yaml
   - runs-pvc.yaml
   - batch-job.yaml
   - merge-job.yaml

@@ -35,8 +35,8 @@ pub enum SwarmStoreSpec {
 }
 
 impl SwarmStoreSpec {
-    /// `memory` or a `redis://` / `rediss://` / `redis+unix://` URL; anything else is an error
-    /// saying what is accepted.
+    /// `memory` or a `redis://` (or `redis+unix://`) URL; anything else, TLS URLs included (the
+    /// client is built without TLS), is an error saying what is accepted.
     pub fn parse(s: &str) -> Result<SwarmStoreSpec, String> {
         let s = s.trim();
         if s.is_empty() || s == "memory" {
