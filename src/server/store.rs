@@ -377,7 +377,6 @@ if over > 0 then
 else
   over = 0
 end
-redis.call('PEXPIRE', KEYS[3], ttl_ms)
 return over
 ";
 
