@@ -7,8 +7,9 @@
 //!   history outlives restarts. Per swarm a hash (scenario, calls, last view, memory) and a list
 //!   of at most `swarm_history` records, both with a TTL; an index (sorted set by last use)
 //!   bounds the swarms to `max_swarms`, the least recently used deleted first. A plan call's
-//!   write is one script call (one round trip), bounded by a short timeout and never failing the
-//!   call; failed writes are counted. docs/swarm-store.md has the layout and the failure rules.
+//!   write is one transaction (one round trip; a second, a script, only when it takes the index
+//!   past the cap), bounded by a short timeout and never failing the call; failed writes are
+//!   counted. docs/swarm-store.md has the layout and the failure rules.
 
 use super::handlers::{SwarmList, SwarmSummary};
 use super::swarms::{SwarmRecord, SwarmStore, SwarmView, MAX_LINKS, MAX_ZONES};
@@ -350,33 +351,20 @@ struct StoredState {
     no_fly_zones: Vec<NoFlyZone>,
 }
 
-/// One plan call's write: push and trim the history, set the last view and memory, count the
-/// call, refresh both TTLs, mark the swarm used in the index, drop index entries idle past the
-/// TTL, and evict the least recently used swarms beyond the cap (their keys deleted, the
-/// evictions counted). Atomic, one round trip. The index score is Redis's clock in µs, so
-/// replicas with skewed clocks still agree on the order.
-const RECORD_SCRIPT: &str = r"
-local t = redis.call('TIME')
-local now = tonumber(t[1]) * 1000000 + tonumber(t[2])
-local ttl_ms = tonumber(ARGV[9])
-redis.call('RPUSH', KEYS[2], ARGV[3])
-redis.call('LTRIM', KEYS[2], -tonumber(ARGV[7]), -1)
-redis.call('PEXPIRE', KEYS[2], ttl_ms)
-redis.call('HSET', KEYS[1], 'scenario', ARGV[2], 'state', ARGV[4], 'memory', ARGV[5], 'missing', ARGV[6])
-redis.call('HINCRBY', KEYS[1], 'calls', 1)
-redis.call('PEXPIRE', KEYS[1], ttl_ms)
-redis.call('ZADD', KEYS[3], now, ARGV[1])
-redis.call('ZREMRANGEBYSCORE', KEYS[3], '-inf', '(' .. (now - ttl_ms * 1000))
-local over = redis.call('ZCARD', KEYS[3]) - tonumber(ARGV[8])
-if over > 0 then
-  local old = redis.call('ZPOPMIN', KEYS[3], over)
-  for i = 1, #old, 2 do
-    redis.call('DEL', ARGV[10] .. 'swarm:' .. old[i], ARGV[10] .. 'history:' .. old[i])
-  end
-  redis.call('INCRBY', KEYS[4], over)
-else
-  over = 0
+/// The eviction after a write that left the index above the cap: pop the least recently used
+/// swarms beyond it, delete their keys and count them. Atomic, so replicas evicting at once
+/// never evict more than the excess. (It names the popped swarms' keys itself: a single Redis,
+/// not Redis Cluster.)
+const EVICT_SCRIPT: &str = r"
+local over = redis.call('ZCARD', KEYS[1]) - tonumber(ARGV[1])
+if over <= 0 then
+  return 0
 end
+local old = redis.call('ZPOPMIN', KEYS[1], over)
+for i = 1, #old, 2 do
+  redis.call('DEL', ARGV[2] .. 'swarm:' .. old[i], ARGV[2] .. 'history:' .. old[i])
+end
+redis.call('INCRBY', KEYS[2], over)
 return over
 ";
 
@@ -393,7 +381,7 @@ pub fn history_key(id: &str) -> String {
     format!("{KEY_PREFIX}history:{id}")
 }
 
-/// Key of the index: swarm ids scored by last use (µs, Redis's clock).
+/// Key of the index: swarm ids scored by last use (Unix µs, the writing replica's clock).
 pub const INDEX_KEY: &str = "skycover:swarms";
 /// Key of the count of evicted swarms.
 pub const EVICTED_KEY: &str = "skycover:evicted";
@@ -409,13 +397,13 @@ impl std::ops::Deref for RedisBackend {
     }
 }
 
-/// The Redis connection, script and limits behind [`RedisBackend`].
+/// The Redis connection, eviction script and limits behind [`RedisBackend`].
 pub struct RedisStore {
     client: Result<redis::Client, String>,
     /// Host, port and database, for messages (never the password).
     target: String,
     conn: OnceLock<Result<ConnectionManager, String>>,
-    script: redis::Script,
+    evict: redis::Script,
     limits: StoreLimits,
     /// Whether the last operation succeeded; while not, plan calls skip the memory read and do
     /// not wait for their write (the write still goes, and its success sets this again).
@@ -444,11 +432,12 @@ fn corrupt(what: &str, id: &str, e: serde_json::Error) -> StoreError {
     ))
 }
 
-fn now_us() -> f64 {
+/// The index's clock: Unix time in µs (replicas' clocks agree to well within a plan period).
+fn now_us() -> u64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
-        .map(|d| d.as_micros() as f64)
-        .unwrap_or(0.0)
+        .map(|d| d.as_micros() as u64)
+        .unwrap_or(0)
 }
 
 impl RedisBackend {
@@ -468,7 +457,7 @@ impl RedisBackend {
             client,
             target,
             conn: OnceLock::new(),
-            script: redis::Script::new(RECORD_SCRIPT),
+            evict: redis::Script::new(EVICT_SCRIPT),
             limits,
             up: AtomicBool::new(true),
         }))
@@ -520,11 +509,11 @@ impl RedisStore {
     }
 
     /// The score below which an index entry is idle past the TTL (µs).
-    fn idle_cutoff(&self) -> f64 {
-        now_us() - self.limits.ttl.as_micros() as f64
+    fn idle_cutoff(&self) -> u64 {
+        now_us().saturating_sub(self.limits.ttl.as_micros() as u64)
     }
 
-    /// The write of one call: one script call, its arguments encoded here.
+    /// The write of one call: one transaction, its arguments encoded here.
     async fn write(&self, c: &RecordedCall) -> StoreResult<()> {
         let encode = |v: serde_json::Result<String>| {
             v.map_err(|e| StoreError(format!("cannot encode the swarm's record: {e}")))
@@ -548,29 +537,81 @@ impl RedisStore {
         let missing = c.memory.missing_calls.iter().filter(|m| **m > 0).count();
         let limits = self.limits;
         let ttl_ms = self.ttl_ms();
-        self.run(|mut conn| {
-            let mut inv = self.script.prepare_invoke();
-            inv.key(swarm_key(&c.swarm_id))
-                .key(history_key(&c.swarm_id))
-                .key(INDEX_KEY)
-                .key(EVICTED_KEY)
-                .arg(&c.swarm_id)
-                .arg(&c.scenario)
-                .arg(record)
-                .arg(state)
-                .arg(memory)
-                .arg(missing)
-                .arg(limits.history_len.max(1))
-                .arg(limits.max_swarms.max(1))
-                .arg(ttl_ms)
-                .arg(KEY_PREFIX);
-            async move { inv.invoke_async::<u64>(&mut conn).await.map(|_| ()) }
-        })
-        .await
+        let (sk, hk) = (swarm_key(&c.swarm_id), history_key(&c.swarm_id));
+        // One transaction, one round trip: push and trim the history, set the last call, count
+        // it, refresh both TTLs, mark the swarm used in the index, drop index entries idle past
+        // the TTL, and say how many swarms the index holds.
+        let held: usize = self
+            .run(|mut conn| async move {
+                let (held,): (usize,) = redis::pipe()
+                    .atomic()
+                    .cmd("RPUSH")
+                    .arg(&hk)
+                    .arg(record)
+                    .ignore()
+                    .cmd("LTRIM")
+                    .arg(&hk)
+                    .arg(-(limits.history_len.max(1) as i64))
+                    .arg(-1)
+                    .ignore()
+                    .cmd("PEXPIRE")
+                    .arg(&hk)
+                    .arg(ttl_ms)
+                    .ignore()
+                    .cmd("HSET")
+                    .arg(&sk)
+                    .arg("scenario")
+                    .arg(&c.scenario)
+                    .arg("state")
+                    .arg(state)
+                    .arg("memory")
+                    .arg(memory)
+                    .arg("missing")
+                    .arg(missing)
+                    .ignore()
+                    .cmd("HINCRBY")
+                    .arg(&sk)
+                    .arg("calls")
+                    .arg(1)
+                    .ignore()
+                    .cmd("PEXPIRE")
+                    .arg(&sk)
+                    .arg(ttl_ms)
+                    .ignore()
+                    .cmd("ZADD")
+                    .arg(INDEX_KEY)
+                    .arg(now_us())
+                    .arg(&c.swarm_id)
+                    .ignore()
+                    .cmd("ZREMRANGEBYSCORE")
+                    .arg(INDEX_KEY)
+                    .arg("-inf")
+                    .arg(format!("({}", self.idle_cutoff()))
+                    .ignore()
+                    .cmd("ZCARD")
+                    .arg(INDEX_KEY)
+                    .query_async(&mut conn)
+                    .await?;
+                Ok(held)
+            })
+            .await?;
+        // A second round trip only when this call's swarm took the index past the cap.
+        if held > limits.max_swarms.max(1) {
+            self.run(|mut conn| {
+                let mut inv = self.evict.prepare_invoke();
+                inv.key(INDEX_KEY)
+                    .key(EVICTED_KEY)
+                    .arg(limits.max_swarms.max(1))
+                    .arg(KEY_PREFIX);
+                async move { inv.invoke_async::<u64>(&mut conn).await }
+            })
+            .await?;
+        }
+        Ok(())
     }
 
     /// Ids in the index used within the TTL, most recent first (at most `k`).
-    fn index_range(k: usize, cutoff: f64) -> redis::Cmd {
+    fn index_range(k: usize, cutoff: u64) -> redis::Cmd {
         let mut cmd = redis::cmd("ZRANGE");
         cmd.arg(INDEX_KEY)
             .arg("+inf")
