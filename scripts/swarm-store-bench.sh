@@ -10,8 +10,9 @@
 # measured): POST /v1/plan, hover at N = 20 (paper-n20, the swarm at its start), the swarm_id
 # cycling over SWARMS ids so every call is recorded (one Redis read of the swarm's memory before
 # planning and one write after). Prints each round's rates, then the median rate of each and the
-# median of the per-round ratio redis / memory. Non-2xx answers are counted (a run with errors is
-# not a valid rate). wrk, redis-server and both servers share the machine's cores.
+# median of the per-round ratio redis / memory, and the CPU time each server (and redis-server)
+# spent per plan (from /proc: unlike the rates, little affected by what else runs on the
+# machine). Non-2xx answers are counted (a run with errors is not a valid rate). wrk, redis-server and both servers share the machine's cores.
 # Needs wrk and redis-server (Debian packages `wrk`, `redis-server`), curl and python3.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -34,6 +35,7 @@ free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",
 REDIS_PORT="$(free_port)"
 redis-server --port "$REDIS_PORT" --bind 127.0.0.1 --save "" --appendonly no >"$WORK/redis.log" 2>&1 &
 PIDS+=("$!")
+REDIS_PID=$!
 for _ in $(seq 100); do
   redis-cli -p "$REDIS_PORT" ping >/dev/null 2>&1 && break
   sleep 0.05
@@ -49,11 +51,13 @@ start() { # $1 port, $2 log, then serve's arguments
   done
   cat "$log"; echo "server on $port did not become ready" >&2; exit 1
 }
-declare -A PORTS
+declare -A PORTS SERVER_PID
 PORTS[memory]="$(free_port)"
 start "${PORTS[memory]}" "$WORK/memory.log"
+SERVER_PID[memory]="${PIDS[-1]}"
 PORTS[redis]="$(free_port)"
 start "${PORTS[redis]}" "$WORK/redis-store.log" --swarm-store "redis://127.0.0.1:$REDIS_PORT/0"
+SERVER_PID[redis]="${PIDS[-1]}"
 grep -q "swarm store: redis (up)" "$WORK/redis-store.log" ||
   { cat "$WORK/redis-store.log"; echo "the redis-backed server does not reach Redis" >&2; exit 1; }
 
@@ -71,13 +75,23 @@ print("local i = 0")
 print("request = function() i = i % " + sys.argv[1] + " + 1; return wrk.format(nil, nil, nil, head .. \"\\\"bench-\" .. i .. \"\\\"\" .. tail) end")
 ' "$SWARMS" >"$WORK/plan.lua"
 
-run() { # $1 port -> "rate non2xx"
-  wrk -t "$THREADS" -c "$CONNECTIONS" -d "$DURATION" -s "$WORK/plan.lua" "http://127.0.0.1:$1/v1/plan" 2>&1 | python3 -c '
+# CPU time (user + system, clock ticks) a process has used so far.
+ticks() { awk '{print $14 + $15}' "/proc/$1/stat"; }
+run() { # $1 store -> "rate non2xx server-cpu-us-per-plan redis-cpu-us-per-plan"
+  local s0 r0 s1 r1
+  s0="$(ticks "${SERVER_PID[$1]}")"; r0="$(ticks "$REDIS_PID")"
+  wrk -t "$THREADS" -c "$CONNECTIONS" -d "$DURATION" -s "$WORK/plan.lua" "http://127.0.0.1:${PORTS[$1]}/v1/plan" >"$WORK/wrk.out" 2>&1
+  s1="$(ticks "${SERVER_PID[$1]}")"; r1="$(ticks "$REDIS_PID")"
+  python3 - "$WORK/wrk.out" "$((s1 - s0))" "$((r1 - r0))" "$(getconf CLK_TCK)" <<'PY'
 import re, sys
-out = sys.stdin.read()
+out = open(sys.argv[1]).read()
 rate = re.search(r"Requests/sec:\s+([0-9.]+)", out)
 bad = re.search(r"Non-2xx or 3xx responses:\s+(\d+)", out)
-print(rate.group(1) if rate else "0", bad.group(1) if bad else "0")'
+n = re.search(r"(\d+) requests in", out)
+n = int(n.group(1)) if n else 0
+us = lambda t: 1e6 * int(t) / int(sys.argv[4]) / n if n else 0.0
+print(rate.group(1) if rate else "0", bad.group(1) if bad else "0", f"{us(sys.argv[2]):.0f}", f"{us(sys.argv[3]):.0f}")
+PY
 }
 
 echo "machine: $(nproc) cores, load before: $(cut -d' ' -f1-3 /proc/loadavg); hover N=20, $SWARMS swarm ids; wrk -t $THREADS -c $CONNECTIONS -d $DURATION per run, $ROUNDS rounds"
@@ -86,9 +100,10 @@ for r in $(seq "$ROUNDS"); do
   order=(memory redis)
   [ $((r % 2)) -eq 0 ] && order=(redis memory)
   for store in "${order[@]}"; do
-    read -r rate bad < <(run "${PORTS[$store]}")
-    echo "$r $store $rate $bad" >>"$RESULTS"
-    printf 'round %s  %-6s %10.1f plans/s  non-2xx %s\n' "$r" "$store" "$rate" "$bad"
+    read -r rate bad cpu rcpu < <(run "$store")
+    echo "$r $store $rate $bad $cpu $rcpu" >>"$RESULTS"
+    printf 'round %s  %-6s %10.1f plans/s  non-2xx %s  CPU per plan: server %s us, redis-server %s us\n' \
+      "$r" "$store" "$rate" "$bad" "$cpu" "$rcpu"
   done
 done
 echo "load after: $(cut -d' ' -f1-3 /proc/loadavg)"
@@ -98,12 +113,13 @@ python3 - "$RESULTS" <<'PY'
 import statistics, sys
 rows = [l.split() for l in open(sys.argv[1])]
 by = {}
-for r, store, rate, bad in rows:
-    by.setdefault(store, {})[r] = (float(rate), int(bad))
+for r, store, rate, bad, cpu, rcpu in rows:
+    by.setdefault(store, {})[r] = (float(rate), int(bad), float(cpu), float(rcpu))
 ratios = [by["redis"][r][0] / by["memory"][r][0] for r in by["memory"] if by["memory"][r][0] > 0]
 for store in ("memory", "redis"):
     runs = by[store].values()
-    print(f"{store:<7} median {statistics.median(v[0] for v in runs):10.1f} plans/s  non-2xx {sum(v[1] for v in runs)}")
+    print(f"{store:<7} median {statistics.median(v[0] for v in runs):10.1f} plans/s  non-2xx {sum(v[1] for v in runs)}"
+          f"  median CPU per plan: server {statistics.median(v[2] for v in runs):.0f} us, redis-server {statistics.median(v[3] for v in runs):.0f} us")
 print(f"redis / memory: median of per-round ratios {statistics.median(ratios):.3f} "
       f"(rounds: {', '.join(f'{x:.3f}' for x in ratios)}); goal >= 0.8")
 PY
