@@ -491,11 +491,15 @@ async fn a_demo_its_planner_cannot_fly_is_refused_before_it_starts() {
         scenario: scenario.into(),
         period: Duration::from_millis(500),
     };
-    // `ddpg` picks a policy per request, so only a trial plan finds that none fits N = 200.
-    let large = d("ddpg", "large-n200");
-    demo::check(&st, &large).expect("the names are loaded");
-    let e = format!("{:#}", demo::trial(&st, &large).await.unwrap_err());
-    assert!(e.contains("swarm_size") && e.contains("N = 200"), "{e}");
+    // A fixed-N policy is refused for another N at once; `ddpg`, the general policy, flies any
+    // N, which a trial plan confirms.
+    let e = format!(
+        "{:#}",
+        demo::check(&st, &d("ddpg:paper-n20", "large-n200")).unwrap_err()
+    );
+    assert!(e.contains("N = 20") && e.contains("N = 200"), "{e}");
+    demo::check(&st, &d("ddpg", "large-n200")).expect("the names are loaded");
+    demo::trial(&st, &d("ddpg", "large-n200")).await.unwrap();
     demo::trial(&st, &d("ddpg", "paper-n20")).await.unwrap();
     demo::trial(&st, &d("convex", "large-n200")).await.unwrap();
     // The trial records nothing: the demo's swarm appears only once it flies.

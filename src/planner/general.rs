@@ -114,7 +114,7 @@ impl Planner for GeneralPolicy {
 
     fn description(&self) -> String {
         format!(
-            "general swarm policy: one network shared by every UAV, any N and any area, trained by imitation of convex on random fields (N {}), flown through the connectivity shield",
+            "general swarm policy: one network shared by every UAV, any N and any area, trained by imitation of convex on random fields (N {}), its moves projected onto convex's link bounds, then the connectivity shield",
             self.metadata
                 .get("train.n_range")
                 .map(String::as_str)
