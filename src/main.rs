@@ -66,6 +66,32 @@ enum Command {
         /// Wall time between the demo's plan calls (ms).
         #[arg(long, default_value_t = 500, requires = "demo")]
         demo_period_ms: u64,
+        /// Require bearer tokens: one a line, `NAME TOKEN SCOPES [rate=R] [in_flight=K]`,
+        /// scopes `plan`, `read`, `admin` (docs/security.md). The file must not be readable by
+        /// others. Reloaded on SIGHUP and when it changes.
+        #[arg(long, env = "SKYCOVER_TOKENS_FILE", value_name = "FILE")]
+        tokens: Option<std::path::PathBuf>,
+        /// Listen on a non-loopback address without tokens (anyone reaching the port may plan
+        /// and read every swarm's state).
+        #[arg(long, conflicts_with = "tokens")]
+        insecure_no_auth: bool,
+        /// Serve HTTPS with this certificate chain (PEM); needs --tls-key.
+        #[arg(long, value_name = "FILE", requires = "tls_key")]
+        tls_cert: Option<std::path::PathBuf>,
+        /// The private key of --tls-cert (PEM: PKCS#8, PKCS#1 or SEC1).
+        #[arg(long, value_name = "FILE", requires = "tls_cert")]
+        tls_key: Option<std::path::PathBuf>,
+        /// Requests per second of a token whose line sets no `rate=` [default: no limit].
+        #[arg(long)]
+        token_rate: Option<f64>,
+        /// Requests in flight of a token whose line sets no `in_flight=` [default: half of
+        /// --max-in-flight].
+        #[arg(long)]
+        token_in_flight: Option<usize>,
+        /// Let pages from this origin (scheme://host[:port]) call the service from a browser
+        /// (CORS); repeatable. Default: CORS off.
+        #[arg(long = "cors-origin", value_name = "ORIGIN")]
+        cors_origins: Vec<String>,
     },
     /// Print a scenario with every default filled in (bundled name or path).
     Scenario {
@@ -349,11 +375,26 @@ fn run(cli: Cli) -> Result<()> {
             demo_planner,
             demo_scenario,
             demo_period_ms,
+            tokens,
+            insecure_no_auth,
+            tls_cert,
+            tls_key,
+            token_rate,
+            token_in_flight,
+            cors_origins,
         } => {
             if !(max_request_work.is_finite() && max_request_work > 0.0) {
                 anyhow::bail!(
                     "--max-request-work must be a finite number > 0, got {max_request_work}"
                 );
+            }
+            if let Some(r) = token_rate {
+                if !(r.is_finite() && r > 0.0) {
+                    anyhow::bail!("--token-rate must be a finite number > 0, got {r}");
+                }
+            }
+            if token_in_flight == Some(0) {
+                anyhow::bail!("--token-in-flight must be at least 1");
             }
             skycover::server::serve(skycover::server::ServeOptions {
                 addr,
@@ -367,8 +408,14 @@ fn run(cli: Cli) -> Result<()> {
                 config: skycover::server::ServerConfig {
                     max_in_flight,
                     max_request_work,
+                    cors_origins,
+                    token_rate,
+                    token_in_flight,
                     ..Default::default()
                 },
+                tokens,
+                insecure_no_auth,
+                tls: tls_cert.zip(tls_key),
             })?
         }
         Command::Evaluate { scenario, input } => {

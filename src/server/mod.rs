@@ -7,14 +7,17 @@
 //!   requests in flight (bounded by [`ServerConfig::shutdown_grace`]).
 //! - [`serve`] is the CLI's entry: bind, print the address, load, run until SIGTERM or Ctrl-C.
 //!
-//! Layers, outermost first: request metrics; JSON error rewriting; body limit; request timeout
-//! (503 `timeout`); panic catching (JSON 500); and on the `/v1` routes only, load shedding (503
+//! Layers, outermost first: request metrics; CORS (only with [`ServerConfig::cors_origins`]);
+//! JSON error rewriting; body limit; request timeout (503 `timeout`); panic catching (JSON
+//! 500); access control ([`auth::authorize`]: bearer tokens, scopes, per-token limits, when the
+//! service has tokens); body reading ([`admission::read_body`]); and on the `/v1` routes only, load shedding (503
 //! `overloaded` with `Retry-After` once [`ServerConfig::max_in_flight`] API requests are in
 //! flight, instead of queueing), so health probes and metric scrapes still answer under load. Connections get a header-read timeout for slow clients. Planners run on blocking
 //! threads, at most [`ServerConfig::planning_threads`] at once.
 
 #![warn(missing_docs)]
 pub mod admission;
+pub mod auth;
 pub mod demo;
 pub mod error;
 pub mod handlers;
@@ -25,6 +28,7 @@ pub mod registry;
 pub mod state;
 pub mod swarms;
 pub mod telemetry;
+pub mod tls;
 
 pub use registry::{PlannerEntry, PlannerRegistry};
 pub use state::{load_catalog, load_policies, AppState, Catalog, ServerConfig};
@@ -97,7 +101,7 @@ pub fn app(state: Arc<AppState>) -> Router {
                     cfg.max_in_flight.max(1),
                 )),
         );
-    Router::new()
+    let router = Router::new()
         .route("/", get(handlers::dashboard))
         .route("/metrics", get(handlers::metrics))
         .route("/healthz", get(handlers::healthz))
@@ -109,6 +113,11 @@ pub fn app(state: Arc<AppState>) -> Router {
             state.clone(),
             admission::read_body,
         ))
+        // Outside the body reading: a client without a token never gets its body read.
+        .layer(middleware::from_fn_with_state(
+            state.clone(),
+            auth::authorize,
+        ))
         .with_state(state)
         .layer(CatchPanicLayer::custom(error::panic_response))
         .layer(TimeoutLayer::with_status_code(
@@ -116,8 +125,55 @@ pub fn app(state: Arc<AppState>) -> Router {
             cfg.request_timeout,
         ))
         .layer(DefaultBodyLimit::max(cfg.body_limit))
-        .layer(middleware::from_fn(error::json_errors))
-        .layer(middleware::from_fn(telemetry::track))
+        .layer(middleware::from_fn(error::json_errors));
+    match cors(&cfg.cors_origins) {
+        Some(c) => router.layer(c),
+        None => router,
+    }
+    .layer(middleware::from_fn(telemetry::track))
+}
+
+/// The CORS layer for these origins (checked at start: [`check_cors_origins`]); none: off.
+fn cors(origins: &[String]) -> Option<tower_http::cors::CorsLayer> {
+    use axum::http::{header, HeaderValue, Method};
+    if origins.is_empty() {
+        return None;
+    }
+    let allowed: Vec<HeaderValue> = origins
+        .iter()
+        .filter_map(|o| HeaderValue::from_str(o).ok())
+        .collect();
+    Some(
+        tower_http::cors::CorsLayer::new()
+            .allow_origin(allowed)
+            .allow_methods([Method::GET, Method::POST])
+            .allow_headers([header::AUTHORIZATION, header::CONTENT_TYPE])
+            .expose_headers([header::RETRY_AFTER, header::WWW_AUTHENTICATE])
+            .max_age(std::time::Duration::from_secs(600)),
+    )
+}
+
+/// Refuse a `--cors-origin` that is not `scheme://host[:port]`: a browser sends exactly that
+/// in `Origin`, so anything else (a path, a trailing slash, `*`) would never match.
+pub fn check_cors_origins(origins: &[String]) -> anyhow::Result<()> {
+    for o in origins {
+        let rest = o
+            .strip_prefix("https://")
+            .or_else(|| o.strip_prefix("http://"));
+        let ok = rest.is_some_and(|h| {
+            !h.is_empty()
+                && !h.contains('/')
+                && h.bytes().all(|b| b.is_ascii_graphic())
+                && axum::http::HeaderValue::from_str(o).is_ok()
+        });
+        if !ok {
+            anyhow::bail!(
+                "--cors-origin {o:?}: expected an origin as a browser sends it, scheme://host[:port] \
+                 (e.g. https://ops.example.org), without a path or trailing slash"
+            );
+        }
+    }
+    Ok(())
 }
 
 /// Serve `state` on `listener` until `shutdown` resolves; then stop accepting, let requests in
@@ -125,6 +181,26 @@ pub fn app(state: Arc<AppState>) -> Router {
 pub async fn run(
     listener: TcpListener,
     state: Arc<AppState>,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> std::io::Result<()> {
+    serve_connections(listener, state, None, shutdown).await
+}
+
+/// [`run`] over TLS: each connection's handshake must finish within the header-read timeout
+/// (a client stalling its handshake holds a socket, never more, and not for long).
+pub async fn run_tls(
+    listener: TcpListener,
+    state: Arc<AppState>,
+    tls: tokio_rustls::TlsAcceptor,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> std::io::Result<()> {
+    serve_connections(listener, state, Some(tls), shutdown).await
+}
+
+async fn serve_connections(
+    listener: TcpListener,
+    state: Arc<AppState>,
+    tls: Option<tokio_rustls::TlsAcceptor>,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<()> {
     let cfg = state.config.clone();
@@ -137,6 +213,7 @@ pub async fn run(
         .keep_alive(true)
         // A client that shuts its sending side after the request still gets the response.
         .half_close(true);
+    let http = Arc::new(http);
     tokio::pin!(shutdown);
     loop {
         tokio::select! {
@@ -151,11 +228,26 @@ pub async fn run(
                 };
                 let _ = stream.set_nodelay(true);
                 let svc = TowerToHyperService::new(router.clone());
-                let io = TokioIo::new(protocol::JsonProtocolErrors::new(stream));
-                let conn = http.serve_connection(io, svc);
-                let conn = graceful.watch(conn);
+                let watcher = graceful.watcher();
+                let http = Arc::clone(&http);
+                let tls = tls.clone();
+                let handshake_timeout = cfg.header_read_timeout;
                 tokio::spawn(async move {
-                    let _ = conn.await;
+                    match tls {
+                        None => {
+                            let io = TokioIo::new(protocol::JsonProtocolErrors::new(stream));
+                            let _ = watcher.watch(http.serve_connection(io, svc)).await;
+                        }
+                        Some(acceptor) => {
+                            let Ok(Ok(stream)) =
+                                tokio::time::timeout(handshake_timeout, acceptor.accept(stream)).await
+                            else {
+                                return;
+                            };
+                            let io = TokioIo::new(protocol::JsonProtocolErrors::new(stream));
+                            let _ = watcher.watch(http.serve_connection(io, svc)).await;
+                        }
+                    }
                 });
             }
             _ = &mut shutdown => break,
@@ -203,6 +295,133 @@ pub struct ServeOptions {
     pub config: ServerConfig,
     /// Fly a demo swarm in the background (`--demo`).
     pub demo: Option<demo::DemoOptions>,
+    /// The tokens file (`--tokens`); without it the service runs without access control.
+    pub tokens: Option<PathBuf>,
+    /// Listen on a non-loopback address without tokens (`--insecure-no-auth`).
+    pub insecure_no_auth: bool,
+    /// Certificate chain and private key files (PEM) to serve HTTPS with.
+    pub tls: Option<(PathBuf, PathBuf)>,
+}
+
+/// Whether serving `addr` with these options is allowed: without tokens only a loopback
+/// address, unless `insecure_no_auth`; then `Ok(Some(warning))`.
+pub fn check_exposure(
+    addr: SocketAddr,
+    has_tokens: bool,
+    insecure_no_auth: bool,
+) -> anyhow::Result<Option<String>> {
+    if has_tokens || addr.ip().is_loopback() {
+        return Ok(None);
+    }
+    if !insecure_no_auth {
+        anyhow::bail!(
+            "refusing to listen on {addr} without access control: anyone who reaches it could \
+             request flight commands and read every swarm's positions. Give --tokens FILE (or \
+             SKYCOVER_TOKENS_FILE), listen on a loopback address (127.0.0.1), or pass \
+             --insecure-no-auth if another layer controls access"
+        );
+    }
+    Ok(Some(format!(
+        "warning: listening on {addr} WITHOUT access control (--insecure-no-auth): anyone who \
+         reaches this port can request flight commands and read every swarm's state"
+    )))
+}
+
+/// Files whose change triggers a reload, and their last seen (modification time, length).
+struct Watched(Vec<(PathBuf, Option<(std::time::SystemTime, u64)>)>);
+
+impl Watched {
+    fn stamp(p: &std::path::Path) -> Option<(std::time::SystemTime, u64)> {
+        let m = std::fs::metadata(p).ok()?;
+        Some((m.modified().ok()?, m.len()))
+    }
+
+    fn new(paths: Vec<PathBuf>) -> Self {
+        Watched(
+            paths
+                .into_iter()
+                .map(|p| {
+                    let s = Self::stamp(&p);
+                    (p, s)
+                })
+                .collect(),
+        )
+    }
+
+    /// Whether any file changed since the last call.
+    fn changed(&mut self) -> bool {
+        let mut any = false;
+        for (p, seen) in &mut self.0 {
+            let now = Self::stamp(p);
+            if now != *seen {
+                *seen = now;
+                any = true;
+            }
+        }
+        any
+    }
+}
+
+/// Reload the tokens file and the certificate on SIGHUP, and when one of their files changes
+/// (checked every few seconds: a renewed Kubernetes Secret or certificate is taken up without a
+/// signal). A file that fails to load is reported and the set in use stays.
+async fn reload_loop(
+    state: Arc<AppState>,
+    tokens: Option<PathBuf>,
+    cert: Option<Arc<tls::ReloadingCert>>,
+) {
+    let mut files: Vec<PathBuf> = tokens.iter().cloned().collect();
+    if let Some(c) = &cert {
+        files.push(c.cert.clone());
+        files.push(c.key.clone());
+    }
+    if files.is_empty() {
+        return;
+    }
+    let mut watched = Watched::new(files);
+    #[cfg(unix)]
+    let mut hup = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::hangup()).ok();
+    let mut tick = tokio::time::interval(std::time::Duration::from_secs(5));
+    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    loop {
+        #[cfg(unix)]
+        let signalled = async {
+            match hup.as_mut() {
+                Some(h) => {
+                    h.recv().await;
+                }
+                None => std::future::pending::<()>().await,
+            }
+        };
+        #[cfg(not(unix))]
+        let signalled = std::future::pending::<()>();
+        let by_signal = tokio::select! {
+            _ = signalled => true,
+            _ = tick.tick() => false,
+        };
+        if !(watched.changed() || by_signal) {
+            continue;
+        }
+        if let Some(path) = &tokens {
+            match auth::TokenTable::load(path, state.config.token_defaults()) {
+                Ok(t) => {
+                    eprintln!("skycover: tokens reloaded ({})", t.names().join(", "));
+                    state.set_tokens(t);
+                }
+                Err(e) => eprintln!("skycover: tokens not reloaded, the previous ones stay: {e:#}"),
+            }
+        }
+        if let Some(c) = &cert {
+            match c.reload() {
+                Ok(()) => eprintln!("skycover: TLS certificate reloaded"),
+                Err(e) => {
+                    eprintln!(
+                        "skycover: TLS certificate not reloaded, the previous one stays: {e:#}"
+                    )
+                }
+            }
+        }
+    }
 }
 
 /// `skycover serve`: build a runtime with a bounded blocking pool, bind, print the address,
@@ -214,14 +433,37 @@ pub fn serve(opts: ServeOptions) -> anyhow::Result<()> {
         .max_blocking_threads(opts.config.planning_threads.max(1) + 4)
         .build()
         .context("cannot start the async runtime")?;
+    check_cors_origins(&opts.config.cors_origins)?;
+    if let Some(w) = check_exposure(opts.addr, opts.tokens.is_some(), opts.insecure_no_auth)? {
+        eprintln!("{w}");
+    }
+    let state = AppState::new(opts.config.clone());
+    if let Some(path) = &opts.tokens {
+        let table = auth::TokenTable::load(path, opts.config.token_defaults())?;
+        println!(
+            "access control: {} token(s): {}",
+            table.names().len(),
+            table.names().join(", ")
+        );
+        state.set_tokens(table);
+    }
+    let cert = match &opts.tls {
+        Some((cert, key)) => Some(tls::ReloadingCert::load(cert, key)?),
+        None => None,
+    };
+    let acceptor = cert.clone().map(tls::acceptor).transpose()?;
+    let scheme = if acceptor.is_some() { "https" } else { "http" };
     let served = rt.block_on(async move {
         let listener = TcpListener::bind(opts.addr)
             .await
             .with_context(|| format!("cannot listen on {}", opts.addr))?;
         let local = listener.local_addr()?;
-        println!("skycover listening on http://{local} (loading scenarios and policies)");
-        let state = AppState::new(opts.config.clone());
-        let server = tokio::spawn(run(listener, state.clone(), shutdown_signal()));
+        println!("skycover listening on {scheme}://{local} (loading scenarios and policies)");
+        let server = match acceptor {
+            Some(a) => tokio::spawn(run_tls(listener, state.clone(), a, shutdown_signal())),
+            None => tokio::spawn(run(listener, state.clone(), shutdown_signal())),
+        };
+        let reloader = tokio::spawn(reload_loop(state.clone(), opts.tokens.clone(), cert));
         let (sdir, pdir) = (opts.scenarios.clone(), opts.policies.clone());
         let catalog =
             tokio::task::spawn_blocking(move || load_catalog(sdir.as_deref(), pdir.as_deref()))
@@ -235,13 +477,13 @@ pub fn serve(opts: ServeOptions) -> anyhow::Result<()> {
             }
         };
         println!(
-            "skycover ready on http://{local}: {} scenarios ({}), planners ({})",
+            "skycover ready on {scheme}://{local}: {} scenarios ({}), planners ({})",
             catalog.scenarios.len(),
             catalog.scenario_names().join(", "),
             catalog.planners.names().join(", ")
         );
         state.set_catalog(catalog);
-        println!("dashboard: http://{local}/");
+        println!("dashboard: {scheme}://{local}/");
         let demo_task = match opts.demo.clone() {
             Some(d) => {
                 if let Err(e) = demo::check(&state, &d) {
@@ -249,7 +491,7 @@ pub fn serve(opts: ServeOptions) -> anyhow::Result<()> {
                     return Err(e);
                 }
                 println!(
-                    "demo: swarm_id {:?} flies {} with planner {} every {} ms (dashboard: http://{local}/#swarm={})",
+                    "demo: swarm_id {:?} flies {} with planner {} every {} ms (dashboard: {scheme}://{local}/#swarm={})",
                     demo::DEMO_SWARM,
                     d.scenario,
                     d.planner,
@@ -261,6 +503,7 @@ pub fn serve(opts: ServeOptions) -> anyhow::Result<()> {
             None => None,
         };
         let served = server.await;
+        reloader.abort();
         if let Some(t) = demo_task {
             t.abort();
             let _ = t.await;

@@ -1,6 +1,7 @@
 //! What the service holds: its configuration, the loaded scenarios and planners (the
 //! [`Catalog`]), the swarm histories, and the bound on planning threads.
 
+use super::auth::TokenTable;
 use super::registry::PlannerRegistry;
 use super::swarms::SwarmStore;
 use crate::model::cancel::CancelFlag;
@@ -11,7 +12,7 @@ use crate::planner::Planner;
 use anyhow::{bail, Context, Result};
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::{Arc, Mutex, OnceLock, RwLock};
 use std::time::Duration;
 use tokio::sync::Semaphore;
 
@@ -59,6 +60,26 @@ pub struct ServerConfig {
     /// Bytes the swarm store may hold (estimated: ids, positions, commands, links, history);
     /// beyond it the least recently used swarms are evicted. Default 64 MiB.
     pub swarm_store_bytes: usize,
+    /// Origins whose pages may call the service from a browser (CORS). Default none: CORS off.
+    pub cors_origins: Vec<String>,
+    /// Requests per second of a token whose line sets no `rate`. Default `None`: no rate limit.
+    pub token_rate: Option<f64>,
+    /// Requests in flight of a token whose line sets no `in_flight`. Default `None`: half of
+    /// `max_in_flight`, so one client's burst leaves room for the others.
+    pub token_in_flight: Option<usize>,
+}
+
+impl ServerConfig {
+    /// The limits of a token whose line sets none.
+    pub fn token_defaults(&self) -> super::auth::TokenDefaults {
+        super::auth::TokenDefaults {
+            rate: self.token_rate,
+            in_flight: self
+                .token_in_flight
+                .unwrap_or(self.max_in_flight.div_ceil(2))
+                .max(1),
+        }
+    }
 }
 
 impl Default for ServerConfig {
@@ -84,6 +105,9 @@ impl Default for ServerConfig {
             costly_in_flight: 16,
             max_request_work: crate::api::cost::DEFAULT_WORK_BUDGET,
             swarm_store_bytes: 64 << 20,
+            cors_origins: Vec::new(),
+            token_rate: None,
+            token_in_flight: None,
         }
     }
 }
@@ -239,6 +263,9 @@ pub struct AppState {
     pub costly_pool: super::admission::CostlyPool,
     /// The navigators of `POST /v1/navigate` and what they keep per UAV.
     pub navigation: super::navigate::NavService,
+    /// The accepted tokens; `None`: the service runs without access control (loopback, or
+    /// `--insecure-no-auth`). Replaced whole when the tokens file is reloaded.
+    tokens: RwLock<Option<Arc<TokenTable>>>,
 }
 
 impl AppState {
@@ -258,6 +285,7 @@ impl AppState {
             costly_pool: super::admission::CostlyPool::new(config.planning_threads),
             catalog: OnceLock::new(),
             navigation: super::navigate::NavService::new(config.max_swarms),
+            tokens: RwLock::new(None),
             config,
         })
     }
@@ -277,6 +305,19 @@ impl AppState {
     /// The catalog, once loaded.
     pub fn catalog(&self) -> Option<&Arc<Catalog>> {
         self.catalog.get()
+    }
+
+    /// Require tokens from now on (or accept this new set of them).
+    pub fn set_tokens(&self, tokens: TokenTable) {
+        *self.tokens.write().unwrap_or_else(|p| p.into_inner()) = Some(Arc::new(tokens));
+    }
+
+    /// The accepted tokens, when access control is on.
+    pub fn tokens(&self) -> Option<Arc<TokenTable>> {
+        self.tokens
+            .read()
+            .unwrap_or_else(|p| p.into_inner())
+            .clone()
     }
 
     /// Whether scenarios and policies are loaded.

@@ -4,7 +4,8 @@
 //! Metric families (all names prefixed `skycover_`):
 //! - `http_requests_total{method,path,status}` and `http_request_duration_seconds{...}`
 //!   (histogram): `path` is the matched route template (`/v1/swarms/{id}/metrics`), or
-//!   `unmatched`; `method` is one of the standard methods or `other`. Bounded cardinality.
+//!   `unmatched`; `method` is one of the standard methods or `other`; with access control on,
+//!   `token` is the name of the token the request was let in with. Bounded cardinality.
 //! - `http_requests_in_flight`: requests being handled.
 //! - `planning_duration_seconds{planner}` (histogram): time inside `Planner::plan`.
 //! - `plan_fallbacks_total{planner}`: plans that fell back to a safe command.
@@ -127,11 +128,16 @@ pub async fn track(req: Request, next: Next) -> Response {
         .map(|p| p.as_str().to_string())
         .unwrap_or_else(|| "unmatched".to_string());
     let resp = next.run(req).await;
-    let labels = [
+    let mut labels = vec![
         ("method", method.to_string()),
         ("path", path),
         ("status", resp.status().as_u16().to_string()),
     ];
+    // The name of the token the request was let in with (never the token); bounded by the
+    // tokens file.
+    if let Some(name) = resp.extensions().get::<super::auth::TokenName>() {
+        labels.push(("token", name.0.to_string()));
+    }
     metrics::counter!("skycover_http_requests_total", &labels).increment(1);
     metrics::histogram!("skycover_http_request_duration_seconds", &labels)
         .record(start.elapsed().as_secs_f64());
