@@ -369,6 +369,7 @@ async fn reload_loop(
     state: Arc<AppState>,
     tokens: Option<PathBuf>,
     cert: Option<Arc<tls::ReloadingCert>>,
+    #[cfg(unix)] mut hup: Option<tokio::signal::unix::Signal>,
 ) {
     let mut files: Vec<PathBuf> = tokens.iter().cloned().collect();
     if let Some(c) = &cert {
@@ -379,8 +380,6 @@ async fn reload_loop(
         return;
     }
     let mut watched = Watched::new(files);
-    #[cfg(unix)]
-    let mut hup = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::hangup()).ok();
     let mut tick = tokio::time::interval(std::time::Duration::from_secs(5));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     loop {
@@ -458,12 +457,24 @@ pub fn serve(opts: ServeOptions) -> anyhow::Result<()> {
             .await
             .with_context(|| format!("cannot listen on {}", opts.addr))?;
         let local = listener.local_addr()?;
-        println!("skycover listening on {scheme}://{local} (loading scenarios and policies)");
         let server = match acceptor {
             Some(a) => tokio::spawn(run_tls(listener, state.clone(), a, shutdown_signal())),
             None => tokio::spawn(run(listener, state.clone(), shutdown_signal())),
         };
-        let reloader = tokio::spawn(reload_loop(state.clone(), opts.tokens.clone(), cert));
+        // SIGHUP's handler is in place before the address is announced, so a reload signal
+        // sent once the service answers never meets the default action (exit).
+        #[cfg(unix)]
+        let hup = (opts.tokens.is_some() || cert.is_some())
+            .then(|| tokio::signal::unix::signal(tokio::signal::unix::SignalKind::hangup()).ok())
+            .flatten();
+        let reloader = tokio::spawn(reload_loop(
+            state.clone(),
+            opts.tokens.clone(),
+            cert,
+            #[cfg(unix)]
+            hup,
+        ));
+        println!("skycover listening on {scheme}://{local} (loading scenarios and policies)");
         let (sdir, pdir) = (opts.scenarios.clone(), opts.policies.clone());
         let catalog =
             tokio::task::spawn_blocking(move || load_catalog(sdir.as_deref(), pdir.as_deref()))
