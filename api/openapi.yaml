@@ -9,12 +9,16 @@ info:
     service's in-flight limit are shed with 503 `overloaded` and a `Retry-After` header;
     requests that run past the request timeout get 503 `timeout`. Requests hyper cannot parse
     get JSON errors too: 400 `bad_request`, 414 `uri_too_long`, 431 `headers_too_large`.
+security:
+  - bearer: []
 servers:
   - url: http://127.0.0.1:8080
 paths:
   /v1/plan:
     post:
       operationId: plan
+      security:
+        - bearer: [plan]
       summary: Commands for the next control period, and how the predicted positions score.
       description: |
         One command per UAV in request order, finite, speed in [0, v_max], heading in
@@ -33,6 +37,9 @@ paths:
           application/json:
             schema: { $ref: '#/components/schemas/PlanRequest' }
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '403': { $ref: '#/components/responses/Forbidden' }
+        '429': { $ref: '#/components/responses/TooManyRequests' }
         '200':
           description: The plan.
           content:
@@ -49,6 +56,8 @@ paths:
   /v1/evaluate:
     post:
       operationId: evaluate
+      security:
+        - bearer: [plan]
       summary: Apply one control period to a swarm; positions, reward terms and metrics after it.
       requestBody:
         required: true
@@ -56,6 +65,9 @@ paths:
           application/json:
             schema: { $ref: '#/components/schemas/EvaluateRequest' }
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '403': { $ref: '#/components/responses/Forbidden' }
+        '429': { $ref: '#/components/responses/TooManyRequests' }
         '200':
           description: The swarm after the period.
           content:
@@ -72,8 +84,13 @@ paths:
   /v1/scenarios:
     get:
       operationId: listScenarios
+      security:
+        - bearer: [read]
       summary: The loaded scenarios.
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '403': { $ref: '#/components/responses/Forbidden' }
+        '429': { $ref: '#/components/responses/TooManyRequests' }
         '200':
           description: Names, N and descriptions.
           content:
@@ -85,10 +102,15 @@ paths:
   /v1/scenarios/{name}:
     get:
       operationId: getScenario
+      security:
+        - bearer: [read]
       summary: One scenario with every default filled in (a valid scenario file).
       parameters:
         - { name: name, in: path, required: true, schema: { type: string } }
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '403': { $ref: '#/components/responses/Forbidden' }
+        '429': { $ref: '#/components/responses/TooManyRequests' }
         '200':
           description: The resolved scenario.
           content:
@@ -101,8 +123,13 @@ paths:
   /v1/planners:
     get:
       operationId: listPlanners
+      security:
+        - bearer: [read]
       summary: The loaded planners; each fixed-N policy with its N.
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '403': { $ref: '#/components/responses/Forbidden' }
+        '429': { $ref: '#/components/responses/TooManyRequests' }
         '200':
           description: Planners by name.
           content:
@@ -114,8 +141,13 @@ paths:
   /v1/swarms:
     get:
       operationId: listSwarms
+      security:
+        - bearer: [read]
       summary: The swarms with recorded plan calls, most recently used first.
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '403': { $ref: '#/components/responses/Forbidden' }
+        '429': { $ref: '#/components/responses/TooManyRequests' }
         '200':
           description: Swarms and their last call.
           content:
@@ -127,10 +159,15 @@ paths:
   /v1/swarms/{id}/metrics:
     get:
       operationId: swarmMetrics
+      security:
+        - bearer: [read]
       summary: A swarm's recent plan calls (bounded ring), last positions and commands.
       parameters:
         - { name: id, in: path, required: true, schema: { type: string } }
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '403': { $ref: '#/components/responses/Forbidden' }
+        '429': { $ref: '#/components/responses/TooManyRequests' }
         '200':
           description: The swarm's history.
           content:
@@ -143,6 +180,8 @@ paths:
   /v1/swarms/{id}/state:
     get:
       operationId: swarmState
+      security:
+        - bearer: [read]
       summary: What a live map of a swarm draws - last positions and commands, connectivity, radio links.
       description: |
         The positions reported in the swarm's last plan call, the commands returned, whether
@@ -152,6 +191,9 @@ paths:
       parameters:
         - { name: id, in: path, required: true, schema: { type: string } }
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '403': { $ref: '#/components/responses/Forbidden' }
+        '429': { $ref: '#/components/responses/TooManyRequests' }
         '200':
           description: The swarm's last state.
           content:
@@ -164,6 +206,8 @@ paths:
   /v1/scenarios/{name}/field:
     get:
       operationId: scenarioField
+      security:
+        - bearer: [read]
       summary: The interest field on a coarse grid (for heat maps).
       description: |
         delta (Eq. 1) at the centres of a grid of at most `cells` cells along the longer side
@@ -177,6 +221,9 @@ paths:
           description: Cells along the longer side, 1-200 (default 50); others get 422 `invalid_value`.
           schema: { type: integer, minimum: 1, maximum: 200, default: 50 }
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '403': { $ref: '#/components/responses/Forbidden' }
+        '429': { $ref: '#/components/responses/TooManyRequests' }
         '200':
           description: The field grid.
           content:
@@ -190,6 +237,8 @@ paths:
   /v1/land:
     post:
       operationId: land
+      security:
+        - bearer: [plan]
       summary: Velocity references for a UAV landing on its moving platform.
       description: |
         Give the UAV's state relative to its platform (`relative`, with `platform_velocity` for
@@ -204,6 +253,9 @@ paths:
           application/json:
             schema: { $ref: '#/components/schemas/LandRequest' }
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '403': { $ref: '#/components/responses/Forbidden' }
+        '429': { $ref: '#/components/responses/TooManyRequests' }
         '200':
           description: The velocity reference.
           content:
@@ -219,6 +271,7 @@ paths:
   /:
     get:
       operationId: dashboard
+      security: []
       summary: The live dashboard (HTML; its script and style are inlined, no external requests).
       description: |
         Lists the swarms and draws the selected one (default the most recent; `#swarm=ID` in the
@@ -236,6 +289,8 @@ paths:
   /metrics:
     get:
       operationId: metrics
+      security:
+        - bearer: [read]
       summary: Prometheus metrics (text exposition format 0.0.4).
       description: |
         Request counts and latency histograms by method, matched route and status; planning
@@ -244,6 +299,9 @@ paths:
         recovered and input warnings; per-swarm gauges for the 32 most recently used swarms
         only.
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '403': { $ref: '#/components/responses/Forbidden' }
+        '429': { $ref: '#/components/responses/TooManyRequests' }
         '200':
           description: Metrics.
           content:
@@ -255,6 +313,7 @@ paths:
   /healthz:
     get:
       operationId: healthz
+      security: []
       summary: The process is alive.
       responses:
         '200':
@@ -268,6 +327,7 @@ paths:
   /readyz:
     get:
       operationId: readyz
+      security: []
       summary: Scenarios and policies are loaded (503 `not_ready` until then).
       responses:
         '200':
@@ -281,6 +341,7 @@ paths:
   /openapi.yaml:
     get:
       operationId: openapi
+      security: []
       summary: This document.
       responses:
         '200':
@@ -294,6 +355,8 @@ paths:
   /v1/navigate:
     post:
       operationId: navigate
+      security:
+        - bearer: [plan]
       summary: One UAV's next speed and heading towards a goal through a city, from its ray readings or the obstacles.
       description: >
         Navigators dqn, ddpg, rdpg (trained, bundled), astar (needs the map) and potential (rays
@@ -308,6 +371,9 @@ paths:
           application/json:
             schema: { $ref: '#/components/schemas/NavigateRequest' }
       responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '403': { $ref: '#/components/responses/Forbidden' }
+        '429': { $ref: '#/components/responses/TooManyRequests' }
         '200':
           description: The command for the next step.
           content:
@@ -321,7 +387,48 @@ paths:
         '500': { $ref: '#/components/responses/Internal' }
         '503': { $ref: '#/components/responses/Unavailable' }
 components:
+  securitySchemes:
+    bearer:
+      type: http
+      scheme: bearer
+      description: |
+        `Authorization: Bearer <token>`, when the service is started with `--tokens FILE`
+        (docs/security.md). Each token has scopes: `plan` for the planning routes, `read` for
+        the dashboard's GET routes and `/metrics`, `admin` for everything. The scope an
+        operation needs is listed in its `security`. Without `--tokens` the service listens on
+        loopback only and asks for no token.
   responses:
+    Unauthorized:
+      description: |
+        No token, a token this service does not know, or an Authorization header that is not
+        `Bearer` (`unauthorized`). The token is never echoed.
+      headers:
+        WWW-Authenticate:
+          description: '`Bearer realm="skycover"` (with `error="invalid_token"` for an unknown token).'
+          schema: { type: string }
+      content:
+        application/json:
+          schema: { $ref: '#/components/schemas/ErrorBody' }
+    Forbidden:
+      description: The token is known but lacks the scope this operation needs (`forbidden`; the message names the scope).
+      headers:
+        WWW-Authenticate:
+          description: '`Bearer realm="skycover", error="insufficient_scope", scope="..."`.'
+          schema: { type: string }
+      content:
+        application/json:
+          schema: { $ref: '#/components/schemas/ErrorBody' }
+    TooManyRequests:
+      description: |
+        The token is over its own limits: its request rate (`rate_limited`) or its share of
+        requests in flight (`token_in_flight`). Other tokens are not affected.
+      headers:
+        Retry-After:
+          description: Seconds to wait before retrying.
+          schema: { type: integer }
+      content:
+        application/json:
+          schema: { $ref: '#/components/schemas/ErrorBody' }
     BadRequest:
       description: Malformed JSON (syntax, trailing characters, numbers out of range such as 1e400).
       content:

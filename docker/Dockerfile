@@ -22,6 +22,10 @@ COPY --from=builder /src/policies /app/policies
 COPY --from=builder /src/scenarios /app/scenarios
 USER 10001:10001
 EXPOSE 8080
+# The service refuses to listen on 0.0.0.0 without tokens: mount a tokens file here (compose
+# secret `skycover-tokens`, or a Kubernetes Secret with SKYCOVER_TOKENS_FILE pointing at it;
+# docs/security.md). Without the file the container exits saying it cannot read it.
+ENV SKYCOVER_TOKENS_FILE=/run/secrets/skycover-tokens
 # The binary is its own probe (`skycover healthcheck`: a plain HTTP GET, 2xx or fail), so the
 # image needs no curl or wget.
 HEALTHCHECK --interval=30s --timeout=5s --start-period=10s --retries=3 \

@@ -5,5 +5,9 @@ global:
 scrape_configs:
   - job_name: skycover
     metrics_path: /metrics
+    # A `read` token of the service's tokens file (docker/compose.yaml mounts it).
+    authorization:
+      type: Bearer
+      credentials_file: /run/secrets/skycover-metrics-token
     static_configs:
       - targets: ["skycover:8080"]

@@ -108,8 +108,13 @@ fi
 
 # 5. Prometheus.
 if command -v promtool >/dev/null; then
-  promtool check config docker/prometheus.yml && ok "promtool check config docker/prometheus.yml" ||
+  # The scrape token file exists only inside the container: check a copy pointing at a stand-in.
+  promdir="$(mktemp -d)"
+  : >"$promdir/metrics-token"
+  sed "s|/run/secrets/skycover-metrics-token|$promdir/metrics-token|" docker/prometheus.yml >"$promdir/prometheus.yml"
+  promtool check config "$promdir/prometheus.yml" && ok "promtool check config docker/prometheus.yml" ||
     bad "promtool check config"
+  rm -rf "$promdir"
 else
   skip "promtool check config (apt-get install -y prometheus)"
 fi

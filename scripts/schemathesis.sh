@@ -3,9 +3,11 @@
 #
 #   [SEED=1] scripts/schemathesis.sh [MAX_EXAMPLES]      (default 50 examples per operation)
 #
-# Builds the release binary, starts `skycover serve` on a free 127.0.0.1 port, runs
-# `schemathesis run api/openapi.yaml` against it with a bounded number of examples, stops the
-# server, and exits with schemathesis's status. Needs `pip install schemathesis`.
+# Builds the release binary, starts `skycover serve` on a free 127.0.0.1 port with a tokens file
+# holding one fresh `admin` token, runs `schemathesis run api/openapi.yaml` against it with that
+# token and a bounded number of examples (its `ignored_auth` check also sends requests without
+# the token and expects 401), stops the server, and exits with schemathesis's status. Needs
+# `pip install schemathesis`.
 #
 # One check is excluded: `positive_data_acceptance` expects every schema-valid body to get a
 # 2xx, but part of the contract cannot be written as a schema: scenario and planner names are
@@ -20,10 +22,13 @@ export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$PWD/target}"
 cargo build --release --quiet
 BIN="$CARGO_TARGET_DIR/release/skycover"
 PORT="$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')"
-LOG="$(mktemp)"
-"$BIN" serve --addr "127.0.0.1:$PORT" >"$LOG" 2>&1 &
+WORK="$(mktemp -d)"
+LOG="$WORK/serve.log"
+TOKEN="$(python3 -c 'import secrets; print(secrets.token_hex(32))')"
+(umask 077 && echo "schemathesis $TOKEN admin" >"$WORK/tokens")
+"$BIN" serve --addr "127.0.0.1:$PORT" --tokens "$WORK/tokens" >"$LOG" 2>&1 &
 PID=$!
-trap 'kill "$PID" 2>/dev/null; wait "$PID" 2>/dev/null; rm -f "$LOG"' EXIT
+trap 'kill "$PID" 2>/dev/null; wait "$PID" 2>/dev/null; rm -rf "$WORK"' EXIT
 for _ in $(seq 100); do
   curl -fsS "http://127.0.0.1:$PORT/readyz" >/dev/null 2>&1 && break
   sleep 0.1
@@ -32,6 +37,7 @@ curl -fsS "http://127.0.0.1:$PORT/readyz" >/dev/null || { cat "$LOG"; echo "serv
 set +e
 schemathesis run api/openapi.yaml \
   --url "http://127.0.0.1:$PORT" \
+  --header "Authorization: Bearer $TOKEN" \
   --max-examples "$MAX_EXAMPLES" \
   --checks all \
   --exclude-checks positive_data_acceptance \

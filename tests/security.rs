@@ -875,3 +875,25 @@ fn the_binary_serves_https_with_tokens_and_reloads_the_tokens_file_on_sighup() {
     let _ = std::fs::remove_dir_all(&d);
     let _ = &mut guard;
 }
+
+#[test]
+fn openapi_declares_the_bearer_scheme_and_each_operations_scope() {
+    use skycover::server::auth::{Access, ROUTE_ACCESS};
+    let doc = common::openapi();
+    let scheme = &doc["components"]["securitySchemes"]["bearer"];
+    assert_eq!(scheme["type"], "http");
+    assert_eq!(scheme["scheme"], "bearer");
+    for (method, path, access) in ROUTE_ACCESS {
+        let op = &doc["paths"][*path][method.to_ascii_lowercase()];
+        let what = format!("{method} {path}");
+        match access {
+            Access::Open => assert_eq!(op["security"], json!([]), "{what}"),
+            Access::Needs(scope) => {
+                assert_eq!(op["security"], json!([{"bearer": [scope.name()]}]), "{what}");
+                for status in ["401", "403", "429"] {
+                    assert!(op["responses"][status].is_object(), "{what} documents no {status}");
+                }
+            }
+        }
+    }
+}

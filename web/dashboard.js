@@ -1,5 +1,5 @@
-// skycover live dashboard: plain JS, no dependencies. Reads only the public JSON endpoints and
-// redraws every second. When it has drawn, it writes a machine-checkable summary into the
+// skycover live dashboard: plain JS, no dependencies. Reads only the dashboard's JSON endpoints
+// (with a read token when the service asks for one) and redraws every second. When it has drawn, it writes a machine-checkable summary into the
 // data-rendered attribute of the body element (used by scripts/dashboard-test.sh).
 (function () {
   'use strict';
@@ -21,8 +21,40 @@
     return m ? decodeURIComponent(m[1]) : null;
   }
 
+  // A service started with --tokens answers 401 without a token: the page then asks for a
+  // read token once and keeps it in this tab's session storage (gone when the tab closes).
+  var TOKEN_KEY = 'skycover-read-token';
+  var login = document.getElementById('login');
+  var tokenInput = document.getElementById('token');
+
+  function storedToken() {
+    try { return sessionStorage.getItem(TOKEN_KEY); } catch (e) { return null; }
+  }
+
+  function askForToken(message) {
+    try { sessionStorage.removeItem(TOKEN_KEY); } catch (e) { /* storage off: ask each time */ }
+    login.hidden = false;
+    tokenInput.focus();
+    return new Error(message);
+  }
+
+  login.addEventListener('submit', function (ev) {
+    ev.preventDefault();
+    var t = tokenInput.value.trim();
+    if (!t) return;
+    try { sessionStorage.setItem(TOKEN_KEY, t); } catch (e) { /* storage off */ }
+    tokenInput.value = '';
+    login.hidden = true;
+    setStatus('');
+    schedule(0);
+  });
+
   function getJSON(url) {
-    return fetch(url, { cache: 'no-store' }).then(function (r) {
+    var t = storedToken();
+    var headers = t ? { Authorization: 'Bearer ' + t } : {};
+    return fetch(url, { cache: 'no-store', headers: headers }).then(function (r) {
+      if (r.status === 401) throw askForToken('this service needs a read token');
+      if (r.status === 403) throw askForToken('this token lacks the read scope: enter a read token');
       return r.json().then(function (j) {
         if (!r.ok) {
           var e = j && j.error ? j.error.code + ': ' + j.error.message : 'HTTP ' + r.status;
@@ -296,7 +328,7 @@
         });
     }).catch(function (e) {
       setStatus(String(e && e.message ? e.message : e));
-    }).then(function () { schedule(REFRESH_MS); });
+    }).then(function () { if (login.hidden) schedule(REFRESH_MS); });
   }
 
   tick();

@@ -17,6 +17,8 @@ spec:
         app.kubernetes.io/name: skycover
         app.kubernetes.io/component: service
       annotations:
+        # /metrics needs a `read` token: a scraper reading these annotations must send one
+        # (e.g. a ServiceMonitor's bearerTokenSecret, or `authorization.credentials_file`).
         prometheus.io/scrape: "true"
         prometheus.io/port: "8080"
         prometheus.io/path: /metrics
@@ -25,6 +27,8 @@ spec:
         runAsNonRoot: true
         runAsUser: 10001
         runAsGroup: 10001
+        # The tokens Secret's files get this group, so mode 0440 lets the service read them.
+        fsGroup: 10001
         seccompProfile:
           type: RuntimeDefault
       terminationGracePeriodSeconds: 30
@@ -32,7 +36,18 @@ spec:
         - name: skycover
           image: skycover
           imagePullPolicy: IfNotPresent
-          # The image's entrypoint: skycover serve --addr 0.0.0.0:8080
+          # The image's entrypoint: skycover serve --addr 0.0.0.0:8080, with the tokens file
+          # below. Create the Secret first (docs/security.md):
+          #   kubectl create secret generic skycover-tokens --from-file=tokens=./tokens
+          # A changed Secret is picked up within a minute or so (the service re-reads the file
+          # when it changes), without a restart.
+          env:
+            - name: SKYCOVER_TOKENS_FILE
+              value: /etc/skycover/tokens/tokens
+          volumeMounts:
+            - name: tokens
+              mountPath: /etc/skycover/tokens
+              readOnly: true
           ports:
             - name: http
               containerPort: 8080
@@ -63,3 +78,9 @@ spec:
             readOnlyRootFilesystem: true
             capabilities:
               drop: ["ALL"]
+      volumes:
+        - name: tokens
+          secret:
+            secretName: skycover-tokens
+            # Owner and group (fsGroup) may read; the service refuses a file others may read.
+            defaultMode: 0440
