@@ -75,28 +75,13 @@ async fn call(
     auth: Option<&str>,
     body: Option<&Value>,
 ) -> Resp {
-    let mut b = Request::builder().method(method).uri(uri);
-    if let Some(a) = auth {
-        b = b.header(header::AUTHORIZATION, a);
-    }
-    let body = match body {
-        Some(v) => {
-            b = b.header(header::CONTENT_TYPE, "application/json");
-            Body::from(v.to_string())
-        }
-        None => Body::empty(),
-    };
-    let resp = app.clone().oneshot(b.body(body).unwrap()).await.unwrap();
-    let status = resp.status();
-    let headers = resp.headers().clone();
-    let bytes = axum::body::to_bytes(resp.into_body(), 64 << 20)
-        .await
-        .unwrap();
-    Resp {
-        status,
-        headers,
-        text: String::from_utf8(bytes.to_vec()).unwrap(),
-    }
+    let headers: Vec<_> = auth
+        .map(|a| (header::AUTHORIZATION, a))
+        .into_iter()
+        .collect();
+    let ct = body.map(|_| "application/json");
+    let body = body.map_or(String::new(), |v| v.to_string());
+    common::send_with(app, method, uri, ct, &headers, body).await
 }
 
 fn bearer(t: &str) -> String {
@@ -889,9 +874,16 @@ fn openapi_declares_the_bearer_scheme_and_each_operations_scope() {
         match access {
             Access::Open => assert_eq!(op["security"], json!([]), "{what}"),
             Access::Needs(scope) => {
-                assert_eq!(op["security"], json!([{"bearer": [scope.name()]}]), "{what}");
+                assert_eq!(
+                    op["security"],
+                    json!([{"bearer": [scope.name()]}]),
+                    "{what}"
+                );
                 for status in ["401", "403", "429"] {
-                    assert!(op["responses"][status].is_object(), "{what} documents no {status}");
+                    assert!(
+                        op["responses"][status].is_object(),
+                        "{what} documents no {status}"
+                    );
                 }
             }
         }

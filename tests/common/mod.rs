@@ -39,9 +39,24 @@ pub async fn send(
     ct: Option<&str>,
     body: impl Into<Body>,
 ) -> Resp {
+    send_with(app, method, uri, ct, &[], body).await
+}
+
+/// [`send`] with extra headers.
+pub async fn send_with(
+    app: &Router,
+    method: &str,
+    uri: &str,
+    ct: Option<&str>,
+    headers: &[(header::HeaderName, &str)],
+    body: impl Into<Body>,
+) -> Resp {
     let mut b = Request::builder().method(method).uri(uri);
     if let Some(ct) = ct {
         b = b.header(header::CONTENT_TYPE, ct);
+    }
+    for (k, v) in headers {
+        b = b.header(k, *v);
     }
     let resp = app
         .clone()
