@@ -4,7 +4,8 @@ Standard library only (``urllib``). Every method returns the parsed JSON body; a
 raises ``ApiError`` with the service's ``code``, ``message`` and ``field``.
 
     from skycover.client import Client
-    c = Client("http://127.0.0.1:8080")
+    c = Client("http://127.0.0.1:8080")                       # a service without --tokens
+    c = Client("https://sink.example.org:8443", token="...")  # Authorization: Bearer ...
     r = c.plan("paper-n20", "convex", [{"id": "u0", "x": 500, "y": 500}, ...], swarm_id="demo")
     for cmd in r["commands"]: ...
 """
@@ -59,17 +60,23 @@ class ApiError(Exception):
 
 
 class Client:
-    """A client of one service. ``timeout`` in seconds per request (default 30)."""
+    """A client of one service. ``timeout`` in seconds per request (default 30); ``token``, for a
+    service started with ``--tokens``, is sent as ``Authorization: Bearer`` (docs/security.md)."""
 
-    def __init__(self, base_url: str = "http://127.0.0.1:8080", timeout: float = 30.0) -> None:
+    def __init__(
+        self, base_url: str = "http://127.0.0.1:8080", timeout: float = 30.0, token: Optional[str] = None
+    ) -> None:
         self.base_url = base_url.rstrip("/")
         self.timeout = timeout
+        self.token = token
 
     def _request(self, method: str, path: str, body: Optional[Any] = None) -> Any:
         data = None if body is None else json.dumps(body).encode()
         req = urllib.request.Request(self.base_url + path, data=data, method=method)
         if data is not None:
             req.add_header("content-type", "application/json")
+        if self.token is not None:
+            req.add_header("authorization", f"Bearer {self.token}")
         try:
             with urllib.request.urlopen(req, timeout=self.timeout) as r:
                 text = r.read().decode()

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import skycover
-from skycover.client import ApiError
+from skycover.client import ApiError, Client
 
 UAVS = [{"id": "u0", "x": 500, "y": 500}, {"id": "u1", "x": 510, "y": 500}, {"id": "u2", "x": 495, "y": 508.66}]
 
@@ -39,6 +39,23 @@ def test_client_raises_the_service_errors(service_factory):
     with pytest.raises(ApiError) as e:
         c.plan("paper-n20", "hover", [{"id": "u0", "x": 5000, "y": 1}])
     assert e.value.field == "uavs[0].x"
+
+
+def test_client_sends_its_token_to_a_service_with_tokens(service_factory, tmp_path):
+    tokens = tmp_path / "tokens"
+    tokens.write_text("py-plan plan-token-0123456789abcdef plan\npy-read read-token-0123456789abcdef read\n")
+    tokens.chmod(0o600)
+    url = service_factory("--tokens", str(tokens)).url
+    with pytest.raises(ApiError) as e:
+        Client(url).planners()
+    assert (e.value.status, e.value.code) == (401, "unauthorized")
+    with pytest.raises(ApiError) as e:
+        Client(url, token="read-token-0123456789abcdef").plan("paper-n20", "hover", UAVS)
+    assert (e.value.status, e.value.code) == (403, "forbidden")
+    assert "plan" in e.value.message
+    r = Client(url, token="plan-token-0123456789abcdef").plan("paper-n20", "hover", UAVS)
+    assert [x["id"] for x in r["commands"]] == ["u0", "u1", "u2"]
+    assert "hover" in [p["name"] for p in Client(url, token="read-token-0123456789abcdef").planners()["planners"]]
 
 
 def test_a_policy_saved_from_python_is_served(service_factory, tmp_path):

@@ -439,11 +439,6 @@ pub fn serve(opts: ServeOptions) -> anyhow::Result<()> {
     let state = AppState::new(opts.config.clone());
     if let Some(path) = &opts.tokens {
         let table = auth::TokenTable::load(path, opts.config.token_defaults())?;
-        println!(
-            "access control: {} token(s): {}",
-            table.names().len(),
-            table.names().join(", ")
-        );
         state.set_tokens(table);
     }
     let cert = match &opts.tls {
@@ -475,6 +470,10 @@ pub fn serve(opts: ServeOptions) -> anyhow::Result<()> {
             hup,
         ));
         println!("skycover listening on {scheme}://{local} (loading scenarios and policies)");
+        match state.tokens() {
+            Some(t) => println!("access control: {} token(s): {}", t.names().len(), t.names().join(", ")),
+            None => println!("access control: off (no --tokens)"),
+        }
         let (sdir, pdir) = (opts.scenarios.clone(), opts.policies.clone());
         let catalog =
             tokio::task::spawn_blocking(move || load_catalog(sdir.as_deref(), pdir.as_deref()))
