@@ -2,6 +2,10 @@
 # that scrapes both and a Grafana with the skycover dashboard (http://localhost:3000, anonymous
 # viewer; docker/grafana/). From the repository root:
 #   docker compose -f docker/compose.yaml -p skycover up --build
+# First make the two secret files (docs/security.md, "Docker Compose"): docker/secrets/tokens
+# (the service's tokens, mode 600, owned by uid 10001) and docker/secrets/metrics-token
+# (Prometheus's read token alone, owned by uid 65534). docker/secrets/ is never committed nor
+# copied into the image.
 # Replica a answers on localhost:8080, replica b on localhost:8081; a swarm planned on either
 # shows the same history on both. Redis keeps nothing on disk (swarm histories expire anyway).
 x-skycover: &skycover
@@ -18,7 +22,10 @@ x-skycover: &skycover
   read_only: true
   security_opt:
     - no-new-privileges:true
-  # The image's HEALTHCHECK (`skycover healthcheck` on /healthz) applies.
+  # Mounted at /run/secrets/skycover-tokens, where the image's SKYCOVER_TOKENS_FILE points.
+  secrets:
+    - skycover-tokens
+  # The image's HEALTHCHECK (`skycover healthcheck` on /healthz, which needs no token) applies.
 services:
   redis:
     image: redis:7.2-bookworm
@@ -46,6 +53,9 @@ services:
     volumes:
       - ./prometheus.yml:/etc/prometheus/prometheus.yml:ro
       - prometheus-data:/prometheus
+    # /metrics needs a `read` token: prometheus.yml reads it from this file.
+    secrets:
+      - skycover-metrics-token
     ports:
       - "9090:9090"
     depends_on:
@@ -72,3 +82,8 @@ services:
 volumes:
   prometheus-data: {}
   grafana-data: {}
+secrets:
+  skycover-tokens:
+    file: ./secrets/tokens
+  skycover-metrics-token:
+    file: ./secrets/metrics-token

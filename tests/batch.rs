@@ -162,6 +162,8 @@ fn summary_has_a_table_per_scenario_with_every_planner() {
     let header = "| planner | coverage_interest | coverage_area | connected_fraction | lloyd_cost | energy_j | reward | collisions |";
     assert_eq!(md.matches(header).count(), 2, "{md}");
     assert_eq!(md.matches("| ddpg:tiny |").count(), 2, "{md}");
+    // The bundled general policy plans any N.
+    assert_eq!(md.matches("| ddpg:general |").count(), 2, "{md}");
     assert_eq!(md.matches("| hover |").count(), 2, "{md}");
     // The broken policy file is named, not fatal.
     assert!(md.contains("ddpg:broken: skipped"), "{md}");
@@ -174,7 +176,8 @@ fn summary_has_a_table_per_scenario_with_every_planner() {
 fn csv_files_have_the_promised_rows_and_columns() {
     let d = tmp("csv");
     batch(&d, "3", &[]);
-    let (scenarios, planners, episodes, periods) = (2, 2, 3, 10);
+    // ddpg expands to the bundled general policy and the tiny test policy, then hover.
+    let (scenarios, planners, episodes, periods) = (2, 3, 3, 10);
     let terms = [
         "reward",
         "interest",
@@ -485,7 +488,7 @@ fn unknown_planner_is_an_error_listing_the_known_ones() {
 }
 
 #[test]
-fn ddpg_without_policies_is_skipped_with_a_warning_naming_the_directory() {
+fn a_fixed_n_policy_that_does_not_fit_is_skipped_with_a_warning() {
     // No policy fits N = 4: not the bundled ones (N = 15, 20), none in the (empty) folder.
     let d = tmp("no-policies");
     let empty = d.join("empty-policies");
@@ -495,7 +498,7 @@ fn ddpg_without_policies_is_skipped_with_a_warning_naming_the_directory() {
             "run",
             "near.json",
             "--planners",
-            "ddpg,hover",
+            "ddpg:paper-n20,hover",
             "--episodes",
             "1",
             "--policies",
@@ -508,7 +511,7 @@ fn ddpg_without_policies_is_skipped_with_a_warning_naming_the_directory() {
     assert!(o.status.success());
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(
-        e.contains("warning") && e.contains("empty-policies") && e.contains("fit N = 4"),
+        e.contains("warning") && e.contains("ddpg:paper-n20: skipped: trained for N = 20"),
         "{e}"
     );
     // Nothing runnable at all is an error.
@@ -516,7 +519,7 @@ fn ddpg_without_policies_is_skipped_with_a_warning_naming_the_directory() {
         "run",
         "near.json",
         "--planners",
-        "ddpg",
+        "ddpg:paper-n20",
         "--policies",
         empty.to_str().unwrap(),
         "--out",
@@ -626,8 +629,9 @@ fn noise_runs_are_scored_on_the_truth_and_reported_per_level() {
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
-    // 2 scenarios x 2 planners x 3 levels (noise-free added first) x 3 episodes.
-    assert_eq!(rows.len(), 2 * 2 * 3 * 3, "{csv}");
+    // 2 scenarios x 3 planners (ddpg:general, ddpg:tiny, hover) x 3 levels (noise-free added
+    // first) x 3 episodes.
+    assert_eq!(rows.len(), 2 * 3 * 3 * 3, "{csv}");
     let hover: Vec<&Vec<&str>> = rows
         .iter()
         .filter(|r| r[col("planner")].starts_with("hover ["))

@@ -4,7 +4,8 @@
 //! Metric families (all names prefixed `skycover_`):
 //! - `http_requests_total{method,path,status}` and `http_request_duration_seconds{...}`
 //!   (histogram): `path` is the matched route template (`/v1/swarms/{id}/metrics`), or
-//!   `unmatched`; `method` is one of the standard methods or `other`. Bounded cardinality.
+//!   `unmatched`; `method` is one of the standard methods or `other`; with access control on,
+//!   `token` is the name of the token the request was let in with. Bounded cardinality.
 //! - `http_requests_in_flight`: requests being handled.
 //! - `build_info{version,os,arch}` (always 1) and `start_time_seconds`.
 //! - `planning_duration_seconds{planner}` (histogram): time inside `Planner::plan`.
@@ -198,16 +199,27 @@ pub async fn track(req: Request, next: Next) -> Response {
         facts.and_then(|f| f.n),
     );
     let duration_ms = (seconds * 1e6).round() / 1e3;
+    // The name of the token the request was let in with (never the token itself).
+    let token = resp
+        .extensions()
+        .get::<super::auth::TokenName>()
+        .map(|t| t.0.to_string());
+    let token_name = token.as_deref();
     if status >= 500 {
-        tracing::warn!(target: REQUEST_TARGET, method, route = %path, status, planner, n, duration_ms, "request");
+        tracing::warn!(target: REQUEST_TARGET, method, route = %path, status, planner, n, token = token_name, duration_ms, "request");
     } else {
-        tracing::info!(target: REQUEST_TARGET, method, route = %path, status, planner, n, duration_ms, "request");
+        tracing::info!(target: REQUEST_TARGET, method, route = %path, status, planner, n, token = token_name, duration_ms, "request");
     }
-    let labels = [
+    let mut labels = vec![
         ("method", method.to_string()),
         ("path", path),
         ("status", status.to_string()),
     ];
+    // The name of the token the request was let in with (never the token); bounded by the
+    // tokens file.
+    if let Some(name) = resp.extensions().get::<super::auth::TokenName>() {
+        labels.push(("token", name.0.to_string()));
+    }
     metrics::counter!("skycover_http_requests_total", &labels).increment(1);
     metrics::histogram!("skycover_http_request_duration_seconds", &labels).record(seconds);
     resp
