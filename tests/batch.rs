@@ -476,6 +476,19 @@ fn plots_and_maps_are_svg_and_mark_disconnected_uavs() {
     let map = read(&d.join("plots/near-map-hover.svg"));
     assert!(map.contains("#3C3C3C"), "no-fly zone fill missing");
     assert!(!read(&d.join("plots/far-map-hover.svg")).contains("#3C3C3C"));
+    // The legend names what the map draws: the zone only where there is one.
+    for entry in [
+        "connected UAV",
+        "disconnected UAV",
+        "sink",
+        "radio link (r_c)",
+        "trajectory",
+        "sensing disc (r_s)",
+        "no-fly zone",
+    ] {
+        assert!(map.contains(entry), "legend lacks {entry}");
+    }
+    assert!(!read(&d.join("plots/far-map-hover.svg")).contains("no-fly zone"));
 }
 
 #[test]

@@ -287,20 +287,51 @@ pub fn map_svg(world: &World, planner: &str, run: &RunResult) -> String {
                         )));
                     }
                 }
-                // Legend entries (drawn as invisible series with labels).
-                let legend: [(&str, RGBColor); 4] = [
+                // Legend entries (empty series carrying a label), each drawn as it is on the map:
+                // dots for UAVs, a square for the sink, lines for links and trajectories, a ring
+                // for the sensing disc, a grey patch for no-fly zones.
+                let blank = || std::iter::empty::<Circle<(f64, f64), u32>>();
+                for (label, c) in [
                     ("connected UAV", RGBColor(20, 60, 200)),
                     ("disconnected UAV", RGBColor(230, 0, 0)),
-                    ("radio link (r_c)", RGBColor(20, 140, 60)),
-                    ("sensing disc (r_s)", RGBColor(30, 120, 220)),
-                ];
-                for (label, c) in legend {
-                    let _ = chart
-                        .draw_series(std::iter::empty::<Circle<(f64, f64), u32>>())
-                        .map(|l| {
-                            l.label(label)
-                                .legend(move |(x, y)| Circle::new((x + 10, y), 5, c.filled()))
+                ] {
+                    if let Ok(l) = chart.draw_series(blank()) {
+                        l.label(label)
+                            .legend(move |(x, y)| Circle::new((x + 10, y), 5, c.filled()));
+                    }
+                }
+                if let Ok(l) = chart.draw_series(blank()) {
+                    l.label("sink").legend(|(x, y)| {
+                        Rectangle::new([(x + 5, y - 5), (x + 15, y + 5)], BLACK.filled())
+                    });
+                }
+                for (label, style) in [
+                    ("radio link (r_c)", RGBColor(20, 140, 60).stroke_width(2)),
+                    ("trajectory", RGBColor(90, 90, 90).mix(0.6).stroke_width(1)),
+                ] {
+                    if let Ok(l) = chart.draw_series(blank()) {
+                        l.label(label)
+                            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
+                    }
+                }
+                if let Ok(l) = chart.draw_series(blank()) {
+                    l.label("sensing disc (r_s)").legend(|(x, y)| {
+                        Circle::new(
+                            (x + 10, y),
+                            6,
+                            RGBColor(30, 120, 220).mix(0.5).stroke_width(1),
+                        )
+                    });
+                }
+                if !s.no_fly_zones.is_empty() {
+                    if let Ok(l) = chart.draw_series(blank()) {
+                        l.label("no-fly zone").legend(|(x, y)| {
+                            Rectangle::new(
+                                [(x + 2, y - 6), (x + 18, y + 6)],
+                                RGBColor(60, 60, 60).mix(0.45).filled(),
+                            )
                         });
+                    }
                 }
                 let _ = chart
                     .configure_series_labels()
