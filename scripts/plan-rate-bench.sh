@@ -7,9 +7,9 @@
 # Absolute request rates are not comparable across these shared machines; ratios measured in one
 # run, interleaved, are. The script starts `skycover serve` on a free loopback port and, in each
 # of ROUNDS rounds, drives every target for DURATION with wrk at full speed (closed loop,
-# CONNECTIONS connections): GET /healthz, then POST /v1/plan with hover, lloyd, ddpg and convex
-# at N = 20 (paper-n20, the swarm at its start) and hover, lloyd and convex at N = 200
-# (large-n200; no bundled policy has N = 200). It prints each round's rates and, per target, the
+# CONNECTIONS connections): GET /healthz, then POST /v1/plan with hover, lloyd, ddpg (the
+# general policy), ddpg:paper-n20 (the fixed-N policy) and convex at N = 20 (paper-n20, the swarm
+# at its start) and hover, lloyd, ddpg and convex at N = 200 (large-n200). It prints each round's rates and, per target, the
 # median rate and the median of its per-round ratio to /healthz. Non-2xx answers are counted and
 # printed (a run with errors is not a valid rate). wrk shares the 2 cores with the server, as a
 # client on the same machine would. With COMPARE_BIN (another build of skycover, e.g. an older
@@ -67,8 +67,8 @@ print("wrk.body = " + json.dumps(body))' "$1" "$2" >"$f"
 
 TARGETS=("healthz")
 declare -A SCRIPT
-for p in hover lloyd ddpg convex; do TARGETS+=("$p/20"); SCRIPT["$p/20"]="$(plan_script paper-n20 "$p")"; done
-for p in hover lloyd convex; do TARGETS+=("$p/200"); SCRIPT["$p/200"]="$(plan_script large-n200 "$p")"; done
+for p in hover lloyd ddpg ddpg:paper-n20 convex; do TARGETS+=("$p/20"); SCRIPT["$p/20"]="$(plan_script paper-n20 "$p")"; done
+for p in hover lloyd ddpg convex; do TARGETS+=("$p/200"); SCRIPT["$p/200"]="$(plan_script large-n200 "$p")"; done
 
 run() { # $1 target, $2 port -> "rate non2xx"
   local url="http://127.0.0.1:$2/v1/plan" args=()
