@@ -6,13 +6,10 @@
 mod common;
 
 use axum::http::StatusCode;
-use common::{post, post_raw, start_uavs};
+use common::{post, post_raw, start_uavs, Slow};
 use serde_json::{json, Value};
-use skycover::api::{SwarmState, UavCommand, UavState};
+use skycover::api::{UavCommand, UavState};
 use skycover::model::scenario::Scenario;
-use skycover::model::swarm::Command;
-use skycover::model::World;
-use skycover::planner::{Plan, PlanError, Planner};
 use skycover::server::swarms::{SwarmRecord, SwarmStore, SwarmView};
 use skycover::server::{app, load_catalog, run, AppState, ServerConfig};
 use std::io::{Read, Write};
@@ -23,21 +20,6 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 const BIN: &str = env!("CARGO_BIN_EXE_skycover");
-
-/// Sleeps, then hovers: a costly planner (it cannot say what it costs).
-struct Slow(Duration);
-impl Planner for Slow {
-    fn name(&self) -> &str {
-        "slow"
-    }
-    fn plan(&self, _w: &World, s: &SwarmState) -> Result<Plan, PlanError> {
-        std::thread::sleep(self.0);
-        Ok(Plan {
-            commands: vec![Command::HOVER; s.ids.len()],
-            fallback: None,
-        })
-    }
-}
 
 fn state(cfg: ServerConfig) -> Arc<AppState> {
     let mut c = load_catalog(None, None).unwrap();

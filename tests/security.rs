@@ -7,12 +7,8 @@ mod common;
 use axum::body::Body;
 use axum::http::{header, Request, StatusCode};
 use axum::Router;
-use common::{start_uavs, Resp};
+use common::{start_uavs, Resp, Slow};
 use serde_json::{json, Value};
-use skycover::api::SwarmState;
-use skycover::model::swarm::Command;
-use skycover::model::World;
-use skycover::planner::{Plan, PlanError, Planner};
 use skycover::server::auth::TokenTable;
 use skycover::server::{app, check_cors_origins, check_exposure, load_catalog, AppState};
 use skycover::server::{run_tls, tls, ServerConfig, ROUTES};
@@ -41,21 +37,6 @@ fn tokens_text() -> String {
          ops     {ADMIN_TOKEN} admin\n\
          both    {BOTH_TOKEN} plan,read\n"
     )
-}
-
-/// Sleeps, then hovers: holds its request in flight for a while.
-struct Slow(Duration);
-impl Planner for Slow {
-    fn name(&self) -> &str {
-        "slow"
-    }
-    fn plan(&self, _w: &World, s: &SwarmState) -> Result<Plan, PlanError> {
-        std::thread::sleep(self.0);
-        Ok(Plan {
-            commands: vec![Command::HOVER; s.ids.len()],
-            fallback: None,
-        })
-    }
 }
 
 fn state_with_tokens(cfg: ServerConfig, tokens: &str) -> Arc<AppState> {

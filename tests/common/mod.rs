@@ -168,3 +168,24 @@ pub fn schema_errors(schema: &Value, value: &Value) -> Vec<String> {
         .map(|e| format!("{} at {}", e, e.instance_path))
         .collect()
 }
+
+/// Sleeps, then hovers: a costly planner (it cannot say what it costs), for timeouts, in-flight
+/// limits and admission.
+pub struct Slow(pub std::time::Duration);
+
+impl skycover::planner::Planner for Slow {
+    fn name(&self) -> &str {
+        "slow"
+    }
+    fn plan(
+        &self,
+        _w: &skycover::model::World,
+        s: &skycover::model::SwarmState,
+    ) -> Result<skycover::planner::Plan, skycover::planner::PlanError> {
+        std::thread::sleep(self.0);
+        Ok(skycover::planner::Plan {
+            commands: vec![skycover::model::swarm::Command::HOVER; s.ids.len()],
+            fallback: None,
+        })
+    }
+}
