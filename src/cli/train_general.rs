@@ -206,24 +206,15 @@ fn gather(a: &TrainGeneralArgs, round: u32, learner: Option<&GeneralPolicy>) -> 
                                 Err(_) => vec![Command::HOVER; st.positions.len()],
                             };
                             let start = jittered(&world, seed);
-                            match learner {
-                                None => demonstrate(
-                                    &world,
-                                    start,
-                                    a.periods,
-                                    |_, expert_says| expert_says.to_vec(),
-                                    label,
-                                    &mut d,
-                                ),
-                                Some(p) => demonstrate(
-                                    &world,
-                                    start,
-                                    a.periods,
-                                    |st, _| p.plan(&world, st).map(|p| p.commands).unwrap(),
-                                    label,
-                                    &mut d,
-                                ),
+                            // Round 0 flies the expert's own commands; later rounds the policy's,
+                            // through its projection and the shield.
+                            let fly = |st: &SwarmState, expert_says: &[Command]| match learner {
+                                None => expert_says.to_vec(),
+                                Some(p) => p
+                                    .plan(&world, st)
+                                    .map_or_else(|_| expert_says.to_vec(), |p| p.commands),
                             };
+                            demonstrate(&world, start, a.periods, fly, label, &mut d);
                             d
                         })
                         .collect()
