@@ -100,7 +100,7 @@ async fn main() {
     for round in 0..n + 200 {
         let warm = round < 200;
         let mut i = 0;
-        let mut record = |t: Instant, times: &mut Vec<(String, Vec<f64>)>, i: usize| {
+        let record = |t: Instant, times: &mut Vec<(String, Vec<f64>)>, i: usize| {
             if !warm {
                 times[order[i]].1.push(t.elapsed().as_secs_f64() * 1e6);
             }

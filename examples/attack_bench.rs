@@ -196,7 +196,7 @@ async fn costly_clients(addr: SocketAddr, stop: Arc<AtomicBool>) -> Stats {
             let c = client();
             let mut i = 0u64;
             while !stop.load(Ordering::Relaxed) {
-                let b = if i % 2 == 0 {
+                let b = if i.is_multiple_of(2) {
                     body.clone()
                 } else {
                     alt.clone()

@@ -124,7 +124,7 @@ pub fn request_map(
             ));
         }
         for (k, &r) in rays.iter().enumerate() {
-            if !(r.is_finite() && r >= 0.0 && r <= MAX_COORDINATE) {
+            if !(r.is_finite() && (0.0..=MAX_COORDINATE).contains(&r)) {
                 return Err(RequestError::at(
                     "invalid_value",
                     format!("rays[{k}]"),
@@ -151,9 +151,9 @@ pub fn request_map(
         }
         (Some(s), None) => {
             obstacles.extend(City::from_scenario(s).obstacles);
-            Some(s.area.clone())
+            Some(s.area)
         }
-        (None, Some(a)) => Some(a.clone()),
+        (None, Some(a)) => Some(*a),
         (None, None) if req.obstacles.is_some() => {
             return Err(RequestError::at(
                 "invalid_value",

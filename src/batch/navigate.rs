@@ -317,7 +317,7 @@ pub fn run(a: &NavEvalArgs) -> Result<Vec<NavSummary>> {
         std::io::IsTerminal::is_terminal(&std::io::stderr()),
         a.episodes,
         0,
-        "nav-eval".into(),
+        "nav-eval",
     );
     let mut flights: Vec<Vec<Flight>> = vec![Vec::new(); navs.len()];
     let mut astar_flights = Vec::new();

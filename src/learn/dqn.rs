@@ -322,7 +322,7 @@ impl Dqn {
         q.backward(&mut sc.ws, &sc.dq, Some(&mut sc.g), None);
         opt.step(q.params_mut(), &sc.g);
         self.updates += 1;
-        if self.updates % self.cfg.target_update_every == 0 {
+        if self.updates.is_multiple_of(self.cfg.target_update_every) {
             self.q_target.params_mut().copy_from_slice(self.q.params());
         }
         loss / b as f64

@@ -98,7 +98,9 @@ impl RdpgConfig {
         if !(lr(self.actor_lr) && lr(self.critic_lr)) {
             return Err("learning rates must be finite and > 0".into());
         }
-        if !(0.0..=1.0).contains(&self.gamma) || !(self.tau > 0.0 && self.tau <= 1.0) {
+        // Written so that NaN fails both tests.
+        let tau_ok = self.tau > 0.0 && self.tau <= 1.0;
+        if !(0.0..=1.0).contains(&self.gamma) || !tau_ok {
             return Err("gamma must be in [0, 1], tau in (0, 1]".into());
         }
         if self.batch_size == 0 || self.buffer_capacity < self.batch_size {
@@ -509,8 +511,8 @@ impl Rdpg {
         sc.y.resize(b, 0.0);
         {
             let q2 = critic_target.head.forward(&sc.ha, b, &mut sc.ws_t);
-            for bi in 0..b {
-                sc.y[bi] = sc.r[bi] + cfg.gamma * (1.0 - sc.term[bi]) * q2[bi];
+            for (bi, q2) in q2.iter().enumerate().take(b) {
+                sc.y[bi] = sc.r[bi] + cfg.gamma * (1.0 - sc.term[bi]) * q2;
             }
         }
         // Critic.
@@ -524,8 +526,8 @@ impl Rdpg {
         let mut critic_loss = 0.0;
         {
             let q = critic.head.forward(&sc.ha, b, &mut sc.ws_c);
-            for bi in 0..b {
-                let e = q[bi] - sc.y[bi];
+            for (bi, q) in q.iter().enumerate().take(b) {
+                let e = q - sc.y[bi];
                 critic_loss += (e * e) as f64;
                 sc.dq[bi] = 2.0 * e / b as f32;
             }

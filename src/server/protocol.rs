@@ -124,7 +124,7 @@ impl<S: AsyncWrite + Unpin> AsyncWrite for JsonProtocolErrors<S> {
         std::task::ready!(this.poll_pending(cx))?;
         if let Some(first) = bufs.iter().find(|b| !b.is_empty()) {
             if replacement(first).is_some() {
-                return Pin::new(this).poll_write(cx, &first[..].to_vec());
+                return Pin::new(this).poll_write(cx, &first[..]);
             }
         }
         Pin::new(&mut this.inner).poll_write_vectored(cx, bufs)
