@@ -9,6 +9,13 @@ info:
     service's in-flight limit are shed with 503 `overloaded` and a `Retry-After` header;
     requests that run past the request timeout get 503 `timeout`. Requests hyper cannot parse
     get JSON errors too: 400 `bad_request`, 414 `uri_too_long`, 431 `headers_too_large`.
+
+    API versions: a route's path names the version of its request and response bodies. A
+    change that would break a client gets a new version of the route; the old one keeps
+    working, is marked `deprecated` here, and answers with a `Deprecation` header (RFC 9745)
+    and a `Link` to its successor (`rel="successor-version"`). `POST /v2/evaluate` replaces
+    `POST /v1/evaluate` (deprecated since 2026-12-14): same body, with `metrics` shaped as in
+    `POST /v1/plan`. Every other route is at `/v1`.
 security:
   - bearer: []
 servers:
@@ -141,12 +148,229 @@ paths:
         '422': { $ref: '#/components/responses/Unprocessable' }
         '500': { $ref: '#/components/responses/Internal' }
         '503': { $ref: '#/components/responses/Unavailable' }
+  /v2/evaluate:
+    post:
+      operationId: evaluate_v2
+      security:
+        - bearer: [plan]
+      summary: Apply one control period to a swarm; positions after it, scored like a plan.
+      description: |
+        The swarm after one control period of the given commands (every UAV hovers when
+        `commands` is absent), and how those positions score: `metrics` is the object
+        `POST /v1/plan` answers (`scenario`, `terms`, `reward_mode`, `reward`, `coverage`), so
+        one parser reads both. The body is the one of `/v1/evaluate`. Reports beyond the
+        tolerances of `POST /v1/plan` are refused with 422 naming the field; values accepted
+        after clamping are listed in `warnings` (an empty list when none).
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: { $ref: '#/components/schemas/EvaluateRequest' }
+            examples:
+              one_period:
+                summary: "api/examples/evaluate.json: three UAVs, two of them moving"
+                value: {
+                    "uavs": [
+                      {
+                        "id": "u0",
+                        "x": 500,
+                        "y": 500
+                      },
+                      {
+                        "id": "u1",
+                        "x": 510,
+                        "y": 500
+                      },
+                      {
+                        "id": "u2",
+                        "x": 495,
+                        "y": 508.66
+                      }
+                    ],
+                    "commands": [
+                      {
+                        "id": "u0",
+                        "speed": 0,
+                        "heading": 0
+                      },
+                      {
+                        "id": "u1",
+                        "speed": 20,
+                        "heading": 0
+                      },
+                      {
+                        "id": "u2",
+                        "speed": 15,
+                        "heading": 2.0944
+                      }
+                    ]
+                  }
+              clamped_report:
+                summary: "Two hovering UAVs, one reported 5 m west of the area (clamped onto its edge)"
+                value: {
+                    "scenario": "paper-n20",
+                    "uavs": [
+                      {
+                        "id": "u0",
+                        "x": 500,
+                        "y": 500
+                      },
+                      {
+                        "id": "u1",
+                        "x": -5,
+                        "y": 500
+                      }
+                    ]
+                  }
+      responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '403': { $ref: '#/components/responses/Forbidden' }
+        '429': { $ref: '#/components/responses/TooManyRequests' }
+        '200':
+          description: The swarm after the period, and how it scores.
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/EvaluateV2Response' }
+              examples:
+                one_period:
+                  summary: "The swarm after the period"
+                  value: {
+                      "uavs": [
+                        {
+                          "id": "u0",
+                          "x": 500.0,
+                          "y": 500.0,
+                          "sensed": 1.36779,
+                          "connected": true,
+                          "hops": 0,
+                          "path_m": 0.0,
+                          "in_no_fly_zone": false
+                        },
+                        {
+                          "id": "u1",
+                          "x": 530.0,
+                          "y": 500.0,
+                          "sensed": 1.35867,
+                          "connected": true,
+                          "hops": 1,
+                          "path_m": 30.0,
+                          "in_no_fly_zone": false
+                        },
+                        {
+                          "id": "u2",
+                          "x": 487.5,
+                          "y": 521.65,
+                          "sensed": 1.16404,
+                          "connected": true,
+                          "hops": 1,
+                          "path_m": 24.9998,
+                          "in_no_fly_zone": false
+                        }
+                      ],
+                      "metrics": {
+                        "scenario": "paper-n20",
+                        "terms": {
+                          "interest": 3.8905,
+                          "spread": 0.0,
+                          "connected": 3.0,
+                          "energy_j": 280.0,
+                          "collisions": 0.0,
+                          "coverage_connected": 0.031502
+                        },
+                        "reward_mode": "paper",
+                        "reward": 6.6105,
+                        "coverage": {
+                          "coverage_interest": 0.031502,
+                          "coverage_area": 0.029,
+                          "connected_fraction": 1.0,
+                          "lloyd_cost": 49742000000.0,
+                          "energy_j": 280.0,
+                          "collisions": 0.0
+                        }
+                      },
+                      "warnings": []
+                    }
+                clamped_report:
+                  summary: "The clamped position, listed in warnings"
+                  value: {
+                      "uavs": [
+                        {
+                          "id": "u0",
+                          "x": 500.0,
+                          "y": 500.0,
+                          "sensed": 1.36779,
+                          "connected": true,
+                          "hops": 0,
+                          "path_m": 0.0,
+                          "in_no_fly_zone": false
+                        },
+                        {
+                          "id": "u1",
+                          "x": 0.0,
+                          "y": 500.0,
+                          "sensed": 0.316696,
+                          "connected": false,
+                          "hops": null,
+                          "path_m": null,
+                          "in_no_fly_zone": false
+                        }
+                      ],
+                      "metrics": {
+                        "scenario": "paper-n20",
+                        "terms": {
+                          "interest": 1.68449,
+                          "spread": 722.872,
+                          "connected": 1.0,
+                          "energy_j": 0.0,
+                          "collisions": 0.0,
+                          "coverage_connected": 0.0233715
+                        },
+                        "reward_mode": "paper",
+                        "reward": 3.40736,
+                        "coverage": {
+                          "coverage_interest": 0.0272056,
+                          "coverage_area": 0.0312,
+                          "connected_fraction": 0.5,
+                          "lloyd_cost": 38603000000.0,
+                          "energy_j": 0.0,
+                          "collisions": 0.0
+                        }
+                      },
+                      "warnings": [
+                        {
+                          "id": "u1",
+                          "field": "uavs[1].x",
+                          "reported": -5.0,
+                          "used": 0.0,
+                          "message": "x = -5 lies 5.000 m outside the area (within the 20 m tolerance): planned at x = 0"
+                        }
+                      ]
+                    }
+        '400': { $ref: '#/components/responses/BadRequest' }
+        '405': { $ref: '#/components/responses/MethodNotAllowed' }
+        '408': { $ref: '#/components/responses/BodyTimeout' }
+        '413': { $ref: '#/components/responses/TooLarge' }
+        '415': { $ref: '#/components/responses/UnsupportedMediaType' }
+        '422': { $ref: '#/components/responses/Unprocessable' }
+        '500': { $ref: '#/components/responses/Internal' }
+        '503': { $ref: '#/components/responses/Unavailable' }
   /v1/evaluate:
     post:
       operationId: evaluate
+      deprecated: true
       security:
         - bearer: [plan]
-      summary: Apply one control period to a swarm; positions, reward terms and metrics after it.
+      summary: "Deprecated: use POST /v2/evaluate. One control period, scored in the v1 shape."
+      description: |
+        **Deprecated since 2026-12-14; use `POST /v2/evaluate`**, which takes the same body and
+        answers the same numbers with `metrics` shaped as in `POST /v1/plan`
+        (`{scenario, terms, reward_mode, reward, coverage}`). Here `scenario`, `terms`,
+        `reward_mode` and `reward` are at the top level and `metrics` is the coverage object
+        alone; `warnings` is absent when there are none. The route keeps working unchanged for
+        the clients that read this shape. Every answer on it (errors included) carries
+        `Deprecation: @1797206400` (RFC 9745: the date, in Unix seconds) and
+        `Link: </v2/evaluate>; rel="successor-version", </docs#operation/evaluate>;
+        rel="deprecation"; type="text/html"`.
       requestBody:
         required: true
         content:
@@ -196,7 +420,10 @@ paths:
         '403': { $ref: '#/components/responses/Forbidden' }
         '429': { $ref: '#/components/responses/TooManyRequests' }
         '200':
-          description: The swarm after the period.
+          description: The swarm after the period (v1 shape).
+          headers:
+            Deprecation: { $ref: '#/components/headers/Deprecation' }
+            Link: { $ref: '#/components/headers/SuccessorLink' }
           content:
             application/json:
               schema: { $ref: '#/components/schemas/EvaluateResponse' }
@@ -1196,6 +1423,19 @@ components:
         the dashboard's GET routes and `/metrics`, `admin` for everything. The scope an
         operation needs is listed in its `security`. Without `--tokens` the service listens on
         loopback only and asks for no token.
+  headers:
+    Deprecation:
+      description: |
+        RFC 9745: this route is deprecated, since the date given as `@` and Unix seconds
+        (`@1797206400` is 2026-12-14T00:00:00Z). It keeps working; move to its successor.
+      required: true
+      schema: { type: string, pattern: '^@-?[0-9]+$' }
+    SuccessorLink:
+      description: |
+        RFC 8288 links: the route that replaces this one (`rel="successor-version"`) and the
+        documentation of the change (`rel="deprecation"`).
+      required: true
+      schema: { type: string }
   responses:
     Unauthorized:
       description: |
@@ -1528,6 +1768,8 @@ components:
         in_no_fly_zone: { type: boolean }
     EvaluateResponse:
       type: object
+      deprecated: true
+      description: The answer of the deprecated `POST /v1/evaluate`; `POST /v2/evaluate` answers EvaluateV2Response.
       additionalProperties: false
       required: [scenario, uavs, terms, reward_mode, reward, metrics]
       properties:
@@ -1542,6 +1784,19 @@ components:
         warnings:
           type: array
           description: Reported values accepted after clamping; absent when none.
+          items: { $ref: '#/components/schemas/InputWarning' }
+    EvaluateV2Response:
+      type: object
+      additionalProperties: false
+      required: [uavs, metrics, warnings]
+      properties:
+        uavs:
+          type: array
+          items: { $ref: '#/components/schemas/UavOutcome' }
+        metrics: { $ref: '#/components/schemas/PlanMetrics' }
+        warnings:
+          type: array
+          description: Reported values accepted after clamping (an empty list when none).
           items: { $ref: '#/components/schemas/InputWarning' }
     ScenarioSummary:
       type: object

@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
-use skycover::api::{evaluate, EvaluateRequest};
+use skycover::api::{evaluation, EvaluateRequest, EvaluateResponse};
 use skycover::batch;
 use skycover::cli::files::load_scenario;
 use skycover::cli::healthcheck;
@@ -25,6 +25,17 @@ struct Cli {
     command: Command,
 }
 
+/// The response shape of `skycover evaluate`: which version of `POST /v*/evaluate` it prints.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum ApiVersion {
+    /// Like `POST /v1/evaluate`: scenario, terms, reward_mode and reward at the top level,
+    /// `metrics` the coverage metrics.
+    V1,
+    /// Like `POST /v2/evaluate`: `metrics` as in `POST /v1/plan` (scenario, terms, reward_mode,
+    /// reward, coverage).
+    V2,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Apply one control period to a swarm and print the positions, reward terms and metrics.
@@ -34,6 +45,11 @@ enum Command {
         /// The request body: a JSON file, or `-` for standard input.
         #[arg(long, short)]
         input: String,
+        /// The answer's shape: `v1` (the default, unchanged for scripts) like `POST
+        /// /v1/evaluate`, or `v2` like `POST /v2/evaluate`, whose `metrics` is the object
+        /// `POST /v1/plan` answers.
+        #[arg(long, value_enum, default_value = "v1")]
+        api: ApiVersion,
     },
     /// Serve the planner HTTP API (see api/openapi.yaml) until SIGTERM or Ctrl-C.
     Serve {
@@ -484,7 +500,11 @@ fn run(cli: Cli) -> Result<()> {
                 tls: tls_cert.zip(tls_key),
             })?
         }
-        Command::Evaluate { scenario, input } => {
+        Command::Evaluate {
+            scenario,
+            input,
+            api,
+        } => {
             let world = World::new(load_scenario(scenario.as_deref())?);
             let text = read_input(&input)?;
             let de = &mut serde_json::Deserializer::from_str(&text);
@@ -493,11 +513,18 @@ fn run(cli: Cli) -> Result<()> {
                     p if p.is_empty() => anyhow::anyhow!("{input}: {}", e.inner()),
                     p => anyhow::anyhow!("{input}: field `{p}`: {}", e.inner()),
                 })?;
-            let resp = evaluate(&world, &req).map_err(|e| match &e.field {
+            let resp = evaluation(&world, &req).map_err(|e| match &e.field {
                 Some(f) => anyhow::anyhow!("{input}: field `{f}`: {}", e.message),
                 None => anyhow::anyhow!("{input}: {}", e.message),
             })?;
-            println!("{}", serde_json::to_string_pretty(&resp)?);
+            if !resp.is_finite() {
+                anyhow::bail!("{input}: {}", skycover::api::non_finite_error().message);
+            }
+            let text = match api {
+                ApiVersion::V1 => serde_json::to_string_pretty(&EvaluateResponse::from(resp)),
+                ApiVersion::V2 => serde_json::to_string_pretty(&resp),
+            };
+            println!("{}", text?);
         }
         Command::Scenario { name, list } => {
             if list {

@@ -6,12 +6,12 @@
 mod common;
 
 use axum::http::StatusCode;
-use common::{post, post_raw, start_uavs, Slow};
+use common::{post, post_raw, start_uavs};
 use serde_json::{json, Value};
 use skycover::api::{UavCommand, UavState};
 use skycover::model::scenario::Scenario;
 use skycover::server::swarms::{SwarmRecord, SwarmStore, SwarmView};
-use skycover::server::{app, load_catalog, run, AppState, ServerConfig};
+use skycover::server::{app, run, AppState, ServerConfig};
 use std::io::{Read, Write};
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
@@ -22,11 +22,7 @@ use std::time::{Duration, Instant};
 const BIN: &str = env!("CARGO_BIN_EXE_skycover");
 
 fn state(cfg: ServerConfig) -> Arc<AppState> {
-    let mut c = load_catalog(None, None).unwrap();
-    c.planners
-        .add(Arc::new(Slow(Duration::from_millis(1500))))
-        .unwrap();
-    AppState::with_catalog(cfg, c)
+    common::with_slow_planner(cfg, Duration::from_millis(1500))
 }
 
 fn hover_body() -> Value {

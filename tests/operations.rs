@@ -6,7 +6,7 @@ mod common;
 
 use axum::http::{header, HeaderMap, HeaderValue, StatusCode};
 use axum::Router;
-use common::{conforms, deref, get, openapi, post, Resp};
+use common::{conforms, conforms_body, deref, get, openapi, post, Resp};
 use serde_json::{json, Value};
 use skycover::server::demo::{self, DemoOptions};
 use skycover::server::logging::{self, LogFormat};
@@ -184,7 +184,7 @@ async fn every_example_in_the_document_is_what_the_service_answers() {
             }
             for (_, value) in ex {
                 let code = StatusCode::from_bytes(status.as_bytes()).unwrap();
-                conforms(&method, &path, &as_resp(code, value));
+                conforms_body(&method, &path, &as_resp(code, value));
             }
         }
 
@@ -245,9 +245,9 @@ async fn every_example_in_the_document_is_what_the_service_answers() {
             }
         }
     }
-    // POST: 2 plan, 1 evaluate, 2 land, 1 navigate. GET: 2 scenario (one a 404), scenarios,
-    // planners, swarms, a swarm's metrics and state, a field, healthz, readyz.
-    assert_eq!(checked, 16, "examples checked against the service");
+    // POST: 2 plan, 2 evaluate v2, 1 evaluate v1, 2 land, 1 navigate. GET: 2 scenario (one a
+    // 404), scenarios, planners, swarms, a swarm's metrics and state, a field, healthz, readyz.
+    assert_eq!(checked, 18, "examples checked against the service");
 }
 
 #[test]

@@ -1327,21 +1327,9 @@ async fn metrics_pass_promtool() {
              (or set SKYCOVER_SKIP_PROMTOOL=1 to skip this check)"
         ),
     };
-    use std::io::Write;
-    let mut child = std::process::Command::new(promtool)
-        .args(["check", "metrics"])
-        .stdin(std::process::Stdio::piped())
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(text.as_bytes())
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
+    let mut check = std::process::Command::new(promtool);
+    check.args(["check", "metrics"]);
+    let out = common::output_with_stdin(check, text.as_bytes());
     assert!(
         out.status.success(),
         "promtool check metrics failed:\n{}{}\n--- metrics ---\n{text}",
@@ -1427,6 +1415,8 @@ async fn real_responses_match_the_openapi_schemas() {
     check("POST", "/v1/plan")(post(&app, "/v1/plan", &plan_body("panicky", uavs.clone())).await);
     check("POST", "/v1/evaluate")(post(&app, "/v1/evaluate", &json!({"uavs": uavs})).await);
     check("POST", "/v1/evaluate")(post(&app, "/v1/evaluate", &json!({"uavs": []})).await);
+    check("POST", "/v2/evaluate")(post(&app, "/v2/evaluate", &json!({"uavs": uavs})).await);
+    check("POST", "/v2/evaluate")(post(&app, "/v2/evaluate", &json!({"uavs": []})).await);
     check("GET", "/v1/scenarios")(get(&app, "/v1/scenarios").await);
     for name in [
         "paper-n15",

@@ -1,8 +1,8 @@
 """skycover from Python: the UAV swarm coverage model, its planners and its evaluation.
 
 - ``load_scenario(spec)``: a scenario by bundled name, path to a JSON file, or dict.
-- ``evaluate(scenario, uavs, commands=None, sink=None)``: one control period, scored
-  (``skycover evaluate``'s answer as a dict).
+- ``evaluate(scenario, uavs, commands=None, sink=None, api="v1")``: one control period, scored
+  (``skycover evaluate``'s answer as a dict; ``api="v2"``: the ``POST /v2/evaluate`` shape).
 - ``plan(scenario, planner, uavs, sink=None)``: ``POST /v1/plan``'s answer as a dict.
 - ``Planner(name)``: any planner (``hover``, ``lloyd``, ``convex``, ``lawnmower``, ``ddpg``,
   ``ddpg:<bundled policy>``, ``ddpg:<path to a .safetensors policy>``) for many periods.
@@ -87,17 +87,21 @@ def evaluate(
     uavs: Any,
     commands: Optional[Sequence[Mapping[str, Any]]] = None,
     sink: Optional[str] = None,
+    api: str = "v1",
 ) -> dict[str, Any]:
-    """Apply one control period and score it: ``skycover evaluate``'s answer (positions after
-    the move, every reward term, the reward, the coverage metrics). ``uavs``: dicts
-    ``{"id", "x", "y", "sensed"?}`` or an (N, 2) array; ``commands``: ``{"id", "speed",
-    "heading"}`` dicts (default: everyone hovers)."""
+    """Apply one control period and score it: ``skycover evaluate --api API``'s answer
+    (positions after the move, every reward term, the reward, the coverage metrics). ``uavs``:
+    dicts ``{"id", "x", "y", "sensed"?}`` or an (N, 2) array; ``commands``: ``{"id", "speed",
+    "heading"}`` dicts (default: everyone hovers). ``api="v1"`` (default) answers the shape of
+    ``POST /v1/evaluate``; ``api="v2"`` that of ``POST /v2/evaluate``, whose ``metrics`` is the
+    object ``POST /v1/plan`` answers (``scenario``, ``terms``, ``reward_mode``, ``reward``,
+    ``coverage``)."""
     body: dict[str, Any] = {"uavs": _uavs(uavs)}
     if commands is not None:
         body["commands"] = [dict(c) for c in commands]
     if sink is not None:
         body["sink"] = sink
-    return json.loads(_skycover.evaluate_json(load_scenario(scenario), json.dumps(body)))
+    return json.loads(_skycover.evaluate_json(load_scenario(scenario), json.dumps(body), api))
 
 
 def plan(

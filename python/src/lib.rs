@@ -956,18 +956,39 @@ fn plan_json(
     })
 }
 
-/// `skycover evaluate`'s response (JSON) for its request body (JSON).
+/// `skycover evaluate --api API`'s response (JSON) for its request body (JSON): `api` is `v1`
+/// (the `POST /v1/evaluate` shape) or `v2` (`POST /v2/evaluate`).
 #[pyfunction]
-fn evaluate_json(py: Python<'_>, scenario: &Scenario, request: &str) -> PyResult<String> {
+#[pyo3(signature = (scenario, request, api = "v1"))]
+fn evaluate_json(
+    py: Python<'_>,
+    scenario: &Scenario,
+    request: &str,
+    api: &str,
+) -> PyResult<String> {
+    let v2 = match api {
+        "v1" => false,
+        "v2" => true,
+        other => {
+            return Err(value_error(format!(
+                "api: expected \"v1\" or \"v2\", got {other:?}"
+            )))
+        }
+    };
     let req: EvaluateRequest =
         serde_json::from_str(request).map_err(|e| value_error(format!("request: {e}")))?;
     let world = &scenario.world;
     py.detach(|| {
-        let r = api::evaluate(world, &req).map_err(|e| value_error(field_message(&e)))?;
-        if !api::evaluate_response_is_finite(&r) {
+        let r = api::evaluation(world, &req).map_err(|e| value_error(field_message(&e)))?;
+        if !r.is_finite() {
             return Err(value_error(api::non_finite_error().message));
         }
-        serde_json::to_string(&r).map_err(|e| value_error(e.to_string()))
+        let text = if v2 {
+            serde_json::to_string(&r)
+        } else {
+            serde_json::to_string(&api::EvaluateResponse::from(r))
+        };
+        text.map_err(|e| value_error(e.to_string()))
     })
 }
 

@@ -36,6 +36,25 @@ def test_evaluate_reproduces_the_worked_example():
     assert (u1["x"], u1["y"], u1["hops"]) == (530.0, 500.0, 1)
 
 
+def test_evaluate_v2_holds_the_same_numbers_in_the_plan_metrics_shape():
+    v1 = skycover.evaluate("paper-n20", WORKED_UAVS, WORKED_COMMANDS)
+    v2 = skycover.evaluate("paper-n20", WORKED_UAVS, WORKED_COMMANDS, api="v2")
+    assert set(v2) == {"uavs", "metrics", "warnings"} and v2["warnings"] == []
+    assert v2["uavs"] == v1["uavs"]
+    assert v2["metrics"] == {
+        "scenario": v1["scenario"],
+        "terms": v1["terms"],
+        "reward_mode": v1["reward_mode"],
+        "reward": v1["reward"],
+        "coverage": v1["metrics"],
+    }
+    # The keys of POST /v1/plan's metrics, planned in-process (hover: the same positions).
+    hover = skycover.plan("paper-n20", "hover", WORKED_UAVS)["metrics"]
+    assert set(hover) == set(v2["metrics"]) and set(hover["coverage"]) == set(v2["metrics"]["coverage"])
+    with pytest.raises(ValueError, match="v3"):
+        skycover.evaluate("paper-n20", WORKED_UAVS, api="v3")
+
+
 def test_scenarios_by_name_path_and_dict(tmp_path):
     by_name = skycover.load_scenario("paper-n15")
     text = by_name.to_json()

@@ -1,5 +1,5 @@
 //! Request and response bodies shared by the CLI (`skycover evaluate`) and the HTTP service
-//! (`POST /v1/evaluate`). Defined once, here (the per-UAV reports and their validation live in
+//! (`POST /v2/evaluate`, and the deprecated `POST /v1/evaluate`). Defined once, here (the per-UAV reports and their validation live in
 //! [`crate::model::state`]); the plan bodies
 //! (`POST /v1/plan`) live beside them in `src/api/plan.rs`, and the landing bodies
 //! (`POST /v1/land`) in [`land`].
@@ -23,12 +23,13 @@ pub mod navigate;
 mod plan;
 pub use memory::{MissingUav, SwarmMemory};
 pub use plan::{
-    check_budget, evaluate_response_is_finite, non_finite_error, plan_swarm, plan_swarm_tracked,
-    prepare_inline, prepare_inline_within, PlanMetrics, PlanRequest, PlanResponse, Planned,
-    RecoveringUav, ScenarioSpec, ServiceEvaluateRequest, MAX_INLINE_WORK,
+    check_budget, non_finite_error, plan_swarm, plan_swarm_tracked, prepare_inline,
+    prepare_inline_within, PlanMetrics, PlanRequest, PlanResponse, Planned, RecoveringUav,
+    ScenarioSpec, ServiceEvaluateRequest, MAX_INLINE_WORK,
 };
 
-/// Body of `skycover evaluate` and `POST /v1/evaluate`.
+/// Body of `skycover evaluate` and of `POST /v2/evaluate` and `/v1/evaluate` (which add
+/// `scenario`: [`ServiceEvaluateRequest`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EvaluateRequest {
@@ -63,7 +64,10 @@ pub struct UavOutcome {
     pub in_no_fly_zone: bool,
 }
 
-/// Response of `skycover evaluate` and `POST /v1/evaluate`.
+/// Response of `POST /v1/evaluate` (deprecated) and of `skycover evaluate` (`--api v1`, the
+/// default): the scenario, terms, reward mode and reward at the top level and `metrics` the
+/// coverage metrics alone. Derived from the [`Evaluation`] (`From`), which `POST /v2/evaluate`
+/// answers as it is.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EvaluateResponse {
     /// The scenario's name.
@@ -83,8 +87,59 @@ pub struct EvaluateResponse {
     pub warnings: Vec<InputWarning>,
 }
 
-/// Apply one period and judge the positions after it: the body of `evaluate`.
-pub fn evaluate(world: &World, req: &EvaluateRequest) -> Result<EvaluateResponse, RequestError> {
+/// One period applied and judged: the response of `POST /v2/evaluate` and of `skycover evaluate
+/// --api v2`. Its `metrics` is the object `POST /v1/plan` answers ([`PlanMetrics`]: scenario,
+/// terms, reward mode, reward, coverage).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Evaluation {
+    /// The UAVs after the move, in request order.
+    pub uavs: Vec<UavOutcome>,
+    /// How the positions after the move score, as in `POST /v1/plan`.
+    pub metrics: PlanMetrics,
+    /// Reported values accepted after clamping, as in `POST /v1/plan` (an empty list when none).
+    #[serde(default)]
+    pub warnings: Vec<InputWarning>,
+}
+
+impl Evaluation {
+    /// Whether every number is finite (a scenario with huge weights can overflow; such a result
+    /// is refused rather than sent as `null`).
+    pub fn is_finite(&self) -> bool {
+        self.metrics.is_finite()
+            && self.uavs.iter().all(|u| {
+                u.x.is_finite()
+                    && u.y.is_finite()
+                    && u.sensed.is_finite()
+                    && u.path_m.is_none_or(f64::is_finite)
+            })
+    }
+}
+
+impl From<Evaluation> for EvaluateResponse {
+    /// The v1 shape of the same result: the plan metrics spread over the top level.
+    fn from(e: Evaluation) -> Self {
+        let PlanMetrics {
+            scenario,
+            terms,
+            reward_mode,
+            reward,
+            coverage,
+        } = e.metrics;
+        EvaluateResponse {
+            scenario,
+            uavs: e.uavs,
+            terms,
+            reward_mode,
+            reward,
+            metrics: coverage,
+            warnings: e.warnings,
+        }
+    }
+}
+
+/// Apply one period and judge the positions after it: the body of `evaluate`, in the
+/// `POST /v2/evaluate` shape.
+pub fn evaluation(world: &World, req: &EvaluateRequest) -> Result<Evaluation, RequestError> {
     let validated = SwarmState::validate_reports(world, &req.uavs, req.sink.as_deref())?;
     let state = validated.state;
     let commands = match &req.commands {
@@ -96,8 +151,13 @@ pub fn evaluate(world: &World, req: &EvaluateRequest) -> Result<EvaluateResponse
     Ok(out)
 }
 
-/// The evaluate response for a validated swarm and its commands.
-pub fn outcome(world: &World, state: &SwarmState, commands: &[Command]) -> EvaluateResponse {
+/// [`evaluation`] in the `POST /v1/evaluate` shape (what `skycover evaluate` prints by default).
+pub fn evaluate(world: &World, req: &EvaluateRequest) -> Result<EvaluateResponse, RequestError> {
+    evaluation(world, req).map(EvaluateResponse::from)
+}
+
+/// The evaluation of a validated swarm and its commands (no warnings).
+pub fn outcome(world: &World, state: &SwarmState, commands: &[Command]) -> Evaluation {
     let moved = world.step(&state.positions, commands, state.sink);
     let a = world.assess(&moved, state.sink, true);
     let uavs = state
@@ -115,13 +175,15 @@ pub fn outcome(world: &World, state: &SwarmState, commands: &[Command]) -> Evalu
             in_no_fly_zone: a.in_no_fly_zone[i],
         })
         .collect();
-    EvaluateResponse {
-        scenario: world.scenario.name.clone(),
+    Evaluation {
         uavs,
-        terms: a.terms,
-        reward_mode: world.scenario.reward_mode.name().to_string(),
-        reward: a.reward,
-        metrics: a.metrics.expect("assess was asked for metrics"),
+        metrics: PlanMetrics {
+            scenario: world.scenario.name.clone(),
+            terms: a.terms,
+            reward_mode: world.scenario.reward_mode.name().to_string(),
+            reward: a.reward,
+            coverage: a.metrics.expect("assess was asked for metrics"),
+        },
         warnings: Vec::new(),
     }
 }

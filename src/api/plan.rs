@@ -1,12 +1,10 @@
-//! Bodies of `POST /v1/plan` and of the service's `POST /v1/evaluate`, and the planning step
-//! every shell shares: validate the swarm, plan, force the commands into range, judge the
-//! predicted positions with [`super::outcome`].
+//! Bodies of `POST /v1/plan` and of the service's `POST /v2/evaluate` (and `/v1/evaluate`),
+//! and the planning step every shell shares: validate the swarm, plan, force the commands into
+//! range, judge the predicted positions with [`super::outcome`].
 
 #![warn(missing_docs)]
 use super::memory::{MissingUav, SwarmMemory};
-use super::{
-    outcome, EvaluateRequest, EvaluateResponse, RequestError, SwarmState, UavCommand, UavState,
-};
+use super::{outcome, EvaluateRequest, RequestError, SwarmState, UavCommand, UavState};
 use crate::model::metrics::CoverageMetrics;
 use crate::model::recovery::{self, RecoveryKind};
 use crate::model::reward::RewardTerms;
@@ -153,7 +151,8 @@ pub struct PlanRequest {
 }
 
 /// How the predicted positions (after one period of the plan) score: the evaluate terms, the
-/// weighted reward and the coverage metrics.
+/// weighted reward and the coverage metrics. `POST /v2/evaluate` answers the same object for
+/// the positions after the period it applies.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PlanMetrics {
     /// The scenario's name (`inline` names come from the inline object or default to `inline`).
@@ -229,9 +228,7 @@ impl PlanResponse {
         self.commands
             .iter()
             .all(|c| c.speed.is_finite() && c.heading.is_finite())
-            && self.metrics.reward.is_finite()
-            && terms_finite(&self.metrics.terms)
-            && coverage_finite(&self.metrics.coverage)
+            && self.metrics.is_finite()
             && self.elapsed_ms.is_finite()
             && self.valid_for_s.is_finite()
             && self.link_margin_m.is_finite()
@@ -247,17 +244,11 @@ impl PlanResponse {
     }
 }
 
-/// Whether every number in an evaluate response is finite.
-pub fn evaluate_response_is_finite(r: &EvaluateResponse) -> bool {
-    r.reward.is_finite()
-        && terms_finite(&r.terms)
-        && coverage_finite(&r.metrics)
-        && r.uavs.iter().all(|u| {
-            u.x.is_finite()
-                && u.y.is_finite()
-                && u.sensed.is_finite()
-                && u.path_m.is_none_or(f64::is_finite)
-        })
+impl PlanMetrics {
+    /// Whether the reward, every term and every metric are finite.
+    pub fn is_finite(&self) -> bool {
+        self.reward.is_finite() && terms_finite(&self.terms) && coverage_finite(&self.coverage)
+    }
 }
 
 fn terms_finite(t: &RewardTerms) -> bool {
@@ -288,8 +279,8 @@ pub fn non_finite_error() -> RequestError {
     )
 }
 
-/// Body of the service's `POST /v1/evaluate`: the CLI's [`EvaluateRequest`] plus the scenario's
-/// name. (A separate type, so the CLI's body keeps rejecting a `scenario` field.)
+/// Body of the service's `POST /v2/evaluate` and `/v1/evaluate`: the CLI's [`EvaluateRequest`]
+/// plus the scenario's name. (A separate type, so the CLI's body keeps rejecting a `scenario` field.)
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ServiceEvaluateRequest {
@@ -581,13 +572,7 @@ pub fn plan_swarm_tracked(
         planner: planner.name().to_string(),
         policy: planner.policy(&world.scenario, planning.ids.len()),
         fallback,
-        metrics: PlanMetrics {
-            scenario: out.scenario,
-            terms: out.terms,
-            reward_mode: out.reward_mode,
-            reward: out.reward,
-            coverage: out.metrics,
-        },
+        metrics: out.metrics,
         elapsed_ms: 0.0,
         valid_for_s: world.scenario.tau,
         link_margin_m: world.scenario.link_margin,

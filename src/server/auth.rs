@@ -32,7 +32,8 @@ use tokio::sync::Semaphore;
 /// What a token may do.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Scope {
-    /// The planning routes: `POST /v1/plan`, `/v1/evaluate`, `/v1/land`, `/v1/navigate`.
+    /// The planning routes: `POST /v1/plan`, `/v2/evaluate`, `/v1/evaluate`, `/v1/land`,
+    /// `/v1/navigate`.
     Plan,
     /// The dashboard's `GET /v1/...` routes and `GET /metrics`.
     Read,
@@ -70,6 +71,7 @@ pub enum Access {
 /// that `api/openapi.yaml` declares the same security per operation).
 pub const ROUTE_ACCESS: &[(&str, &str, Access)] = &[
     ("POST", "/v1/plan", Access::Needs(Scope::Plan)),
+    ("POST", "/v2/evaluate", Access::Needs(Scope::Plan)),
     ("POST", "/v1/evaluate", Access::Needs(Scope::Plan)),
     ("GET", "/v1/scenarios", Access::Needs(Scope::Read)),
     ("GET", "/v1/scenarios/{name}", Access::Needs(Scope::Read)),

@@ -7,10 +7,9 @@ use super::store::{RecordedCall, StoreError, StoreHealth};
 use super::swarms::{SwarmRecord, SwarmView, MAX_LINKS, MAX_ZONES};
 use super::telemetry::{self, RequestFacts};
 use crate::api::{
-    check_budget, cost, evaluate, evaluate_response_is_finite, non_finite_error,
-    plan_swarm_tracked, prepare_inline_within, EvaluateResponse, PlanRequest, PlanResponse,
-    RequestError, ScenarioSpec, ServiceEvaluateRequest, SwarmState, UavCommand, UavState,
-    MAX_ID_LEN,
+    check_budget, cost, evaluation, non_finite_error, plan_swarm_tracked, prepare_inline_within,
+    EvaluateResponse, Evaluation, PlanRequest, PlanResponse, RequestError, ScenarioSpec,
+    ServiceEvaluateRequest, SwarmState, UavCommand, UavState, MAX_ID_LEN,
 };
 use crate::model::connectivity;
 use crate::model::scenario::NoFlyZone;
@@ -51,7 +50,7 @@ pub struct ScenarioSummary {
 /// `GET /v1/scenarios` body.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ScenarioList {
-    /// The scenario used when `POST /v1/evaluate` names none.
+    /// The scenario used when `POST /v2/evaluate` (or `/v1/evaluate`) names none.
     pub default: String,
     /// Every loaded scenario, by name.
     pub scenarios: Vec<ScenarioSummary>,
@@ -322,22 +321,36 @@ fn swarm_view(world: &World, state: &SwarmState) -> SwarmView {
     }
 }
 
-/// `POST /v1/evaluate`.
-pub async fn evaluate_route(
+/// `POST /v2/evaluate`: the swarm after one period, scored with the `metrics` object of
+/// `POST /v1/plan`.
+pub async fn evaluate_v2(state: Shared, body: ApiJson<ServiceEvaluateRequest>) -> Response {
+    evaluate_as(state, body, |e| e).await
+}
+
+/// `POST /v1/evaluate`, deprecated ([`super::deprecation`]): the same evaluation as
+/// `/v2/evaluate`, answered in the v1 shape.
+pub async fn evaluate_v1(state: Shared, body: ApiJson<ServiceEvaluateRequest>) -> Response {
+    evaluate_as(state, body, EvaluateResponse::from).await
+}
+
+/// One evaluation, answered in the shape `shape` gives it.
+async fn evaluate_as<T: Serialize>(
     State(st): Shared,
     ApiJson(req): ApiJson<ServiceEvaluateRequest>,
+    shape: fn(Evaluation) -> T,
 ) -> Response {
     let facts = RequestFacts {
         planner: None,
         n: Some(req.uavs.len()),
     };
-    facts.attach(evaluate_request(&st, req).await.map(Json).into_response())
+    let answer = evaluate_request(&st, req).await.map(|e| Json(shape(e)));
+    facts.attach(answer.into_response())
 }
 
 async fn evaluate_request(
     st: &Arc<AppState>,
     req: ServiceEvaluateRequest,
-) -> Result<EvaluateResponse, ApiError> {
+) -> Result<Evaluation, ApiError> {
     let cat = catalog(st)?;
     let (name, body) = req.into_parts();
     let world = named_world(
@@ -349,10 +362,10 @@ async fn evaluate_request(
     let est = cost::estimate(&world.scenario, n, false, Some(0.0));
     check_budget(&est, &world.scenario, n, st.config.max_request_work)?;
     let resp = run_job(st, Lane::of(est.is_cheap()), move || {
-        evaluate(&world, &body)
+        evaluation(&world, &body)
     })
     .await??;
-    if !evaluate_response_is_finite(&resp) {
+    if !resp.is_finite() {
         return Err(non_finite_error().into());
     }
     Ok(resp)

@@ -7,18 +7,21 @@
 //!   requests in flight (bounded by [`ServerConfig::shutdown_grace`]).
 //! - [`serve`] is the CLI's entry: bind, print the address, load, run until SIGTERM or Ctrl-C.
 //!
-//! Layers, outermost first: request metrics; CORS (only with [`ServerConfig::cors_origins`]);
-//! JSON error rewriting; body limit; request timeout (503 `timeout`); panic catching (JSON
-//! 500); access control ([`auth::authorize`]: bearer tokens, scopes, per-token limits, when the
-//! service has tokens); body reading ([`admission::read_body`]); and on the `/v1` routes only, load shedding (503
-//! `overloaded` with `Retry-After` once [`ServerConfig::max_in_flight`] API requests are in
-//! flight, instead of queueing), so health probes and metric scrapes still answer under load. Connections get a header-read timeout for slow clients. Planners run on blocking
-//! threads, at most [`ServerConfig::planning_threads`] at once.
+//! Layers, outermost first: request metrics; the deprecation headers of deprecated routes
+//! ([`deprecation`]); CORS (only with [`ServerConfig::cors_origins`]); JSON error rewriting;
+//! body limit; request timeout (503 `timeout`); panic catching (JSON 500); access control
+//! ([`auth::authorize`]: bearer tokens, scopes, per-token limits, when the service has tokens);
+//! body reading ([`admission::read_body`]); and on the API routes (`/v1`, `/v2`) only, load
+//! shedding (503 `overloaded` with `Retry-After` once [`ServerConfig::max_in_flight`] API
+//! requests are in flight, instead of queueing), so health probes and metric scrapes still
+//! answer under load. Connections get a header-read timeout for slow clients. Planners run on
+//! blocking threads, at most [`ServerConfig::planning_threads`] at once.
 
 #![warn(missing_docs)]
 pub mod admission;
 pub mod auth;
 pub mod demo;
+pub mod deprecation;
 pub mod error;
 pub mod handlers;
 pub mod land;
@@ -56,6 +59,7 @@ use tower_http::timeout::TimeoutLayer;
 /// `api/openapi.yaml` documents exactly these (a test checks both).
 pub const ROUTES: &[(&str, &str)] = &[
     ("POST", "/v1/plan"),
+    ("POST", "/v2/evaluate"),
     ("POST", "/v1/evaluate"),
     ("GET", "/v1/scenarios"),
     ("GET", "/v1/scenarios/{name}"),
@@ -88,7 +92,8 @@ pub fn app(state: Arc<AppState>) -> Router {
     // document) stay answerable under overload so probes and scrapes still work.
     let api = Router::new()
         .route("/v1/plan", post(handlers::plan))
-        .route("/v1/evaluate", post(handlers::evaluate_route))
+        .route("/v2/evaluate", post(handlers::evaluate_v2))
+        .route("/v1/evaluate", post(handlers::evaluate_v1))
         .route("/v1/scenarios", get(handlers::scenarios))
         .route("/v1/scenarios/{name}", get(handlers::scenario))
         .route("/v1/planners", get(handlers::planners))
@@ -138,6 +143,8 @@ pub fn app(state: Arc<AppState>) -> Router {
         Some(c) => router.layer(c),
         None => router,
     }
+    // Outside everything that answers, so a deprecated route's 401, 429 or 503 is marked too.
+    .layer(middleware::from_fn(deprecation::mark))
     .layer(middleware::from_fn(telemetry::track))
 }
 
@@ -156,7 +163,12 @@ fn cors(origins: &[String]) -> Option<tower_http::cors::CorsLayer> {
             .allow_origin(allowed)
             .allow_methods([Method::GET, Method::POST])
             .allow_headers([header::AUTHORIZATION, header::CONTENT_TYPE])
-            .expose_headers([header::RETRY_AFTER, header::WWW_AUTHENTICATE])
+            .expose_headers([
+                header::RETRY_AFTER,
+                header::WWW_AUTHENTICATE,
+                header::LINK,
+                header::HeaderName::from_static("deprecation"),
+            ])
             .max_age(std::time::Duration::from_secs(600)),
     )
 }

@@ -121,8 +121,31 @@ pub fn deref<'a>(doc: &'a Value, v: &'a Value) -> &'a Value {
 }
 
 /// Check a real response against the document: the operation exists, documents this status,
-/// and (for JSON) the body validates against the response schema.
+/// the answer carries the headers documented as required, and (for JSON) the body validates
+/// against the response schema.
 pub fn conforms(method: &str, path: &str, r: &Resp) {
+    let resp = documented(method, path, r);
+    for (name, h) in resp["headers"].as_object().into_iter().flatten() {
+        let h = deref(openapi(), h);
+        if h["required"] == true {
+            let value = r.headers.get(name.as_str()).unwrap_or_else(|| {
+                panic!(
+                    "{method} {path} {}: no header {name}, documented as required",
+                    r.status
+                )
+            });
+            let errors = schema_errors(&h["schema"], &Value::from(value.to_str().unwrap()));
+            assert!(
+                errors.is_empty(),
+                "{method} {path}: header {name}: {errors:?}"
+            );
+        }
+    }
+    conforms_body(method, path, r);
+}
+
+/// The documented response of `method path` for the status of `r`.
+fn documented(method: &str, path: &str, r: &Resp) -> &'static Value {
     let doc = openapi();
     let op = &doc["paths"][path][method.to_ascii_lowercase()];
     assert!(op.is_object(), "{method} {path} is not documented");
@@ -133,7 +156,13 @@ pub fn conforms(method: &str, path: &str, r: &Resp) {
             r.text
         )
     });
-    let resp = deref(doc, resp);
+    deref(doc, resp)
+}
+
+/// [`conforms`] without the headers: for a body alone, such as an example of the document.
+pub fn conforms_body(method: &str, path: &str, r: &Resp) {
+    let resp = documented(method, path, r);
+    let status = r.status.as_u16();
     let content = resp["content"].as_object().expect("documented content");
     let ct = r.content_type();
     let (media, media_obj) = content
@@ -167,6 +196,30 @@ pub fn schema_errors(schema: &Value, value: &Value) -> Vec<String> {
         .iter_errors(value)
         .map(|e| format!("{} at {}", e, e.instance_path))
         .collect()
+}
+
+/// Run `cmd` with `input` on its standard input; its output.
+pub fn output_with_stdin(mut cmd: std::process::Command, input: &[u8]) -> std::process::Output {
+    use std::io::Write;
+    use std::process::Stdio;
+    let mut child = cmd
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(input).unwrap();
+    child.wait_with_output().unwrap()
+}
+
+/// The service's state over the bundled catalog plus [`Slow`] (`slow`) sleeping `d` a plan.
+pub fn with_slow_planner(
+    cfg: skycover::server::ServerConfig,
+    d: std::time::Duration,
+) -> std::sync::Arc<skycover::server::AppState> {
+    let mut c = skycover::server::load_catalog(None, None).unwrap();
+    c.planners.add(std::sync::Arc::new(Slow(d))).unwrap();
+    skycover::server::AppState::with_catalog(cfg, c)
 }
 
 /// Sleeps, then hovers: a costly planner (it cannot say what it costs), for timeouts, in-flight
