@@ -115,8 +115,14 @@ class Client:
         *,
         scenario: Optional[str] = None,
         sink: Optional[str] = None,
+        api: str = "v1",
     ) -> dict[str, Any]:
-        """``POST /v1/evaluate``: apply one period and score it."""
+        """``POST /{api}/evaluate``: apply one period and score it. ``api="v1"`` (default, the
+        answer scripts already read; that route is deprecated) or ``api="v2"``, whose
+        ``metrics`` is the object ``plan`` answers (``scenario``, ``terms``, ``reward_mode``,
+        ``reward``, ``coverage``)."""
+        if api not in ("v1", "v2"):
+            raise ValueError(f'api: expected "v1" or "v2", got {api!r}')
         body: dict[str, Any] = {"uavs": list(uavs)}
         if commands is not None:
             body["commands"] = list(commands)
@@ -124,7 +130,7 @@ class Client:
             body["scenario"] = scenario
         if sink is not None:
             body["sink"] = sink
-        return self._request("POST", "/v1/evaluate", body)
+        return self._request("POST", f"/{api}/evaluate", body)
 
     def scenarios(self) -> dict[str, Any]:
         """``GET /v1/scenarios``."""
