@@ -100,6 +100,117 @@ fn a_resumed_run_ends_with_the_policy_of_an_uninterrupted_one() {
     );
 }
 
+const FINETUNE: &[&str] = &[
+    "--finetune-block",
+    "2",
+    "--finetune-updates",
+    "5",
+    "--finetune-warmup",
+    "10",
+    "--finetune-demo-episodes",
+    "2",
+];
+
+fn run_finetune(dir: &Path, out: &str, episodes: &str, resume: bool) -> std::process::Output {
+    let mut extra = FINETUNE.to_vec();
+    extra.extend(["--out", out, "--finetune-episodes", episodes]);
+    if resume {
+        extra.push("--resume");
+    }
+    let o = run_tiny(dir, "2", &extra);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    o
+}
+
+#[test]
+fn a_run_interrupted_during_fine_tuning_ends_with_the_uninterrupted_run_s_policy() {
+    let dir = tmp("finetune");
+    run_finetune(&dir, "whole/p.safetensors", "4", false);
+    // Stopped after the first fine-tuning block, and stopped before fine-tuning began.
+    run_finetune(&dir, "split/p.safetensors", "2", false);
+    run_finetune(&dir, "split/p.safetensors", "4", true);
+    run_finetune(&dir, "late/p.safetensors", "0", false);
+    run_finetune(&dir, "late/p.safetensors", "4", true);
+    let whole = std::fs::read(dir.join("whole/p.safetensors")).unwrap();
+    for other in ["split", "late"] {
+        let b = std::fs::read(dir.join(format!("{other}/p.safetensors"))).unwrap();
+        assert!(whole == b, "the {other} run's policy differs");
+    }
+    let csv = std::fs::read_to_string(dir.join("whole/p.train/rounds.csv")).unwrap();
+    let stages: Vec<&str> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap())
+        .collect();
+    assert_eq!(stages, ["bc", "dagger", "finetune", "finetune"], "{csv}");
+    // The policy written is the row of the best validation coverage, as summary.json says.
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("whole/p.train/summary.json")).unwrap(),
+    )
+    .unwrap();
+    let coverage = |l: &str| l.split(',').nth(3).unwrap().parse::<f64>().unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    let best = (1..rows.len())
+        .filter(|&k| k == 1 || rows[k].contains(",finetune,"))
+        .fold(1, |b, k| {
+            if coverage(rows[k]) > coverage(rows[b]) {
+                k
+            } else {
+                b
+            }
+        });
+    let selected = summary["selected"].as_str().unwrap();
+    assert!(
+        selected.starts_with(&format!("{best} (")),
+        "{selected} vs row {best}"
+    );
+    assert_eq!(summary["finetune_episodes"], 4);
+    let p = GeneralPolicy::from_bytes("ddpg:general", &whole).unwrap();
+    let stages = &p.metadata()["train.stages"];
+    assert_eq!(
+        stages.contains("fine-tuning"),
+        best > 1,
+        "{stages} (selected {selected})"
+    );
+    // Fine-tuning's options cannot change on resume, and --rounds cannot grow once it began.
+    let mut extra = FINETUNE.to_vec();
+    extra.extend([
+        "--out",
+        "whole/p.safetensors",
+        "--finetune-episodes",
+        "6",
+        "--finetune-noise",
+        "0.3",
+        "--resume",
+    ]);
+    let o = run_tiny(&dir, "2", &extra);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("finetune.noise 0.1 (this run: 0.3)"),
+        "{err}"
+    );
+    let extra: Vec<&str> = extra
+        .into_iter()
+        .filter(|a| *a != "--finetune-noise" && *a != "0.3")
+        .collect();
+    let o = run_tiny(&dir, "3", &extra);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("--rounds cannot grow"),
+        "{err}"
+    );
+    let o = run_tiny(
+        &dir,
+        "1",
+        &["--out", "g.safetensors", "--finetune-gamma", "1"],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("--finetune-gamma"),
+        "{err}"
+    );
+}
+
 #[test]
 fn training_refuses_to_overwrite_and_to_resume_with_other_options() {
     let dir = tmp("refuse");

@@ -10,20 +10,36 @@
 //! of `rounds.csv` says how close the policy came. The run directory holds the checkpoint (the
 //! network, Adam and every demonstration, written atomically after each round), `rounds.csv`,
 //! `learning.svg` and `summary.json`; `--resume` continues after the last finished round.
+//!
+//! With `--finetune-episodes`, DDPG from demonstrations ([`crate::learn::finetune`]) follows the
+//! DAgger rounds: the replay is seeded with the expert's transitions, the critic warms up on it,
+//! then the policy flies random scenarios (their own seeds) with Gaussian exploration noise
+//! through the projection and the shield, and the actor descends the critic's value plus a
+//! decaying imitation term on the stored demonstrations. Every block of episodes is validated
+//! and checkpointed (a row of `rounds.csv`, stage `finetune`); the policy written is the best on
+//! validation coverage of the DAgger result and every fine-tuned block, so fine-tuning never
+//! ships a policy worse on validation than imitation alone.
 
 use crate::cli::files::{read_regular, write_atomic};
 use crate::cli::train::{check_outputs, check_resume_options, process_cpu_seconds};
 use crate::learn::checkpoint::{
-    decode_imitation_state, encode_actor, encode_imitation_state, ImitationState,
+    decode_finetune_state, decode_imitation_state, encode_actor, encode_finetune_state,
+    encode_imitation_state, format_of, FinetuneState, ImitationState, FINETUNE_STATE_FORMAT,
 };
-use crate::learn::env::general::{demonstrate, Demonstrations, FEATURES, OUTPUTS};
+use crate::learn::ddpg::standard_normal;
+use crate::learn::env::general::{
+    demonstrate, fly_transitions, Demonstrations, RewardWeights, FEATURES, OUTPUTS,
+};
+use crate::learn::finetune::{FineTuner, FinetuneConfig, SwarmReplay, SwarmTransition};
 use crate::learn::imitation::{fit_epoch, mse};
-use crate::learn::nn::{Adam, Mlp, OutputActivation};
+use crate::learn::nn::{Adam, Mlp, OutputActivation, Workspace};
 use crate::model::field::Vec2;
 use crate::model::swarm::Command;
 use crate::model::SwarmState;
 use crate::model::World;
-use crate::planner::general::{random_world, GeneralPolicy, ENCODING, ENCODING_KEY};
+use crate::planner::general::{
+    flown_commands, random_world, GeneralPolicy, ENCODING, ENCODING_KEY,
+};
 use crate::planner::{Convex, Planner};
 use anyhow::{bail, Context, Result};
 use rand::{Rng, SeedableRng};
@@ -36,10 +52,19 @@ use std::time::Instant;
 pub const TRAIN_SEEDS: u64 = 1_000_000;
 /// Generator seeds of the validation scenarios (the learning curve).
 pub const VALIDATION_SEEDS: u64 = 5_000_000;
+/// Generator seeds of the fine-tuning scenarios (episode e: + e); the expert's episodes that
+/// seed the replay start at + 500 000.
+pub const FINETUNE_SEEDS: u64 = 3_000_000;
+/// Agent rows the fine-tuning replay keeps (demonstrations included).
+pub const REPLAY_ROWS: usize = 200_000;
+/// Hidden widths of the fine-tuning critic.
+pub const CRITIC_HIDDEN: [usize; 2] = [64, 64];
+/// Weight of the disconnection penalty in the fine-tuning reward.
+pub const DISCONNECT_WEIGHT: f64 = 1.0;
 /// Largest checkpoint read back (bytes).
 const MAX_CHECKPOINT_BYTES: u64 = 4 << 30;
 /// Header of `rounds.csv`.
-pub const ROUNDS_HEADER: &str = "round,coverage_ratio,coverage_interest,expert_coverage_interest,min_connected_fraction,energy_ratio,demonstrations,train_mse,seconds";
+pub const ROUNDS_HEADER: &str = "round,stage,coverage_ratio,coverage_interest,expert_coverage_interest,min_connected_fraction,energy_ratio,demonstrations,train_mse,finetune_episodes,reward,seconds";
 
 /// The command line of `skycover train-general`.
 #[derive(Debug, Clone, clap::Args)]
@@ -92,6 +117,47 @@ pub struct TrainGeneralArgs {
     /// Overwrite an existing policy file and the run directory's logs (a fresh run).
     #[arg(long)]
     pub force: bool,
+    /// DDPG fine-tuning episodes after the DAgger rounds (0: none; a resumed run continues up
+    /// to this count).
+    #[arg(long, default_value_t = 0)]
+    pub finetune_episodes: u32,
+    /// Fine-tuning episodes between validations (a row of rounds.csv and a checkpoint each).
+    #[arg(long, default_value_t = 8)]
+    pub finetune_block: u32,
+    /// Standard deviation of the Gaussian exploration noise on the actor's output (units of
+    /// v_max).
+    #[arg(long, default_value_t = 0.1)]
+    pub finetune_noise: f32,
+    /// Weight of the imitation term at the first fine-tuning episode.
+    #[arg(long, default_value_t = 1.0)]
+    pub finetune_lambda: f32,
+    /// Factor on the imitation weight per episode (geometric decay).
+    #[arg(long, default_value_t = 0.95)]
+    pub finetune_decay: f32,
+    /// The actor's learning rate during fine-tuning.
+    #[arg(long, default_value_t = 1e-4)]
+    pub finetune_actor_lr: f32,
+    /// The critic's learning rate.
+    #[arg(long, default_value_t = 1e-3)]
+    pub finetune_critic_lr: f32,
+    /// Discount of the fine-tuning return.
+    #[arg(long, default_value_t = 0.9)]
+    pub finetune_gamma: f32,
+    /// Weight of the energy term of the reward (per UAV, in units of tau e0 v_max).
+    #[arg(long, default_value_t = 0.05)]
+    pub finetune_energy: f64,
+    /// Gradient updates after each fine-tuning episode.
+    #[arg(long, default_value_t = 100)]
+    pub finetune_updates: u32,
+    /// Critic-only updates on the expert's transitions before the actor moves.
+    #[arg(long, default_value_t = 500)]
+    pub finetune_warmup: u32,
+    /// Expert episodes whose transitions seed the replay (kept for good).
+    #[arg(long, default_value_t = 4)]
+    pub finetune_demo_episodes: u32,
+    /// Whole-swarm transitions per minibatch.
+    #[arg(long, default_value_t = 8)]
+    pub finetune_batch: usize,
 }
 
 /// What a finished run reports (also `summary.json`).
@@ -105,6 +171,11 @@ pub struct TrainGeneralReport {
     pub demonstrations: usize,
     /// Every round's row of `rounds.csv`.
     pub curve: Vec<String>,
+    /// Fine-tuning episodes done (0: imitation only).
+    pub finetune_episodes: u32,
+    /// The row of `rounds.csv` whose policy was written (the best on validation coverage of
+    /// the DAgger result and the fine-tuned blocks), e.g. `"4 (dagger)"`.
+    pub selected: String,
     /// Wall time of this invocation (s).
     pub wall_s: f64,
     /// CPU time of the process (s), where the system says.
@@ -277,24 +348,154 @@ fn identity(a: &TrainGeneralArgs) -> BTreeMap<String, String> {
     m
 }
 
+/// What identifies a run's fine-tuning stage (a resumed run must match it too).
+fn finetune_identity(a: &TrainGeneralArgs) -> BTreeMap<String, String> {
+    let hidden: Vec<String> = CRITIC_HIDDEN.iter().map(|h| h.to_string()).collect();
+    [
+        ("finetune.block", a.finetune_block.to_string()),
+        ("finetune.noise", a.finetune_noise.to_string()),
+        ("finetune.lambda", a.finetune_lambda.to_string()),
+        ("finetune.decay", a.finetune_decay.to_string()),
+        ("finetune.actor_lr", a.finetune_actor_lr.to_string()),
+        ("finetune.critic_lr", a.finetune_critic_lr.to_string()),
+        ("finetune.gamma", a.finetune_gamma.to_string()),
+        ("finetune.energy", a.finetune_energy.to_string()),
+        ("finetune.updates", a.finetune_updates.to_string()),
+        ("finetune.warmup", a.finetune_warmup.to_string()),
+        (
+            "finetune.demo_episodes",
+            a.finetune_demo_episodes.to_string(),
+        ),
+        ("finetune.batch", a.finetune_batch.to_string()),
+        ("finetune.critic_hidden", hidden.join(",")),
+        ("finetune.replay_rows", REPLAY_ROWS.to_string()),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect()
+}
+
+fn check_finetune_options(a: &TrainGeneralArgs) -> Result<()> {
+    let unit = |v: f32| v.is_finite() && (0.0..=1.0).contains(&v);
+    if a.finetune_block == 0 {
+        bail!("--finetune-block must be at least 1");
+    }
+    if !(a.finetune_noise.is_finite() && (0.0..=2.0).contains(&a.finetune_noise)) {
+        bail!("--finetune-noise must be a number in [0, 2] (units of v_max)");
+    }
+    if !(a.finetune_lambda.is_finite() && a.finetune_lambda >= 0.0) || !unit(a.finetune_decay) {
+        bail!("--finetune-lambda must be >= 0 and --finetune-decay in [0, 1]");
+    }
+    for (name, lr) in [
+        ("--finetune-actor-lr", a.finetune_actor_lr),
+        ("--finetune-critic-lr", a.finetune_critic_lr),
+    ] {
+        if !(lr.is_finite() && lr > 0.0 && lr <= 1.0) {
+            bail!("{name} must be in (0, 1], got {lr}");
+        }
+    }
+    if !(unit(a.finetune_gamma) && a.finetune_gamma < 1.0) {
+        bail!("--finetune-gamma must be in [0, 1)");
+    }
+    if !(a.finetune_energy.is_finite() && a.finetune_energy >= 0.0) {
+        bail!("--finetune-energy must be a finite number >= 0");
+    }
+    if a.finetune_episodes > 0 && (a.finetune_demo_episodes == 0 || a.finetune_batch == 0) {
+        bail!("--finetune-demo-episodes and --finetune-batch must be positive");
+    }
+    Ok(())
+}
+
+/// The expert's transitions that seed the replay: convex flies `k` random scenarios of the
+/// fine-tuning range (two threads, joined in episode order).
+fn expert_transitions(a: &TrainGeneralArgs, weights: &RewardWeights) -> Vec<SwarmTransition> {
+    let episodes: Vec<u32> = (0..a.finetune_demo_episodes).collect();
+    let per_thread = episodes.len().div_ceil(2).max(1);
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = episodes
+            .chunks(per_thread)
+            .map(|chunk| {
+                scope.spawn(move || {
+                    let expert = Convex::default();
+                    let mut out = Vec::new();
+                    for &k in chunk {
+                        let n = draw_n(a.seed, 0x4000_0000 | k, 0, a.n_min, a.n_max);
+                        let seed = FINETUNE_SEEDS + 500_000 + k as u64;
+                        let world = random_world(n, seed, a.periods);
+                        let fly = |st: &SwarmState, _: &[f32]| match expert.plan(&world, st) {
+                            Ok(p) => p.commands,
+                            Err(_) => vec![Command::HOVER; st.positions.len()],
+                        };
+                        let start = jittered(&world, seed);
+                        fly_transitions(&world, start, a.periods, fly, weights, &mut out);
+                    }
+                    out
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().expect("an expert thread panicked"))
+            .collect()
+    })
+}
+
+/// How the policy and the expert flew the validation scenarios, as a row of `rounds.csv`.
+#[allow(clippy::too_many_arguments)]
+fn csv_row(
+    round: usize,
+    stage: &str,
+    flight: &Flight,
+    expert: &Flight,
+    demonstrations: usize,
+    loss: f64,
+    finetune_episodes: u32,
+    reward: Option<f64>,
+    seconds: f64,
+) -> String {
+    format!(
+        "{round},{stage},{:.4},{:.4},{:.4},{:.4},{:.3},{demonstrations},{loss:.5},{finetune_episodes},{},{seconds:.1}",
+        flight.coverage / expert.coverage.max(1e-12),
+        flight.coverage,
+        expert.coverage,
+        flight.min_connected,
+        flight.energy / expert.energy.max(1e-12),
+        reward.map_or(String::new(), |r| format!("{r:.4}")),
+    )
+}
+
+/// A row's field `k`.
+fn field(row: &str, k: usize) -> Option<&str> {
+    row.split(',').nth(k)
+}
+
 fn learning_svg(rows: &[String]) -> String {
     let col = |k: usize| -> Vec<(f64, f64)> {
         rows.iter()
-            .filter_map(|r| {
-                let f: Vec<&str> = r.split(',').collect();
-                Some((f.first()?.parse().ok()?, f.get(k)?.parse().ok()?))
-            })
+            .filter_map(|r| Some((field(r, 0)?.parse().ok()?, field(r, k)?.parse().ok()?)))
             .collect()
     };
     crate::batch::plot::line_chart_svg(
-        "general policy: validation coverage_interest by round (0 = behaviour cloning)",
+        "general policy: validation coverage_interest by row (0 = behaviour cloning, then DAgger rounds, then fine-tuning blocks)",
         "round",
         "coverage_interest",
         &[
-            ("policy".to_string(), col(2)),
-            ("expert (convex)".to_string(), col(3)),
+            ("policy".to_string(), col(3)),
+            ("expert (convex)".to_string(), col(4)),
         ],
     )
+}
+
+/// The fine-tuning stage's state besides the imitation state.
+struct Tuning {
+    tuner: FineTuner,
+    replay: SwarmReplay,
+    best: Mlp,
+    flight_rng: ChaCha8Rng,
+    /// Episodes done.
+    episodes: u32,
+    /// The row of `rounds.csv` whose policy `best` is.
+    best_row: usize,
 }
 
 /// Run `skycover train-general` from its command line.
@@ -308,6 +509,7 @@ pub fn run(a: TrainGeneralArgs, progress: bool) -> Result<TrainGeneralReport> {
     if a.hidden.contains(&0) || !(a.lr.is_finite() && a.lr > 0.0) || a.batch_size == 0 {
         bail!("--hidden widths, --lr and --batch-size must be positive");
     }
+    check_finetune_options(&a)?;
     let out = a
         .out
         .clone()
@@ -324,20 +526,43 @@ pub fn run(a: TrainGeneralArgs, progress: bool) -> Result<TrainGeneralReport> {
         .with_context(|| format!("cannot create {}", run_dir.display()))?;
     let ckpt = run_dir.join("checkpoint.safetensors");
     let id = identity(&a);
+    let ft_id = finetune_identity(&a);
     let t0 = Instant::now();
 
-    let (mut state, mut rows) = if a.resume && ckpt.exists() {
+    let (mut state, mut rows, mut tuning) = if a.resume && ckpt.exists() {
         let bytes = read_regular(&ckpt, MAX_CHECKPOINT_BYTES, "checkpoint")?;
-        let (st, meta) = decode_imitation_state(&bytes)
-            .with_context(|| format!("{} is not a general-policy checkpoint", ckpt.display()))?;
-        let expected: Vec<(&str, String)> =
+        let not_ours = || format!("{} is not a general-policy checkpoint", ckpt.display());
+        let (st, meta, tuning) = if format_of(&bytes).as_deref() == Some(FINETUNE_STATE_FORMAT) {
+            let (fs, meta) = decode_finetune_state(&bytes).with_context(not_ours)?;
+            let get = |k: &str| -> Result<u64> {
+                meta.get(k)
+                    .and_then(|v| v.parse().ok())
+                    .with_context(|| format!("{} lacks {k}", ckpt.display()))
+            };
+            let t = Tuning {
+                episodes: get("finetune.episodes_done")? as u32,
+                best_row: get("finetune.best_row")? as usize,
+                tuner: fs.tuner,
+                replay: fs.replay,
+                best: fs.best,
+                flight_rng: fs.flight_rng,
+            };
+            (fs.imitation, meta, Some(t))
+        } else {
+            let (st, meta) = decode_imitation_state(&bytes).with_context(not_ours)?;
+            (st, meta, None)
+        };
+        let mut expected: Vec<(&str, String)> =
             id.iter().map(|(k, v)| (k.as_str(), v.clone())).collect();
+        if tuning.is_some() {
+            expected.extend(ft_id.iter().map(|(k, v)| (k.as_str(), v.clone())));
+        }
         check_resume_options(&ckpt, &meta, &expected)?;
         let rows: Vec<String> = meta
             .get("train.csv")
             .map(|c| c.lines().map(String::from).collect())
             .unwrap_or_default();
-        (st, rows)
+        (st, rows, tuning)
     } else {
         if a.resume {
             eprintln!("no checkpoint in {}: starting afresh", run_dir.display());
@@ -356,10 +581,20 @@ pub fn run(a: TrainGeneralArgs, progress: bool) -> Result<TrainGeneralReport> {
                 targets: Vec::new(),
             },
             Vec::new(),
+            None,
         )
     };
-    let first = rows.len() as u32;
-    if first > 0 {
+    let first = rows
+        .iter()
+        .filter(|r| field(r, 1) != Some("finetune"))
+        .count() as u32;
+    if tuning.is_some() && a.rounds > first {
+        bail!(
+            "{} has fine-tuning after {first} rounds; --rounds cannot grow now (train into a new --run-dir)",
+            ckpt.display()
+        );
+    }
+    if first > 0 && first < a.rounds {
         eprintln!(
             "train-general: resuming at round {} of {} from {}",
             first,
@@ -377,15 +612,39 @@ pub fn run(a: TrainGeneralArgs, progress: bool) -> Result<TrainGeneralReport> {
             })
             .collect::<Vec<_>>(),
     );
-    let bar = crate::cli::train::progress_bar(progress, a.rounds as u64, first as u64, "general");
-    let policy_of = |net: &Mlp, round: u32| -> Result<(GeneralPolicy, BTreeMap<String, String>)> {
+    let validate = |p: &GeneralPolicy| -> Flight {
+        mean_flight(
+            &validation
+                .iter()
+                .map(|w| fly(w, |st| p.plan(w, st).map(|p| p.commands).unwrap()))
+                .collect::<Vec<_>>(),
+        )
+    };
+    let blocks = a.finetune_episodes.div_ceil(a.finetune_block);
+    let done_before = first as u64
+        + tuning
+            .as_ref()
+            .map_or(0, |t| t.episodes.div_ceil(a.finetune_block)) as u64;
+    let bar = crate::cli::train::progress_bar(
+        progress,
+        (a.rounds + blocks) as u64,
+        done_before,
+        "general",
+    );
+    let policy_of = |net: &Mlp,
+                     round: u32,
+                     finetuned: Option<u32>|
+     -> Result<(GeneralPolicy, BTreeMap<String, String>)> {
         let mut meta = id.clone();
         meta.insert(ENCODING_KEY.into(), ENCODING.into());
         meta.insert("train.rounds".into(), (round + 1).to_string());
-        meta.insert(
-            "train.stages".into(),
-            format!("behaviour cloning + {round} DAgger rounds"),
-        );
+        let mut stages = format!("behaviour cloning + {round} DAgger rounds");
+        if let Some(e) = finetuned {
+            stages.push_str(&format!(" + DDPG fine-tuning ({e} episodes)"));
+            meta.extend(ft_id.clone());
+            meta.insert("train.finetune_episodes".into(), e.to_string());
+        }
+        meta.insert("train.stages".into(), stages);
         let p = GeneralPolicy::from_actor("ddpg:general", net.clone(), meta.clone())
             .map_err(anyhow::Error::msg)?;
         Ok((p, meta))
@@ -395,7 +654,7 @@ pub fn run(a: TrainGeneralArgs, progress: bool) -> Result<TrainGeneralReport> {
         let learner = if round == 0 {
             None
         } else {
-            Some(policy_of(&state.net, round - 1)?.0)
+            Some(policy_of(&state.net, round - 1, None)?.0)
         };
         bar.set_message(format!(
             "round {round}: {} flies",
@@ -416,36 +675,175 @@ pub fn run(a: TrainGeneralArgs, progress: bool) -> Result<TrainGeneralReport> {
             );
         }
         let loss = mse(&state.net, &state.inputs, &state.targets);
-        let (policy, meta) = policy_of(&state.net, round)?;
-        let flight = mean_flight(
-            &validation
-                .iter()
-                .map(|w| fly(w, |st| policy.plan(w, st).map(|p| p.commands).unwrap()))
-                .collect::<Vec<_>>(),
-        );
-        let row = format!(
-            "{round},{:.4},{:.4},{:.4},{:.4},{:.3},{},{:.5},{:.1}",
-            flight.coverage / expert_flight.coverage.max(1e-12),
-            flight.coverage,
-            expert_flight.coverage,
-            flight.min_connected,
-            flight.energy / expert_flight.energy.max(1e-12),
+        let (policy, meta) = policy_of(&state.net, round, None)?;
+        let flight = validate(&policy);
+        let stage = if round == 0 { "bc" } else { "dagger" };
+        let row = csv_row(
+            round as usize,
+            stage,
+            &flight,
+            &expert_flight,
             state.targets.len() / OUTPUTS,
             loss,
-            tr.elapsed().as_secs_f64()
+            0,
+            None,
+            tr.elapsed().as_secs_f64(),
         );
         rows.push(row.clone());
-        write_round(&run_dir, &out, &state, &id, &rows, &meta)?;
+        let mut ck = id.clone();
+        ck.insert("train.csv".into(), rows.join("\n"));
+        let bytes = encode_imitation_state(&state, &ck)?;
+        write_round(&run_dir, &out, &bytes, &rows, &state.net, &meta)?;
         bar.inc(1);
         if !progress {
             eprintln!("train-general: {ROUNDS_HEADER}\ntrain-general: {row}");
         }
     }
+    let imitation_rounds = first.max(a.rounds);
+    let weights = RewardWeights {
+        energy: a.finetune_energy,
+        disconnect: DISCONNECT_WEIGHT,
+    };
+    let cfg = FinetuneConfig {
+        gamma: a.finetune_gamma,
+        tau: 0.01,
+        batch: a.finetune_batch,
+        demo_batch: 256,
+    };
+    if a.finetune_episodes > 0 && tuning.is_none() {
+        bar.set_message("fine-tuning: the expert seeds the replay");
+        let mut t = Tuning {
+            tuner: FineTuner::new(
+                state.net.clone(),
+                &CRITIC_HIDDEN,
+                a.finetune_actor_lr,
+                a.finetune_critic_lr,
+                a.seed ^ 0x00f1_4e70,
+            ),
+            replay: SwarmReplay::new(FEATURES, REPLAY_ROWS),
+            best: state.net.clone(),
+            flight_rng: ChaCha8Rng::seed_from_u64(a.seed ^ 0x0f11_6470),
+            episodes: 0,
+            best_row: rows.len().saturating_sub(1),
+        };
+        for tr in expert_transitions(&a, &weights) {
+            t.replay.push_demo(tr);
+        }
+        for _ in 0..a.finetune_warmup {
+            t.tuner.update(&t.replay, &[], &[], 0.0, &cfg, false);
+        }
+        tuning = Some(t);
+    }
+    if let Some(t) = tuning.as_mut() {
+        let mut tb = Instant::now();
+        let mut reward_sum = 0.0;
+        let mut flown = 0u32;
+        while t.episodes < a.finetune_episodes {
+            let e = t.episodes;
+            bar.set_message(format!("fine-tuning episode {e}"));
+            let lambda = a.finetune_lambda * a.finetune_decay.powi(e as i32);
+            let n = draw_n(a.seed, 0x8000_0000 | e, 0, a.n_min, a.n_max);
+            let seed = FINETUNE_SEEDS + e as u64;
+            let world = random_world(n, seed, a.periods);
+            let mut transitions = Vec::new();
+            {
+                let (actor, rng, noise) = (&t.tuner.actor, &mut t.flight_rng, a.finetune_noise);
+                let mut ws = Workspace::new();
+                let fly = |st: &SwarmState, x: &[f32]| {
+                    let mut y = actor.forward(x, st.positions.len(), &mut ws).to_vec();
+                    for v in &mut y {
+                        *v += noise * standard_normal(rng) as f32;
+                    }
+                    flown_commands(&world, st, &y)
+                };
+                let ep = fly_transitions(
+                    &world,
+                    jittered(&world, seed),
+                    a.periods,
+                    fly,
+                    &weights,
+                    &mut transitions,
+                );
+                reward_sum += ep.reward;
+                flown += 1;
+            }
+            for tr in transitions {
+                t.replay.push(tr);
+            }
+            for _ in 0..a.finetune_updates {
+                t.tuner
+                    .update(&t.replay, &state.inputs, &state.targets, lambda, &cfg, true);
+            }
+            t.episodes += 1;
+            if t.episodes % a.finetune_block != 0 && t.episodes < a.finetune_episodes {
+                continue;
+            }
+            let round = imitation_rounds.saturating_sub(1);
+            let (policy, meta) = policy_of(&t.tuner.actor, round, Some(t.episodes))?;
+            let flight = validate(&policy);
+            let row = csv_row(
+                rows.len(),
+                "finetune",
+                &flight,
+                &expert_flight,
+                state.targets.len() / OUTPUTS,
+                mse(&t.tuner.actor, &state.inputs, &state.targets),
+                t.episodes,
+                Some(reward_sum / flown.max(1) as f64),
+                tb.elapsed().as_secs_f64(),
+            );
+            let best_cov = rows
+                .get(t.best_row)
+                .and_then(|r| field(r, 3)?.parse::<f64>().ok())
+                .unwrap_or(f64::NEG_INFINITY);
+            rows.push(row.clone());
+            let best_meta = if flight.coverage > best_cov {
+                t.best = t.tuner.actor.clone();
+                t.best_row = rows.len() - 1;
+                meta
+            } else {
+                let best_eps = field(&rows[t.best_row], 9)
+                    .and_then(|v| v.parse::<u32>().ok())
+                    .filter(|&e| e > 0);
+                policy_of(&t.best, round, best_eps)?.1
+            };
+            let mut ck = id.clone();
+            ck.extend(ft_id.clone());
+            ck.insert("train.csv".into(), rows.join("\n"));
+            ck.insert("finetune.episodes_done".into(), t.episodes.to_string());
+            ck.insert("finetune.best_row".into(), t.best_row.to_string());
+            let fs = FinetuneState {
+                imitation: state,
+                tuner: t.tuner.clone(),
+                replay: std::mem::replace(&mut t.replay, SwarmReplay::new(FEATURES, 0)),
+                best: t.best.clone(),
+                flight_rng: t.flight_rng.clone(),
+            };
+            let bytes = encode_finetune_state(&fs, &ck)?;
+            state = fs.imitation;
+            t.replay = fs.replay;
+            write_round(&run_dir, &out, &bytes, &rows, &t.best, &best_meta)?;
+            bar.inc(1);
+            if !progress {
+                eprintln!("train-general: {ROUNDS_HEADER}\ntrain-general: {row}");
+            }
+            tb = Instant::now();
+            reward_sum = 0.0;
+            flown = 0;
+        }
+    }
     bar.finish_and_clear();
+    let selected = tuning
+        .as_ref()
+        .map_or(rows.len().saturating_sub(1), |t| t.best_row);
     let report = TrainGeneralReport {
         policy: out,
-        rounds: rows.len() as u32,
+        rounds: imitation_rounds,
         demonstrations: state.targets.len() / OUTPUTS,
+        finetune_episodes: tuning.as_ref().map_or(0, |t| t.episodes),
+        selected: rows.get(selected).map_or(String::new(), |r| {
+            format!("{selected} ({})", field(r, 1).unwrap_or("?"))
+        }),
         curve: rows,
         wall_s: t0.elapsed().as_secs_f64(),
         cpu_s: process_cpu_seconds(),
@@ -457,22 +855,17 @@ pub fn run(a: TrainGeneralArgs, progress: bool) -> Result<TrainGeneralReport> {
     Ok(report)
 }
 
-/// After a round: the checkpoint, then `rounds.csv` and `learning.svg`, then the policy file,
-/// each atomically.
+/// After a round or a fine-tuning block: the checkpoint's bytes, then `rounds.csv` and
+/// `learning.svg`, then the policy file (`policy` with `policy_meta`), each atomically.
 fn write_round(
     run_dir: &Path,
     out: &Path,
-    state: &ImitationState,
-    id: &BTreeMap<String, String>,
+    checkpoint: &[u8],
     rows: &[String],
+    policy: &Mlp,
     policy_meta: &BTreeMap<String, String>,
 ) -> Result<()> {
-    let mut meta = id.clone();
-    meta.insert("train.csv".into(), rows.join("\n"));
-    write_atomic(
-        &run_dir.join("checkpoint.safetensors"),
-        &encode_imitation_state(state, &meta)?,
-    )?;
+    write_atomic(&run_dir.join("checkpoint.safetensors"), checkpoint)?;
     let mut csv = format!("{ROUNDS_HEADER}\n");
     for r in rows {
         csv.push_str(r);
@@ -480,6 +873,6 @@ fn write_round(
     }
     write_atomic(&run_dir.join("rounds.csv"), csv.as_bytes())?;
     write_atomic(&run_dir.join("learning.svg"), learning_svg(rows).as_bytes())?;
-    write_atomic(out, &encode_actor(&state.net, policy_meta)?)?;
+    write_atomic(out, &encode_actor(policy, policy_meta)?)?;
     Ok(())
 }

@@ -50,6 +50,7 @@ use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 
 use super::ddpg::{Ddpg, DdpgConfig};
 use super::dqn::{Dqn, DqnConfig};
+use super::finetune::{critic_inputs, FineTuner, SwarmReplay, SwarmTransition};
 use super::lstm::Lstm;
 use super::nn::{Adam, Mlp, OutputActivation};
 use super::rdpg::{Rdpg, RdpgConfig, RecurrentNet, RecurrentPolicy};
@@ -1035,4 +1036,262 @@ pub fn decode_imitation_state(
         },
         r.user_meta(),
     ))
+}
+
+/// Format of an imitation state with a fine-tuning stage under way
+/// ([`encode_finetune_state`]).
+pub const FINETUNE_STATE_FORMAT: &str = "skycover.finetune_state.v1";
+
+/// An imitation run continued by fine-tuning ([`crate::learn::finetune`]): the imitation state
+/// (its demonstrations feed the imitation term), the fine-tuner (actor, critic, both targets,
+/// both Adams, minibatch RNG), the replay, and the best actor so far.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FinetuneState {
+    /// The imitation stage's state, as it ended.
+    pub imitation: ImitationState,
+    /// The learner.
+    pub tuner: FineTuner,
+    /// Whole-swarm transitions.
+    pub replay: SwarmReplay,
+    /// The actor the run would ship now (its caller's choice, e.g. the best on validation).
+    pub best: Mlp,
+    /// The exploration RNG of the flights.
+    pub flight_rng: ChaCha8Rng,
+}
+
+fn write_transitions<'a>(
+    b: &mut Builder,
+    name: &str,
+    ts: impl Iterator<Item = &'a SwarmTransition>,
+    od: usize,
+    ad: usize,
+) {
+    let (mut obs, mut act, mut next, mut rew, mut agents) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for t in ts {
+        obs.extend_from_slice(&t.obs);
+        act.extend_from_slice(&t.act);
+        next.extend_from_slice(&t.next_obs);
+        rew.push(t.reward);
+        agents.push((t.obs.len() / od) as f32);
+    }
+    let rows = obs.len() / od;
+    b.tensor(&format!("{name}.obs"), vec![rows, od], &obs);
+    b.tensor(&format!("{name}.action"), vec![rows, ad], &act);
+    b.tensor(&format!("{name}.next_obs"), vec![rows, od], &next);
+    b.tensor(&format!("{name}.reward"), vec![rew.len()], &rew);
+    b.tensor(&format!("{name}.agents"), vec![agents.len()], &agents);
+}
+
+fn read_transitions(
+    r: &Reader,
+    name: &str,
+    od: usize,
+    ad: usize,
+) -> Result<Vec<SwarmTransition>, CheckpointError> {
+    let count = stored_len(r, &format!("{name}.reward"), usize::MAX)?;
+    let rows = stored_len(r, &format!("{name}.obs"), usize::MAX)?;
+    let agents = r.tensor(&format!("{name}.agents"), &[count])?;
+    let rew = r.tensor(&format!("{name}.reward"), &[count])?;
+    let obs = r.tensor(&format!("{name}.obs"), &[rows, od])?;
+    let act = r.tensor(&format!("{name}.action"), &[rows, ad])?;
+    let next = r.tensor(&format!("{name}.next_obs"), &[rows, od])?;
+    let bad = || CheckpointError::Malformed(format!("{name}.agents"));
+    let mut out = Vec::with_capacity(count);
+    let mut off = 0usize;
+    for (k, &a) in agents.iter().enumerate() {
+        if !(a >= 1.0 && a.fract() == 0.0) {
+            return Err(bad());
+        }
+        let n = a as usize;
+        if off + n > rows {
+            return Err(bad());
+        }
+        out.push(SwarmTransition {
+            obs: obs[off * od..(off + n) * od].to_vec(),
+            act: act[off * ad..(off + n) * ad].to_vec(),
+            reward: rew[k],
+            next_obs: next[off * od..(off + n) * od].to_vec(),
+        });
+        off += n;
+    }
+    if off != rows {
+        return Err(bad());
+    }
+    Ok(out)
+}
+
+/// Encode a fine-tuning state with the caller's `metadata`.
+pub fn encode_finetune_state(
+    s: &FinetuneState,
+    metadata: &BTreeMap<String, String>,
+) -> Result<Vec<u8>, CheckpointError> {
+    let mut b = Builder::new(FINETUNE_STATE_FORMAT, metadata)?;
+    let im = &s.imitation;
+    write_actor_meta(&mut b, &im.net);
+    b.mlp("actor", &im.net);
+    write_adam(&mut b, "adam", &im.adam);
+    let rows = im.targets.len() / im.net.out_dim();
+    b.tensor("inputs", vec![rows, im.net.in_dim()], &im.inputs);
+    b.tensor("targets", vec![rows, im.net.out_dim()], &im.targets);
+    let t = &s.tuner;
+    b.meta("critic.sizes", sizes_str(t.critic.sizes()));
+    b.mlp("ft_actor", &t.actor);
+    b.mlp("ft_actor_target", &t.actor_target);
+    b.mlp("critic", &t.critic);
+    b.mlp("critic_target", &t.critic_target);
+    b.mlp("best", &s.best);
+    for (name, opt) in [
+        ("ft_actor_adam", &t.actor_adam),
+        ("critic_adam", &t.critic_adam),
+    ] {
+        write_adam(&mut b, name, opt);
+        b.meta(&format!("{name}.lr"), opt.lr.to_string());
+    }
+    b.meta("rng", rng_str(&t.rng));
+    b.meta("flight_rng", rng_str(&s.flight_rng));
+    b.meta("updates", t.updates.to_string());
+    b.meta("replay.capacity_rows", s.replay.capacity_rows.to_string());
+    let (od, ad) = (t.actor.in_dim(), t.actor.out_dim());
+    write_transitions(&mut b, "replay.demos", s.replay.demos.iter(), od, ad);
+    write_transitions(&mut b, "replay.flown", s.replay.flown.iter(), od, ad);
+    b.finish()
+}
+
+/// Decode what [`encode_finetune_state`] wrote.
+pub fn decode_finetune_state(
+    bytes: &[u8],
+) -> Result<(FinetuneState, BTreeMap<String, String>), CheckpointError> {
+    let r = Reader::new(bytes, FINETUNE_STATE_FORMAT)?;
+    let mut net = read_actor_shape(&r)?;
+    r.mlp_into("actor", &mut net)?;
+    let mut adam = Adam::new(net.num_params(), 1e-3);
+    read_adam_into(&r, "adam", &mut adam)?;
+    let rows = stored_len(&r, "targets", usize::MAX)?;
+    let inputs = r.tensor("inputs", &[rows, net.in_dim()])?;
+    let targets = r.tensor("targets", &[rows, net.out_dim()])?;
+    let critic_sizes = r.sizes("critic.sizes")?;
+    let (od, ad) = (net.in_dim(), net.out_dim());
+    if critic_sizes.first() != Some(&critic_inputs(od, ad)) || critic_sizes.last() != Some(&1) {
+        return Err(CheckpointError::Malformed("critic.sizes".into()));
+    }
+    let mut actor = net.clone();
+    let mut actor_target = net.clone();
+    let mut best = net.clone();
+    let mut critic = Mlp::zeros(&critic_sizes, OutputActivation::Identity);
+    let mut critic_target = critic.clone();
+    r.mlp_into("ft_actor", &mut actor)?;
+    r.mlp_into("ft_actor_target", &mut actor_target)?;
+    r.mlp_into("best", &mut best)?;
+    r.mlp_into("critic", &mut critic)?;
+    r.mlp_into("critic_target", &mut critic_target)?;
+    let mut actor_adam = Adam::new(actor.num_params(), 1e-3);
+    let mut critic_adam = Adam::new(critic.num_params(), 1e-3);
+    for (name, opt) in [
+        ("ft_actor_adam", &mut actor_adam),
+        ("critic_adam", &mut critic_adam),
+    ] {
+        read_adam_into(&r, name, opt)?;
+        opt.lr = r.meta_parse(&format!("{name}.lr"))?;
+    }
+    let mut replay = SwarmReplay::new(od, r.meta_parse("replay.capacity_rows")?);
+    replay.demos = read_transitions(&r, "replay.demos", od, ad)?;
+    replay.flown = read_transitions(&r, "replay.flown", od, ad)?.into();
+    let tuner = FineTuner {
+        actor,
+        actor_target,
+        critic,
+        critic_target,
+        actor_adam,
+        critic_adam,
+        rng: r.rng("rng")?,
+        updates: r.meta_parse("updates")?,
+    };
+    Ok((
+        FinetuneState {
+            imitation: ImitationState {
+                net,
+                adam,
+                inputs,
+                targets,
+            },
+            tuner,
+            replay,
+            best,
+            flight_rng: r.rng("flight_rng")?,
+        },
+        r.user_meta(),
+    ))
+}
+
+/// The format tag of a checkpoint's bytes, if it has one.
+pub fn format_of(bytes: &[u8]) -> Option<String> {
+    let (_, md) = SafeTensors::read_metadata(bytes).ok()?;
+    md.metadata()
+        .as_ref()?
+        .get(&format!("{RESERVED_PREFIX}format"))
+        .cloned()
+}
+
+#[cfg(test)]
+mod finetune_state_tests {
+    use super::*;
+    use rand::Rng;
+
+    #[test]
+    fn learn_checkpoint_finetune_state_roundtrips_and_refuses_another_format() {
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        let (od, ad) = (3, 2);
+        let net = Mlp::new(&[od, 5, ad], OutputActivation::Tanh, 1.0, &mut rng);
+        let mut tuner = FineTuner::new(net.clone(), &[4], 1e-3, 2e-3, 3);
+        let mut replay = SwarmReplay::new(od, 100);
+        let t = |n: usize, rng: &mut ChaCha8Rng| SwarmTransition {
+            obs: (0..n * od).map(|_| rng.random()).collect(),
+            act: (0..n * ad).map(|_| rng.random()).collect(),
+            reward: rng.random(),
+            next_obs: (0..n * od).map(|_| rng.random()).collect(),
+        };
+        replay.push_demo(t(2, &mut rng));
+        replay.push(t(4, &mut rng));
+        replay.push(t(1, &mut rng));
+        let cfg = crate::learn::finetune::FinetuneConfig {
+            gamma: 0.9,
+            tau: 0.1,
+            batch: 2,
+            demo_batch: 2,
+        };
+        tuner.update(&replay, &[0.1; 6], &[0.2; 4], 0.5, &cfg, true);
+        let s = FinetuneState {
+            imitation: ImitationState {
+                adam: Adam::new(net.num_params(), 1e-3),
+                net: net.clone(),
+                inputs: vec![0.1; 6],
+                targets: vec![0.2; 4],
+            },
+            tuner,
+            replay,
+            best: net,
+            flight_rng: ChaCha8Rng::seed_from_u64(77),
+        };
+        let meta = BTreeMap::from([("k".to_string(), "v".to_string())]);
+        let bytes = encode_finetune_state(&s, &meta).unwrap();
+        assert_eq!(format_of(&bytes).as_deref(), Some(FINETUNE_STATE_FORMAT));
+        let (mut back, m) = decode_finetune_state(&bytes).unwrap();
+        // The RNGs come back at the same stream position (their buffers are refilled lazily,
+        // so compare what they draw next).
+        let mut s = s;
+        for (a, b) in [
+            (&mut back.tuner.rng, &mut s.tuner.rng),
+            (&mut back.flight_rng, &mut s.flight_rng),
+        ] {
+            let (x, y): ([u64; 4], [u64; 4]) = (a.random(), b.random());
+            assert_eq!(x, y);
+            *a = b.clone();
+        }
+        assert_eq!(back, s);
+        assert_eq!(m, meta);
+        // Another format is refused, not misread.
+        let im = encode_imitation_state(&s.imitation, &meta).unwrap();
+        assert!(decode_finetune_state(&im).is_err());
+    }
 }

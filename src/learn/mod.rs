@@ -7,6 +7,8 @@
 //! - [`dqn`]: DQN over a finite action set (replay, target network, epsilon-greedy, Double-DQN).
 //! - [`lstm`]: a one-layer LSTM, forward and backward through time on `matrixmultiply`.
 //! - [`rdpg`]: fast recurrent DPG: LSTM actor and critic trained on sampled sub-sequences.
+//! - [`finetune`]: DDPG from demonstrations for one actor shared by a swarm of any size
+//!   (centralised mean-field critic, demonstrations kept in the replay, decaying imitation term).
 //! - [`imitation`]: supervised fitting of a network to an expert's answers (behaviour cloning,
 //!   DAgger).
 //! - [`checkpoint`]: policy-only and full training-state encodings as safetensors bytes (no I/O).
@@ -17,6 +19,7 @@ pub mod checkpoint;
 pub mod ddpg;
 pub mod dqn;
 pub mod env;
+pub mod finetune;
 pub mod imitation;
 pub mod lstm;
 pub mod nn;

@@ -517,14 +517,13 @@ impl Adam {
     }
 }
 
+/// An independent f64 forward pass for the gradient checks (here and in the learners).
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use rand::SeedableRng;
-    use rand_chacha::ChaCha8Rng;
+pub(crate) mod reference {
+    use super::{Mlp, OutputActivation};
 
     /// Independent f64 forward pass written from the definition (per-sample loops, no GEMM).
-    fn forward_f64(net: &Mlp, params: &[f64], x: &[f64]) -> Vec<f64> {
+    pub(crate) fn forward_f64(net: &Mlp, params: &[f64], x: &[f64]) -> Vec<f64> {
         let mut a = x.to_vec();
         let nl = net.layers.len();
         for (l, lr) in net.layers.iter().enumerate() {
@@ -547,6 +546,15 @@ mod tests {
         }
         a
     }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    use super::reference::forward_f64;
 
     /// Loss L = sum_{b,o} c[b,o] * y[b,o] with fixed coefficients c, so dL/dy = c.
     fn loss_f64(net: &Mlp, params: &[f64], x: &[f64], batch: usize, c: &[f64]) -> f64 {

@@ -95,16 +95,31 @@ impl GeneralPolicy {
         let x = encode(world, state);
         let mut ws = Workspace::new();
         let y = self.actor.forward(&x, n, &mut ws);
-        let v_max = world.scenario.v_max;
-        let mut commands: Vec<Command> = decode(y, v_max)
-            .into_iter()
-            .map(|c| sanitize(c, v_max))
-            .collect();
-        if !world.scenario.sink_moves {
-            commands[state.sink] = Command::HOVER;
-        }
-        commands
+        raw_commands_of(world, state, y)
     }
+}
+
+/// The commands of the network's outputs `y` (`[N, OUTPUTS]`): decoded, sanitised, the sink
+/// hovering unless it may move.
+pub fn raw_commands_of(world: &World, state: &SwarmState, y: &[f32]) -> Vec<Command> {
+    let v_max = world.scenario.v_max;
+    let mut commands: Vec<Command> = decode(y, v_max)
+        .into_iter()
+        .map(|c| sanitize(c, v_max))
+        .collect();
+    if !world.scenario.sink_moves && state.sink < commands.len() {
+        commands[state.sink] = Command::HOVER;
+    }
+    commands
+}
+
+/// What the served policy flies for the network's outputs `y`: [`raw_commands_of`], projected
+/// onto the link bounds ([`project_onto_tree`]), then through the shield. Training flies the
+/// same (with exploration noise on `y`).
+pub fn flown_commands(world: &World, state: &SwarmState, y: &[f32]) -> Vec<Command> {
+    let commands = raw_commands_of(world, state, y);
+    let commands = project_onto_tree(world, &state.positions, &commands, state.sink);
+    crate::model::shield::shield(world, &state.positions, &commands, state.sink).0
 }
 
 impl Planner for GeneralPolicy {
@@ -144,10 +159,14 @@ impl Planner for GeneralPolicy {
     }
 
     fn plan(&self, world: &World, state: &SwarmState) -> Result<Plan, PlanError> {
-        let commands = self.raw_commands(world, state);
-        let commands = project_onto_tree(world, &state.positions, &commands, state.sink);
-        let commands =
-            crate::model::shield::shield(world, &state.positions, &commands, state.sink).0;
+        let n = state.positions.len();
+        let commands = if n == 0 {
+            Vec::new()
+        } else {
+            let x = encode(world, state);
+            let mut ws = Workspace::new();
+            flown_commands(world, state, self.actor.forward(&x, n, &mut ws))
+        };
         Ok(Plan {
             commands,
             fallback: None,

@@ -31,8 +31,10 @@
 //! The answer is a velocity in units of v_max, two numbers in (-1, 1) (a tanh head), its length
 //! clipped to 1 ([`decode`]); the expert's command becomes the training target by [`target`].
 
+use crate::learn::finetune::SwarmTransition;
 use crate::model::connectivity::{spanning_tree, TreeKind};
 use crate::model::field::Vec2;
+use crate::model::metrics::CoverageMetrics;
 use crate::model::swarm::Command;
 use crate::model::SwarmState;
 use crate::model::World;
@@ -263,6 +265,86 @@ pub fn demonstrate(
     periods
 }
 
+/// Weights of the fine-tuning reward ([`period_reward`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RewardWeights {
+    /// On the energy per UAV in units of `tau e0 v_max` (a UAV at full speed costs 1).
+    pub energy: f64,
+    /// On the share of UAVs cut off from the sink.
+    pub disconnect: f64,
+}
+
+/// The reward of one period, shared by every UAV and scale-free across N: the true
+/// coverage_interest after the move, less `energy` times the mean energy per UAV over
+/// `tau e0 v_max`, less `disconnect` times `1 - connected_fraction`.
+pub fn period_reward(world: &World, m: &CoverageMetrics, n: usize, w: &RewardWeights) -> f64 {
+    let s = &world.scenario;
+    let unit = (s.tau * s.e0 * s.v_max).max(1e-12) * n.max(1) as f64;
+    m.coverage_interest - w.energy * m.energy_j / unit - w.disconnect * (1.0 - m.connected_fraction)
+}
+
+/// Means over the periods of one flown episode.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct FlownEpisode {
+    /// Mean reward a period.
+    pub reward: f64,
+    /// Mean coverage_interest.
+    pub coverage: f64,
+}
+
+/// Fly one episode of `periods` periods from `start`, `fly` choosing every UAV's command from
+/// the state and its features (`[N, FEATURES]`), and append each period as a whole-swarm
+/// transition: the features, the commands flown as actions ([`target`] of each), the reward of
+/// [`period_reward`] after the move, and the next features.
+pub fn fly_transitions(
+    world: &World,
+    start: Vec<Vec2>,
+    periods: u32,
+    mut fly: impl FnMut(&SwarmState, &[f32]) -> Vec<Command>,
+    weights: &RewardWeights,
+    out: &mut Vec<SwarmTransition>,
+) -> FlownEpisode {
+    let s = &world.scenario;
+    let sensed = start.iter().map(|p| world.sensed_at(*p)).collect();
+    let mut state = SwarmState {
+        ids: s.default_ids(),
+        positions: start,
+        sensed,
+        sink: s.sink,
+    };
+    let n = state.positions.len();
+    let mut x = encode(world, &state);
+    let mut ep = FlownEpisode::default();
+    let mut flown = 0u32;
+    for _ in 0..periods {
+        if crate::model::cancel::requested() {
+            break;
+        }
+        let commands = fly(&state, &x);
+        let moved = world.step(&state.positions, &commands, state.sink);
+        let m = world
+            .assess(&moved, state.sink, true)
+            .metrics
+            .expect("asked for metrics");
+        let reward = period_reward(world, &m, n, weights);
+        state.positions = moved.positions;
+        state.sensed = moved.sensed;
+        let next = encode(world, &state);
+        out.push(SwarmTransition {
+            obs: std::mem::replace(&mut x, next.clone()),
+            act: commands.iter().flat_map(|c| target(c, s.v_max)).collect(),
+            reward: reward as f32,
+            next_obs: next,
+        });
+        ep.reward += reward;
+        ep.coverage += m.coverage_interest;
+        flown += 1;
+    }
+    ep.reward /= flown.max(1) as f64;
+    ep.coverage /= flown.max(1) as f64;
+    ep
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -326,5 +408,46 @@ mod tests {
         assert_eq!(&g[FEATURES..2 * FEATURES], row(2));
         assert_eq!(&g[2 * FEATURES..], row(1));
         assert_eq!(&g[..FEATURES], row(0));
+    }
+
+    #[test]
+    fn a_hovering_swarm_s_transitions_pay_its_coverage_and_nothing_for_energy() {
+        // Hovering: no energy, the start ring stays connected, so the reward is the start's
+        // coverage_interest, computed here by the grid directly; the actions are zero and the
+        // next features are the features (nothing moved).
+        let world = World::new(Scenario::embedded_default());
+        let s = &world.scenario;
+        let cov = world.grid.coverage(&s.start, s.r_s).coverage_interest;
+        let w = RewardWeights {
+            energy: 0.5,
+            disconnect: 2.0,
+        };
+        let mut out = Vec::new();
+        let hover = |st: &SwarmState, _: &[f32]| vec![Command::HOVER; st.positions.len()];
+        let ep = fly_transitions(&world, s.start.clone(), 3, hover, &w, &mut out);
+        assert_eq!(out.len(), 3);
+        for t in &out {
+            assert!(
+                (t.reward as f64 - cov).abs() < 1e-6,
+                "{} vs {cov}",
+                t.reward
+            );
+            assert!(t.act.iter().all(|&a| a == 0.0));
+            assert_eq!(t.obs, t.next_obs);
+            assert_eq!(t.obs.len(), s.start.len() * FEATURES);
+        }
+        assert!((ep.coverage - cov).abs() < 1e-12);
+        // Every UAV at full speed for a period costs `energy` (1 per UAV in units of
+        // tau e0 v_max), a swarm half cut off costs half of `disconnect`.
+        let n = 4;
+        let m = CoverageMetrics {
+            coverage_interest: 0.5,
+            coverage_area: 0.0,
+            connected_fraction: 0.5,
+            lloyd_cost: 0.0,
+            energy_j: n as f64 * s.tau * s.e0 * s.v_max,
+            collisions: 0.0,
+        };
+        assert!((period_reward(&world, &m, n, &w) - (0.5 - 0.5 - 1.0)).abs() < 1e-12);
     }
 }
