@@ -3,7 +3,9 @@
 # cloning of the convex planner then four DAgger rounds on random scenarios at the paper's
 # density, N log-uniform in 10..200 (`skycover train-general` with its defaults). The run's
 # rounds.csv, learning.svg and summary.json go to docs/general-training/. Deterministic: the same
-# binary writes the same policy bytes. About a minute on 2 idle cores.
+# binary writes the same policy bytes. About a minute on 2 idle cores. DDPG fine-tuning
+# (--finetune-episodes) is left at 0: it did not improve the policy on held-out fields
+# (docs/general-finetuning.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --locked

@@ -383,7 +383,8 @@ fn check_finetune_options(a: &TrainGeneralArgs) -> Result<()> {
     if !(a.finetune_noise.is_finite() && (0.0..=2.0).contains(&a.finetune_noise)) {
         bail!("--finetune-noise must be a number in [0, 2] (units of v_max)");
     }
-    if !(a.finetune_lambda.is_finite() && a.finetune_lambda >= 0.0) || !unit(a.finetune_decay) {
+    let lambda_ok = a.finetune_lambda.is_finite() && a.finetune_lambda >= 0.0;
+    if !lambda_ok || !unit(a.finetune_decay) {
         bail!("--finetune-lambda must be >= 0 and --finetune-decay in [0, 1]");
     }
     for (name, lr) in [

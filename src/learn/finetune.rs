@@ -410,12 +410,7 @@ mod tests {
         let actor = Mlp::new(&[od, 6, ad], OutputActivation::Tanh, 1.0, &mut rng);
         let mut t = FineTuner::new(actor, &[8, 5], 1e-3, 1e-3, 9);
         // A critic of ordinary size (its small default last layer would make every term tiny).
-        t.critic = Mlp::new(
-            &t.critic.sizes().to_vec(),
-            OutputActivation::Identity,
-            1.0,
-            &mut rng,
-        );
+        t.critic = Mlp::new(t.critic.sizes(), OutputActivation::Identity, 1.0, &mut rng);
         let swarms = vec![swarm(&mut rng, 3, od, ad), swarm(&mut rng, 5, od, ad)];
         let refs: Vec<(&[f32], &[f32])> = swarms
             .iter()
