@@ -338,6 +338,63 @@ fn coverage_metrics_match_brute_force() {
     }
 }
 
+/// The metrics and the Voronoi centroids summed run by run give, bit for bit, the sums of a
+/// visit per cell in row-major order (`CoverageGrid::for_each_nearest`): the same additions
+/// in the same order. Swarms with UAVs sharing a column, a duplicate position and UAVs on cell
+/// centres (ties between parabolas) included.
+#[test]
+fn run_sums_equal_per_cell_sums_bit_for_bit() {
+    for name in ["paper-n20", "large-n200"] {
+        let world = World::new(Scenario::bundled(name).unwrap());
+        let s = &world.scenario;
+        let g = &world.grid;
+        let (nx, _) = g.dims();
+        let (cw, ch) = g.cell_size();
+        let spread: Vec<Vec2> = (0..s.n())
+            .map(|i| {
+                let a = (i as f64 * 0.618034).fract();
+                let b = (i as f64 * 0.414214 + 0.3).fract();
+                Vec2::new(a * s.area.width, b * s.area.height)
+            })
+            .collect();
+        let mut columns = spread.clone();
+        for i in 1..s.n() / 3 {
+            columns[i].x = columns[0].x;
+        }
+        columns[s.n() - 1] = columns[1];
+        let centres: Vec<Vec2> = spread
+            .iter()
+            .map(|p| Vec2::new((p.x / cw).floor() * cw + 0.5 * cw, (p.y / ch).floor() * ch))
+            .collect();
+        for positions in [&s.start, &spread, &columns, &centres] {
+            let r2 = s.r_s * s.r_s;
+            let (mut mass, mut count, mut h) = (0.0, 0usize, 0.0);
+            let n = positions.len();
+            let (mut m, mut moment) = (vec![0.0; n], vec![Vec2::zeros(); n]);
+            g.for_each_nearest(positions, |cell, owner, d2| {
+                let d = g.density()[cell];
+                h += d2 * d;
+                if d2 <= r2 {
+                    mass += d;
+                    count += 1;
+                }
+                m[owner] += d;
+                moment[owner] += g.centre(cell % nx, cell / nx) * d;
+            });
+            let got = g.coverage(positions, s.r_s);
+            let total = g.total_mass();
+            assert_eq!(got.coverage_interest, (mass / total).min(1.0), "{name}");
+            assert_eq!(got.coverage_area, count as f64 / g.density().len() as f64);
+            assert_eq!(got.lloyd_cost, h * cw * ch, "{name}");
+            let cells = g.cell_centroids_and_masses(positions);
+            for (i, (c, mi)) in cells.iter().enumerate() {
+                assert_eq!(mi.to_bits(), m[i].to_bits(), "{name} UAV {i}");
+                assert_eq!(*c, (m[i] > 0.0).then(|| moment[i] / m[i]), "{name} UAV {i}");
+            }
+        }
+    }
+}
+
 #[test]
 fn one_uav_coverage_by_hand() {
     // A 100 m x 100 m area in 10 m cells, one UAV at (50, 50) with r_s = 20: cell centres

@@ -55,8 +55,12 @@ pub struct CoverageGrid {
     /// delta at each cell centre, row-major (y outer).
     density: Vec<f64>,
     total_mass: f64,
+    /// The largest delta of a cell (0 for an empty or negative field).
+    max_density: f64,
     /// x of each column's cell centres, `(ix + 0.5) cell_w`.
     xs: Vec<f64>,
+    /// `1 / cell_w`, for estimates only.
+    inv_cell_w: f64,
 }
 
 impl CoverageGrid {
@@ -78,6 +82,7 @@ impl CoverageGrid {
             }
         }
         let total_mass = density.iter().sum();
+        let max_density = density.iter().cloned().fold(0.0, f64::max);
         CoverageGrid {
             nx,
             ny,
@@ -85,7 +90,9 @@ impl CoverageGrid {
             cell_h,
             density,
             total_mass,
+            max_density,
             xs: (0..nx).map(|ix| (ix as f64 + 0.5) * cell_w).collect(),
+            inv_cell_w: 1.0 / cell_w,
         }
     }
 
@@ -112,6 +119,11 @@ impl CoverageGrid {
     /// Sum of delta over all cells.
     pub fn total_mass(&self) -> f64 {
         self.total_mass
+    }
+
+    /// The largest delta of a cell, at least 0.
+    pub fn max_density(&self) -> f64 {
+        self.max_density
     }
 
     /// Which cells lie within r_s of some UAV (row-major, y outer).
@@ -147,13 +159,16 @@ impl CoverageGrid {
     pub fn coverage(&self, positions: &[Vec2], r_s: f64) -> GridCoverage {
         let r2 = r_s * r_s;
         let (mut mass, mut count, mut h) = (0.0, 0usize, 0.0);
-        self.for_each_nearest(positions, |cell, _, d2| {
-            let d = self.density[cell];
-            h += d2 * d;
-            if d2 <= r2 {
-                mass += d;
-                count += 1;
-            }
+        // Run by run, the sums held in registers; the same additions in the same order as a
+        // visit per cell.
+        self.for_each_run(positions, |r| {
+            let cells = r.row + r.ix0..r.row + r.ix1;
+            (mass, count, h) = cover_run(
+                &self.xs[r.ix0..r.ix1],
+                &self.density[cells],
+                (r.px, r.hi, r2),
+                (mass, count, h),
+            );
         });
         let cells = (self.nx * self.ny) as f64;
         GridCoverage {
@@ -203,16 +218,19 @@ impl CoverageGrid {
         let n = positions.len();
         let mut mass = vec![0.0; n];
         let mut moment = vec![Vec2::zeros(); n];
-        // Cells come in row-major order: count the column and row instead of dividing.
-        let (mut ix, mut iy) = (0, 0);
-        self.for_each_nearest(positions, |k, o, _| {
-            let d = self.density[k];
-            mass[o] += d;
-            moment[o] += self.centre(ix, iy) * d;
-            ix += 1;
-            if ix == self.nx {
-                (ix, iy) = (0, iy + 1);
-            }
+        // A run's cells all belong to one UAV: its sums are held in registers over the run, the
+        // same additions in the same (row-major) order as a visit per cell.
+        self.for_each_run(positions, |r| {
+            let o = r.owner;
+            let cells = r.row + r.ix0..r.row + r.ix1;
+            let (m, mx, my) = moment_run(
+                &self.xs[r.ix0..r.ix1],
+                &self.density[cells],
+                (r.iy as f64 + 0.5) * self.cell_h,
+                (mass[o], moment[o].x, moment[o].y),
+            );
+            mass[o] = m;
+            moment[o] = Vec2::new(mx, my);
         });
         (0..n)
             .map(|i| ((mass[i] > 0.0).then(|| moment[i] / mass[i]), mass[i]))
@@ -235,6 +253,18 @@ impl CoverageGrid {
     /// envelope of N parabolas (Felzenszwalb and Huttenlocher's distance transform), built in
     /// O(N) per row from the UAVs sorted by x. A period costs O(ny (N + nx)), not O(cells N).
     pub fn for_each_nearest(&self, positions: &[Vec2], mut visit: impl FnMut(usize, usize, f64)) {
+        self.for_each_run(positions, |r| {
+            for (jx, &x) in self.xs[r.ix0..r.ix1].iter().enumerate() {
+                let dx = x - r.px;
+                visit(r.row + r.ix0 + jx, r.owner, dx * dx + r.hi);
+            }
+        });
+    }
+
+    /// The cells of [`CoverageGrid::for_each_nearest`] as runs: along each row, in order, the
+    /// columns `ix0..ix1` whose nearest UAV is `owner` (at most one run per UAV and row, none
+    /// empty). Cell `row + ix` of a run is at squared distance `(xs[ix] - px)^2 + hi` from it.
+    fn for_each_run(&self, positions: &[Vec2], mut run: impl FnMut(Run)) {
         if positions.is_empty() {
             return;
         }
@@ -244,62 +274,47 @@ impl CoverageGrid {
         let sx: Vec<f64> = order.iter().map(|&i| positions[i].x).collect();
         let sy: Vec<f64> = order.iter().map(|&i| positions[i].y).collect();
         let sxx: Vec<f64> = sx.iter().map(|x| x * x).collect();
-        let mut h = vec![0.0; order.len()];
-        // f = h + x^2: the parabola (x' - x)^2 + h is x'^2 - 2 x x' + f.
-        let mut f = vec![0.0; order.len()];
-        let mut hull: Vec<usize> = Vec::with_capacity(order.len());
-        let mut starts: Vec<f64> = Vec::with_capacity(order.len());
+        // Per site of this row: h = (y - y_i)^2 and f = h + x_i^2 (the parabola
+        // (x' - x_i)^2 + h is x'^2 - 2 x_i x' + f).
+        let mut hf = vec![(0.0, 0.0); order.len()];
+        // The envelope so far: (site, its x, h and f, where it starts).
+        let mut hull = vec![
+            HullSite {
+                site: 0,
+                x: 0.0,
+                h: 0.0,
+                f: 0.0,
+                start: 0.0,
+            };
+            order.len()
+        ];
         for iy in 0..self.ny {
             let y = (iy as f64 + 0.5) * self.cell_h;
-            for j in 0..order.len() {
-                h[j] = (y - sy[j]) * (y - sy[j]);
-                f[j] = h[j] + sxx[j];
+            for (j, v) in hf.iter_mut().enumerate() {
+                let h = (y - sy[j]) * (y - sy[j]);
+                *v = (h, h + sxx[j]);
             }
-            hull.clear();
-            starts.clear();
-            for q in 0..order.len() {
-                let (xq, hq) = (sx[q], h[q]);
-                loop {
-                    let Some(&t) = hull.last() else {
-                        hull.push(q);
-                        starts.push(f64::NEG_INFINITY);
-                        break;
-                    };
-                    let xt = sx[t];
-                    if xq == xt {
-                        // Same column: the one nearer this row dominates the other everywhere.
-                        if hq < h[t] {
-                            hull.pop();
-                            starts.pop();
-                            continue;
-                        }
-                        break;
-                    }
-                    // Where q's parabola drops below t's.
-                    let s = (f[q] - f[t]) / (2.0 * (xq - xt));
-                    if s <= *starts.last().expect("starts has one entry per hull site") {
-                        hull.pop();
-                        starts.pop();
-                        continue;
-                    }
-                    hull.push(q);
-                    starts.push(s);
-                    break;
-                }
-            }
-            // Site hull[k] owns the cells with starts[k] < x <= starts[k + 1]: walk the hull's
-            // segments and visit each one's run of cells without a comparison per cell.
+            let len = lower_envelope(&sx, &hf, &mut hull);
+            let hull = &hull[..len];
+            // Site hull[k] owns the cells with start[k] < x <= start[k + 1]: walk the hull's
+            // segments, each one's run of cells without a comparison per cell.
             let row = iy * self.nx;
             let mut ix = 0;
-            for (k, &i) in hull.iter().enumerate() {
-                let end = match starts.get(k + 1) {
-                    Some(&s) => self.first_column_right_of(s, ix),
+            for (k, t) in hull.iter().enumerate() {
+                let end = match hull.get(k + 1) {
+                    Some(next) => self.first_column_right_of(next.start, ix),
                     None => self.nx,
                 };
-                let (px, hi, owner) = (sx[i], h[i], order[i]);
-                for (jx, &x) in self.xs[ix..end].iter().enumerate() {
-                    let dx = x - px;
-                    visit(row + ix + jx, owner, dx * dx + hi);
+                if end > ix {
+                    run(Run {
+                        iy,
+                        row,
+                        ix0: ix,
+                        ix1: end,
+                        owner: order[t.site],
+                        px: t.x,
+                        hi: t.h,
+                    });
                 }
                 ix = end;
                 if ix == self.nx {
@@ -312,13 +327,16 @@ impl CoverageGrid {
     /// The first column at or after `from` whose centre lies strictly right of `s` (or `nx`):
     /// an estimate from the cell width, corrected by exact comparisons with the centres.
     fn first_column_right_of(&self, s: f64, from: usize) -> usize {
-        let guess = (s / self.cell_w + 0.5).floor();
-        let mut e = if guess.is_finite() {
-            (guess.max(0.0) as usize).clamp(from, self.nx)
-        } else if s > 0.0 {
+        // Any start inside [from, nx] is corrected to the same column (for a finite `s`; a NaN
+        // or -inf `s` starts, and stays, at `from`), so the guess multiplies by the inverse cell
+        // width and compares in f64 rather than dividing, flooring and clamping.
+        let guess = s * self.inv_cell_w + 0.5;
+        let mut e = if !(guess >= from as f64) {
+            from
+        } else if guess >= self.nx as f64 {
             self.nx
         } else {
-            from
+            guess as usize
         };
         while e > from && self.xs[e - 1] > s {
             e -= 1;
@@ -334,6 +352,119 @@ impl CoverageGrid {
         let b = (((hi / size - 0.5).ceil() + 1.0).max(0.0) as usize).min(n);
         (a, b)
     }
+}
+
+/// [`CoverageGrid::coverage`]'s sums `(mass, count, h)` carried over one run of cells (centres
+/// `xs`, densities `dens`) of the UAV at x `px` and squared distance `hi` from the row, for
+/// `r2 = r_s^2`. Apart from the per-cell loop so the sums stay in registers.
+#[inline(never)]
+fn cover_run(
+    xs: &[f64],
+    dens: &[f64],
+    (px, hi, r2): (f64, f64, f64),
+    (mut mass, mut count, mut h): (f64, usize, f64),
+) -> (f64, usize, f64) {
+    for (&x, &d) in xs.iter().zip(dens) {
+        let dx = x - px;
+        let d2 = dx * dx + hi;
+        h += d2 * d;
+        if d2 <= r2 {
+            mass += d;
+            count += 1;
+        }
+    }
+    (mass, count, h)
+}
+
+/// [`CoverageGrid::cell_centroids_and_masses`]'s sums `(mass, x moment, y moment)` of one UAV
+/// carried over one run of cells (centres `xs` at height `y`, densities `dens`).
+#[inline(never)]
+fn moment_run(
+    xs: &[f64],
+    dens: &[f64],
+    y: f64,
+    (mut m, mut mx, mut my): (f64, f64, f64),
+) -> (f64, f64, f64) {
+    for (&x, &d) in xs.iter().zip(dens) {
+        m += d;
+        mx += x * d;
+        my += y * d;
+    }
+    (m, mx, my)
+}
+
+/// The lower envelope of one row's parabolas `(x' - sx[q])^2 + h_q`, `hf[q] = (h_q, h_q +
+/// sx[q]^2)`, sites in x order, into `hull` (room for every site); returns its length. Apart
+/// from the row loop so its state stays in registers.
+#[inline(never)]
+fn lower_envelope(sx: &[f64], hf: &[(f64, f64)], hull: &mut [HullSite]) -> usize {
+    let mut len = 0;
+    for (q, (&xq, &(hq, fq))) in sx.iter().zip(hf).enumerate() {
+        loop {
+            if len == 0 {
+                hull[0] = HullSite {
+                    site: q,
+                    x: xq,
+                    h: hq,
+                    f: fq,
+                    start: f64::NEG_INFINITY,
+                };
+                len = 1;
+                break;
+            }
+            let t = &hull[len - 1];
+            if xq == t.x {
+                // Same column: the one nearer this row dominates the other everywhere.
+                if hq < t.h {
+                    len -= 1;
+                    continue;
+                }
+                break;
+            }
+            // Where q's parabola drops below t's.
+            let s = (fq - t.f) / (2.0 * (xq - t.x));
+            if s <= t.start {
+                len -= 1;
+                continue;
+            }
+            hull[len] = HullSite {
+                site: q,
+                x: xq,
+                h: hq,
+                f: fq,
+                start: s,
+            };
+            len += 1;
+            break;
+        }
+    }
+    len
+}
+
+/// One site of a row's lower envelope ([`CoverageGrid::for_each_run`]).
+#[derive(Clone, Copy)]
+struct HullSite {
+    /// Index in x order.
+    site: usize,
+    x: f64,
+    h: f64,
+    f: f64,
+    start: f64,
+}
+
+/// A run of cells of one row with the same nearest UAV ([`CoverageGrid::for_each_run`]).
+#[derive(Clone, Copy)]
+struct Run {
+    iy: usize,
+    /// `iy * nx`, the index of the row's first cell.
+    row: usize,
+    ix0: usize,
+    ix1: usize,
+    owner: usize,
+    /// The owner's x.
+    px: f64,
+    /// Its squared distance to the row's line of centres.
+    hi: f64,
 }
 
 fn centre(ix: usize, iy: usize, w: f64, h: f64) -> Vec2 {

@@ -123,7 +123,7 @@ pub fn position_tolerance_m(world: &World) -> f64 {
 
 /// The tolerance of a negative sensed value: [`SENSED_TOLERANCE_SHARE`] of `M delta_max`.
 pub fn sensed_tolerance(world: &World) -> f64 {
-    let peak = world.grid.density().iter().cloned().fold(0.0, f64::max);
+    let peak = world.grid.max_density();
     SENSED_TOLERANCE_SHARE * world.scenario.samples_per_period() as f64 * peak
 }
 

@@ -49,13 +49,7 @@ pub fn encode(world: &World, state: &SwarmState) -> Vec<f32> {
     let n = p.len();
     let step = (s.tau * s.v_max).max(1e-9);
     let r_plan = s.r_plan();
-    let delta_max = world
-        .grid
-        .density()
-        .iter()
-        .cloned()
-        .fold(0.0, f64::max)
-        .max(1e-12);
+    let delta_max = world.grid.max_density().max(1e-12);
     let cells = world.grid.cell_centroids_and_masses(p);
     let mean_mass = (cells.iter().map(|c| c.1).sum::<f64>() / n.max(1) as f64).max(1e-12);
     let tree = spanning_tree(p, s.r_c, state.sink, TreeKind::MinSpanning);

@@ -38,7 +38,7 @@ pub struct Normalisation {
 impl Normalisation {
     /// The normalisation of a scenario.
     pub fn of(world: &World) -> Self {
-        let peak = world.grid.density().iter().cloned().fold(0.0, f64::max);
+        let peak = world.grid.max_density();
         let peak = if peak > 0.0 {
             peak
         } else {
