@@ -123,33 +123,6 @@ fn dot(x: &[f32], y: &[f32]) -> f32 {
     lanes.iter().sum::<f32>() + tail
 }
 
-/// [`dot`] of four rows with one `y`, computed side by side: per row the same products and
-/// sums in the same order, so each result is bit for bit `dot(rows[r], y)`.
-fn dot4(rows: [&[f32]; 4], y: &[f32]) -> [f32; 4] {
-    let mut lanes = [[0.0f32; 8]; 4];
-    let yc = y.chunks_exact(8);
-    let whole = y.len() - yc.remainder().len();
-    for (j, b) in yc.enumerate() {
-        let at = j * 8;
-        for (r, row) in rows.iter().enumerate() {
-            let a = &row[at..at + 8];
-            for k in 0..8 {
-                lanes[r][k] += a[k] * b[k];
-            }
-        }
-    }
-    let mut out = [0.0f32; 4];
-    for (r, row) in rows.iter().enumerate() {
-        let tail: f32 = row[whole..]
-            .iter()
-            .zip(&y[whole..])
-            .map(|(a, b)| a * b)
-            .sum();
-        out[r] = lanes[r].iter().sum::<f32>() + tail;
-    }
-    out
-}
-
 /// `C[m x n] = alpha * A[m x k] * B[k x n] + beta * C`, with arbitrary (row, column) strides.
 #[allow(clippy::too_many_arguments)]
 #[inline]
@@ -363,21 +336,9 @@ impl Mlp {
             let w = &self.params[lr.weight..lr.bias];
             let bias = &self.params[lr.bias..lr.bias + lr.fan_out];
             b.clear();
-            // Four rows at a time: four independent sums instead of one chain, each row's the
-            // same additions in the same order as `dot`.
-            let rows = w.chunks_exact(4 * lr.fan_in);
-            let rest = rows.remainder();
-            for (quad, bb) in rows.zip(bias.chunks_exact(4)) {
-                let (r0, r) = quad.split_at(lr.fan_in);
-                let (r1, r) = r.split_at(lr.fan_in);
-                let (r2, r3) = r.split_at(lr.fan_in);
-                let d = dot4([r0, r1, r2, r3], a);
-                b.extend((0..4).map(|k| d[k] + bb[k]));
-            }
-            let done = bias.len() - bias.len() % 4;
             b.extend(
-                rest.chunks_exact(lr.fan_in)
-                    .zip(&bias[done..])
+                w.chunks_exact(lr.fan_in)
+                    .zip(bias)
                     .map(|(row, &bb)| dot(row, a) + bb),
             );
             if l + 1 < nl {
@@ -679,31 +640,6 @@ mod tests {
             assert!(max_rel_err(&got, &want, 1e-3) < 1e-5, "{got:?} vs {want:?}");
             // The same result a second time from the reused scratch.
             assert_eq!(net.forward_one(row, &mut scratch), &got[..]);
-        }
-    }
-
-    #[test]
-    fn dot4_is_four_dots_bit_for_bit() {
-        // Lengths below, at and past the 8 lanes, with a tail; rows of mixed signs and scales.
-        for len in [1, 7, 8, 13, 60, 64] {
-            let y: Vec<f32> = (0..len)
-                .map(|i| ((i * 29 % 11) as f32 - 5.0) / 3.0)
-                .collect();
-            let rows: Vec<Vec<f32>> = (0..4)
-                .map(|r| {
-                    (0..len)
-                        .map(|i| ((i * 13 + r * 7) % 19) as f32 * 10f32.powi(r as i32 - 2) - 0.9)
-                        .collect()
-                })
-                .collect();
-            let got = dot4([&rows[0], &rows[1], &rows[2], &rows[3]], &y);
-            for r in 0..4 {
-                assert_eq!(
-                    got[r].to_bits(),
-                    dot(&rows[r], &y).to_bits(),
-                    "len {len} row {r}"
-                );
-            }
         }
     }
 
