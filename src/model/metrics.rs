@@ -331,7 +331,7 @@ impl CoverageGrid {
         // or -inf `s` starts, and stays, at `from`), so the guess multiplies by the inverse cell
         // width and compares in f64 rather than dividing, flooring and clamping.
         let guess = s * self.inv_cell_w + 0.5;
-        let mut e = if !(guess >= from as f64) {
+        let mut e = if guess.is_nan() || guess < from as f64 {
             from
         } else if guess >= self.nx as f64 {
             self.nx
