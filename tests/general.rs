@@ -259,9 +259,10 @@ fn the_projection_shortens_only_what_is_too_long() {
     // Sink, a 140 m east of it, b 140 m east of a; both commanded 20 m east.
     let p = vec![h, h + Vec2::new(140.0, 0.0), h + Vec2::new(280.0, 0.0)];
     let out = project_onto_tree(&world, &p, &[Command::HOVER, east, east], 0);
-    // a may end 150 m (less the 1e-5 numerical shrink) from the fixed sink: 10 m of flight;
-    // b, 140 m behind a, ends the same 150 m from a: all but 3 mm of its 20 m.
-    let bound = 150.0 * (1.0 - 1e-5);
+    // The projection holds links 0.4 of the 10 m margin inside r_plan: 146 m (less the 1e-5
+    // numerical shrink). a may end 146 m from the fixed sink: 6 m of flight; b, 140 m behind
+    // a, ends the same 146 m from a: 12 m of its 20.
+    let bound = (150.0 - 0.4 * 10.0) * (1.0 - 1e-5);
     assert!(
         (out[1].speed - (bound - 140.0)).abs() < 1e-5,
         "{:?}",

@@ -177,10 +177,20 @@ impl Planner for GeneralPolicy {
 /// Sweeps of [`project_onto_tree`] at most.
 pub const PROJECTION_SWEEPS: usize = 200;
 
+/// Share of the link margin (r_c - r_plan) that [`project_onto_tree`] keeps inside every link
+/// bound. Links held exactly at r_plan look longer than it on half of all noisy reports, and
+/// each such UAV is then steered back by the recovery (see [`crate::model::recovery`]) and
+/// pushed out again by the policy: with 1 m of report noise that tripled the energy and cost
+/// 5-7% of the coverage on paper-n15/n20. Holding them 0.4 of the margin inside (4 m of the
+/// default 10) removed most of it and cost no coverage on exact reports; 0.6 lost a UAV at
+/// 5 m of noise (docs/noise-robustness.md says how this was chosen and measured).
+pub const PROJECTION_SLACK: f64 = 0.4;
+
 /// Move commanded displacements into the connectivity constraints the convex planner keeps:
 /// every edge of the sink's minimum spanning tree at most its bound after the period
 /// ([`super::convex::link_bounds`]: the planning radius, or for a longer edge its length less a
-/// quarter of a period's flight), every move at most `tau v_max` and inside the area. It is a
+/// quarter of a period's flight) less [`PROJECTION_SLACK`] of the link margin (never below half
+/// the bound), every move at most `tau v_max` and inside the area. It is a
 /// projection by sweeps over the tree's edges, sink outward (position-based dynamics): an edge
 /// too long is shortened by moving both ends toward each other (only the child when the parent
 /// is the fixed sink), then every move is clipped to the speed limit and the area, until no
@@ -218,9 +228,10 @@ pub fn project_onto_tree(
     if edges.is_empty() {
         return commands.to_vec();
     }
+    let slack = PROJECTION_SLACK * (s.r_c - s.r_plan()).max(0.0);
     let bounds: Vec<f64> = link_bounds(positions, &edges, s.r_c, s.r_plan(), 0.25 * reach)
         .into_iter()
-        .map(|b| b * (1.0 - 1e-5))
+        .map(|b| (b - slack).max(0.5 * b) * (1.0 - 1e-5))
         .collect();
     let fixed = |i: usize| i == sink && !s.sink_moves;
     let mut u: Vec<Vec2> = commands
