@@ -382,14 +382,7 @@ pub fn run_episode(
     keep_trajectory: bool,
 ) -> Result<(Vec<StepRecord>, Option<Trajectory>), PlanError> {
     let s = &world.scenario;
-    let positions = jittered_start(s, seed);
-    let sensed = positions.iter().map(|p| world.sensed_at(*p)).collect();
-    let mut state = SwarmState {
-        ids: s.default_ids(),
-        positions,
-        sensed,
-        sink: s.sink,
-    };
+    let mut state = SwarmState::at_start(world, jittered_start(s, seed));
     let snap = |ps: &[Vec2]| ps.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>();
     let mut trajectory = keep_trajectory.then(|| vec![snap(&state.positions)]);
     let mut steps = Vec::with_capacity(s.episode_length as usize);

@@ -196,12 +196,7 @@ pub struct Flight {
 /// Fly `commands` on `world` from its start for its episode length and score every period.
 pub fn fly(world: &World, mut commands: impl FnMut(&SwarmState) -> Vec<Command>) -> Flight {
     let s = &world.scenario;
-    let mut state = SwarmState {
-        ids: s.default_ids(),
-        sensed: s.start.iter().map(|p| world.sensed_at(*p)).collect(),
-        positions: s.start.clone(),
-        sink: s.sink,
-    };
+    let mut state = SwarmState::at_start(world, s.start.clone());
     let mut f = Flight {
         min_connected: 1.0,
         ..Flight::default()

@@ -1006,13 +1006,36 @@ pub fn encode_imitation_state(
     metadata: &BTreeMap<String, String>,
 ) -> Result<Vec<u8>, CheckpointError> {
     let mut b = Builder::new(IMITATION_STATE_FORMAT, metadata)?;
-    write_actor_meta(&mut b, &s.net);
+    write_imitation(&mut b, s);
+    b.finish()
+}
+
+/// The tensors of an imitation state: the learner, its Adam and the demonstrations (also the
+/// first part of a fine-tuning state).
+fn write_imitation(b: &mut Builder, s: &ImitationState) {
+    write_actor_meta(b, &s.net);
     b.mlp("actor", &s.net);
-    write_adam(&mut b, "adam", &s.adam);
+    write_adam(b, "adam", &s.adam);
     let rows = s.targets.len() / s.net.out_dim();
     b.tensor("inputs", vec![rows, s.net.in_dim()], &s.inputs);
     b.tensor("targets", vec![rows, s.net.out_dim()], &s.targets);
-    b.finish()
+}
+
+/// Read what [`write_imitation`] wrote.
+fn read_imitation(r: &Reader) -> Result<ImitationState, CheckpointError> {
+    let mut net = read_actor_shape(r)?;
+    r.mlp_into("actor", &mut net)?;
+    let mut adam = Adam::new(net.num_params(), 1e-3);
+    read_adam_into(r, "adam", &mut adam)?;
+    let rows = stored_len(r, "targets", usize::MAX)?;
+    let inputs = r.tensor("inputs", &[rows, net.in_dim()])?;
+    let targets = r.tensor("targets", &[rows, net.out_dim()])?;
+    Ok(ImitationState {
+        net,
+        adam,
+        inputs,
+        targets,
+    })
 }
 
 /// Decode what [`encode_imitation_state`] wrote.
@@ -1020,22 +1043,7 @@ pub fn decode_imitation_state(
     bytes: &[u8],
 ) -> Result<(ImitationState, BTreeMap<String, String>), CheckpointError> {
     let r = Reader::new(bytes, IMITATION_STATE_FORMAT)?;
-    let mut net = read_actor_shape(&r)?;
-    r.mlp_into("actor", &mut net)?;
-    let mut adam = Adam::new(net.num_params(), 1e-3);
-    read_adam_into(&r, "adam", &mut adam)?;
-    let rows = stored_len(&r, "targets", usize::MAX)?;
-    let inputs = r.tensor("inputs", &[rows, net.in_dim()])?;
-    let targets = r.tensor("targets", &[rows, net.out_dim()])?;
-    Ok((
-        ImitationState {
-            net,
-            adam,
-            inputs,
-            targets,
-        },
-        r.user_meta(),
-    ))
+    Ok((read_imitation(&r)?, r.user_meta()))
 }
 
 /// Format of an imitation state with a fine-tuning stage under way
@@ -1127,13 +1135,7 @@ pub fn encode_finetune_state(
     metadata: &BTreeMap<String, String>,
 ) -> Result<Vec<u8>, CheckpointError> {
     let mut b = Builder::new(FINETUNE_STATE_FORMAT, metadata)?;
-    let im = &s.imitation;
-    write_actor_meta(&mut b, &im.net);
-    b.mlp("actor", &im.net);
-    write_adam(&mut b, "adam", &im.adam);
-    let rows = im.targets.len() / im.net.out_dim();
-    b.tensor("inputs", vec![rows, im.net.in_dim()], &im.inputs);
-    b.tensor("targets", vec![rows, im.net.out_dim()], &im.targets);
+    write_imitation(&mut b, &s.imitation);
     let t = &s.tuner;
     b.meta("critic.sizes", sizes_str(t.critic.sizes()));
     b.mlp("ft_actor", &t.actor);
@@ -1163,13 +1165,8 @@ pub fn decode_finetune_state(
     bytes: &[u8],
 ) -> Result<(FinetuneState, BTreeMap<String, String>), CheckpointError> {
     let r = Reader::new(bytes, FINETUNE_STATE_FORMAT)?;
-    let mut net = read_actor_shape(&r)?;
-    r.mlp_into("actor", &mut net)?;
-    let mut adam = Adam::new(net.num_params(), 1e-3);
-    read_adam_into(&r, "adam", &mut adam)?;
-    let rows = stored_len(&r, "targets", usize::MAX)?;
-    let inputs = r.tensor("inputs", &[rows, net.in_dim()])?;
-    let targets = r.tensor("targets", &[rows, net.out_dim()])?;
+    let imitation = read_imitation(&r)?;
+    let net = &imitation.net;
     let critic_sizes = r.sizes("critic.sizes")?;
     let (od, ad) = (net.in_dim(), net.out_dim());
     if critic_sizes.first() != Some(&critic_inputs(od, ad)) || critic_sizes.last() != Some(&1) {
@@ -1209,12 +1206,7 @@ pub fn decode_finetune_state(
     };
     Ok((
         FinetuneState {
-            imitation: ImitationState {
-                net,
-                adam,
-                inputs,
-                targets,
-            },
+            imitation,
             tuner,
             replay,
             best,

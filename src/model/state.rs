@@ -128,6 +128,18 @@ pub fn sensed_tolerance(world: &World) -> f64 {
 }
 
 impl SwarmState {
+    /// The swarm of `world`'s scenario at `positions`: the default ids, the exact sensed values
+    /// there and the scenario's sink. How a simulated episode begins.
+    pub fn at_start(world: &World, positions: Vec<Vec2>) -> SwarmState {
+        let s = &world.scenario;
+        SwarmState {
+            ids: s.default_ids(),
+            sensed: positions.iter().map(|p| world.sensed_at(*p)).collect(),
+            positions,
+            sink: s.sink,
+        }
+    }
+
     /// Check a reported swarm against a scenario ([`SwarmState::validate_reports`]), dropping
     /// the warnings.
     pub fn validate(

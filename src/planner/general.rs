@@ -310,12 +310,7 @@ mod tests {
         for n in [1, 2, 7, 33, 120] {
             let w = random_world(n, 5, 20);
             let s = &w.scenario;
-            let mut state = SwarmState {
-                ids: s.default_ids(),
-                sensed: s.start.iter().map(|q| w.sensed_at(*q)).collect(),
-                positions: s.start.clone(),
-                sink: s.sink,
-            };
+            let mut state = SwarmState::at_start(&w, s.start.clone());
             for _ in 0..20 {
                 let plan = p.plan(&w, &state).unwrap();
                 assert_eq!(plan.commands.len(), n);

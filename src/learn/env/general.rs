@@ -237,14 +237,7 @@ pub fn demonstrate(
     mut expert: impl FnMut(&SwarmState) -> Vec<Command>,
     out: &mut Demonstrations,
 ) -> u32 {
-    let s = &world.scenario;
-    let sensed = start.iter().map(|p| world.sensed_at(*p)).collect();
-    let mut state = SwarmState {
-        ids: s.default_ids(),
-        positions: start,
-        sensed,
-        sink: s.sink,
-    };
+    let mut state = SwarmState::at_start(world, start);
     for period in 0..periods {
         if crate::model::cancel::requested() {
             return period;
@@ -298,14 +291,8 @@ pub fn fly_transitions(
     weights: &RewardWeights,
     out: &mut Vec<SwarmTransition>,
 ) -> FlownEpisode {
-    let s = &world.scenario;
-    let sensed = start.iter().map(|p| world.sensed_at(*p)).collect();
-    let mut state = SwarmState {
-        ids: s.default_ids(),
-        positions: start,
-        sensed,
-        sink: s.sink,
-    };
+    let v_max = world.scenario.v_max;
+    let mut state = SwarmState::at_start(world, start);
     let n = state.positions.len();
     let mut x = encode(world, &state);
     let mut ep = FlownEpisode::default();
@@ -326,7 +313,7 @@ pub fn fly_transitions(
         let next = encode(world, &state);
         out.push(SwarmTransition {
             obs: std::mem::replace(&mut x, next.clone()),
-            act: commands.iter().flat_map(|c| target(c, s.v_max)).collect(),
+            act: commands.iter().flat_map(|c| target(c, v_max)).collect(),
             reward: reward as f32,
             next_obs: next,
         });
