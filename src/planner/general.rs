@@ -180,10 +180,11 @@ pub const PROJECTION_SWEEPS: usize = 200;
 /// Share of the link margin (r_c - r_plan) that [`project_onto_tree`] keeps inside every link
 /// bound. Links held exactly at r_plan look longer than it on half of all noisy reports, and
 /// each such UAV is then steered back by the recovery (see [`crate::model::recovery`]) and
-/// pushed out again by the policy: with 1 m of report noise that tripled the energy and cost
-/// 5-7% of the coverage on paper-n15/n20. Holding them 0.4 of the margin inside (4 m of the
-/// default 10) removed most of it and cost no coverage on exact reports; 0.6 lost a UAV at
-/// 5 m of noise (docs/noise-robustness.md says how this was chosen and measured).
+/// pushed out again by the policy: with 1 m of report noise that multiplied the energy by
+/// 2.4-3.1 and cost 5-7% of the coverage on paper-n15/n20. Holding them 0.4 of the margin
+/// inside (4 m of the default 10) removed most of it and moved coverage on exact reports by
+/// at most 1%; 0.6 lost a UAV at 5 m of noise (docs/noise-robustness.md says how this was
+/// chosen and measured).
 pub const PROJECTION_SLACK: f64 = 0.4;
 
 /// Move commanded displacements into the connectivity constraints the convex planner keeps:
