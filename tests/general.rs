@@ -1,6 +1,8 @@
 //! The general swarm policy: its training shell (rounds, checkpoints, resume, refusals), the
 //! projection it flies through, and the bundled policy on swarms of sizes it never saw.
 
+mod common;
+use common::cli;
 use skycover::learn::env::general::{encode, FEATURES};
 use skycover::model::connectivity::reach;
 use skycover::model::field::Vec2;
@@ -16,14 +18,6 @@ fn tmp(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-fn cli(dir: &Path, args: &[&str]) -> std::process::Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_skycover"))
-        .current_dir(dir)
-        .args(args)
-        .output()
-        .unwrap()
 }
 
 const TINY: &[&str] = &[

@@ -1,6 +1,8 @@
 //! Training: resume gives the uninterrupted run bit for bit, kills never corrupt a checkpoint or
 //! a policy, policies refuse swarms of another size, and the file is plain safetensors.
 
+mod common;
+use common::cli;
 use skycover::api::{SwarmState, UavState};
 use skycover::cli::train::{train, TrainOptions};
 use skycover::learn::checkpoint::decode_state;
@@ -392,14 +394,6 @@ fn identical_training_runs_give_byte_identical_policy_files() {
         std::fs::read(b.join("policy.safetensors")).unwrap(),
     );
     assert!(x == y, "same options, different policy bytes");
-}
-
-fn cli(dir: &Path, args: &[&str]) -> std::process::Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_skycover"))
-        .current_dir(dir)
-        .args(args)
-        .output()
-        .unwrap()
 }
 
 #[test]

@@ -242,3 +242,12 @@ impl skycover::planner::Planner for Slow {
         })
     }
 }
+
+/// Run the `skycover` binary in `dir` with `args`, to completion.
+pub fn cli(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_skycover"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .unwrap()
+}
