@@ -6,7 +6,7 @@
 //! time), first alone and then under each attack in turn:
 //! - 64 sockets trickling request bodies (one byte per socket every 10 s, about 6 bytes/s in
 //!   all), reopened when the server cuts them off;
-//! - 2 clients sending maximal-cost requests back to back (inline hover at just under the work
+//! - 2 clients sending maximal-cost requests back to back (inline survey plans at just under the work
 //!   budget, and the 1e11-evaluation request of the original finding);
 //! - convex plans at N = 200 (large-n200) offered at 3x the capacity measured first.
 //!
@@ -161,7 +161,8 @@ async fn slow_bodies(addr: SocketAddr, stop: Arc<AtomicBool>) {
     }
 }
 
-/// Inline hover requests of N = 1000 UAVs, 100 Gaussians and `f` samples a period.
+/// Inline requests of N = 1000 UAVs flying the survey pattern (moving, so each samples `f` points
+/// along its path), 100 Gaussians and `f` samples a period.
 fn costly_body(f: u32, bases: usize) -> Bytes {
     let field: Vec<Value> = (0..bases)
         .map(|k| json!({"x": (k % 100) as f64 * 10.0, "y": (k / 100) as f64 * 10.0, "sigma": 50.0, "beta": 1.0}))
@@ -170,7 +171,7 @@ fn costly_body(f: u32, bases: usize) -> Bytes {
         .map(|i| json!({"id": format!("u{i}"), "x": 500.0 + (i % 40) as f64, "y": 500.0 + (i / 40) as f64, "sensed": 0.0}))
         .collect();
     Bytes::from(
-        json!({"planner": "hover", "uavs": uavs, "scenario": {
+        json!({"planner": "lawnmower", "uavs": uavs, "scenario": {
         "uav_count": 1000, "f": f, "field": field, "metrics": {"cell": 1000}}})
         .to_string(),
     )

@@ -15,7 +15,11 @@
 # client on the same machine would. With COMPARE_BIN (another build of skycover, e.g. an older
 # commit's) a second server runs beside the first (each idle while the other is measured) and
 # every target is measured on both in each round; the last column is then this build's rate
-# over the other's. Needs wrk (Debian package `wrk`), curl and python3.
+# over the other's. With PEER=1 the peer (scripts/peer/fastapi_peer.py: FastAPI + uvicorn +
+# numpy, the service a user would otherwise write, `uvicorn --workers 2` for the 2 cores) runs
+# beside them and is measured on the targets it serves (/healthz and hover); the table then has
+# this build's rate over the peer's. Needs wrk (Debian package `wrk`), curl and python3 (and, for
+# PEER=1, `pip install fastapi uvicorn numpy scipy`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROUNDS="${ROUNDS:-3}"
@@ -50,6 +54,22 @@ if [ -n "${COMPARE_BIN:-}" ]; then
   start "$COMPARE_BIN" "${PORTS[other]}" "$WORK/other.log"
   BUILDS+=(other)
 fi
+if [ "${PEER:-0}" = 1 ]; then
+  mkdir -p "$WORK/peer-scenarios"
+  for sc in paper-n20 large-n200; do "$BIN" scenario "$sc" >"$WORK/peer-scenarios/$sc.json"; done
+  PORTS[peer]="$(free_port)"
+  SKYCOVER_PEER_SCENARIOS="$WORK/peer-scenarios" uvicorn --app-dir scripts/peer fastapi_peer:app \
+    --host 127.0.0.1 --port "${PORTS[peer]}" --workers 2 --log-level warning >"$WORK/peer.log" 2>&1 &
+  PIDS+=("$!")
+  for _ in $(seq 400); do
+    curl -fsS "http://127.0.0.1:${PORTS[peer]}/healthz" >/dev/null 2>&1 && break
+    sleep 0.05
+  done
+  curl -fsS "http://127.0.0.1:${PORTS[peer]}/healthz" >/dev/null || { cat "$WORK/peer.log"; exit 1; }
+  BUILDS+=(peer)
+fi
+# The targets the peer serves.
+peer_serves() { case "$1" in healthz | hover/20 | hover/200) return 0 ;; *) return 1 ;; esac; }
 
 # One wrk Lua script per plan target: POST its body, count non-2xx answers.
 plan_script() { # $1 scenario, $2 planner -> script path
@@ -87,6 +107,7 @@ RESULTS="$WORK/results.txt"
 for r in $(seq "$ROUNDS"); do
   for t in "${TARGETS[@]}"; do
     for b in "${BUILDS[@]}"; do
+      if [ "$b" = peer ] && ! peer_serves "$t"; then continue; fi
       read -r rate bad errs < <(run "$t" "${PORTS[$b]}")
       echo "$r $t $b $rate $bad $errs" >>"$RESULTS"
       printf 'round %s  %-11s %-5s %10.1f /s  non-2xx %s %s\n' "$r" "$t" "$b" "$rate" "$bad" "$errs"
@@ -110,15 +131,19 @@ def table(build):
                   sum(v[1] for v in runs.values()), runs)
     return out
 new = table("new")
-other = table("other") if "other" in by else None
+others = [b for b in ("other", "peer") if b in by]
+tables = {b: table(b) for b in others}
 head = f"\n{'target':<12} {'median rate':>12} {'ratio to /healthz':>18} {'non-2xx':>8}"
-if other:
-    head += f" {'other: ratio':>13} {'this / other':>13}"
+for b in others:
+    head += f" {b + ': ratio':>13} {'this / ' + b:>13}"
 print(head)
 for t, (rate, ratio, bad, runs) in new.items():
     line = f"{t:<12} {rate:>10.1f}/s {ratio:>18.3f} {bad:>8}"
-    if other:
-        o = other[t]
+    for b in others:
+        o = tables[b].get(t)
+        if o is None:
+            line += f" {'-':>13} {'-':>13}"
+            continue
         per_round = [runs[k][0] / o[3][k][0] for k in runs if o[3].get(k, (0,))[0] > 0]
         line += f" {o[1]:>13.3f} {statistics.median(per_round):>12.2f}x"
     print(line)

@@ -85,8 +85,9 @@ fn mkfifo(p: &Path) {
     assert!(st.success());
 }
 
-/// An inline hover request of about 1e11 field evaluations: N = 1000, f = 10 000 Hz (M = 10 000
-/// samples a period), 10 000 Gaussians, one grid cell.
+/// An inline request of about 1e11 field evaluations: N = 1000 UAVs flying the survey pattern
+/// (moving, so each samples M points along its path; a hovering UAV samples one point), f =
+/// 10 000 Hz (M = 10 000 samples a period), 10 000 Gaussians, one grid cell.
 fn maximal_body() -> Value {
     let field: Vec<Value> = (0..10_000)
         .map(|k| json!({"x": (k % 100) as f64 * 10.0, "y": (k / 100) as f64 * 10.0, "sigma": 50.0, "beta": 1.0}))
@@ -94,7 +95,7 @@ fn maximal_body() -> Value {
     let uavs: Vec<Value> = (0..1000)
         .map(|i| json!({"id": format!("u{i}"), "x": 500.0 + (i % 40) as f64, "y": 500.0 + (i / 40) as f64, "sensed": 0.0}))
         .collect();
-    json!({"planner": "hover", "uavs": uavs, "scenario": {
+    json!({"planner": "lawnmower", "uavs": uavs, "scenario": {
         "uav_count": 1000, "f": 10000, "field": field, "metrics": {"cell": 1000}}})
 }
 

@@ -2,7 +2,7 @@
 
 use proptest::prelude::*;
 use skycover::api::{evaluate, EvaluateRequest, UavCommand, UavState};
-use skycover::model::connectivity::reach;
+use skycover::model::connectivity::{radio_graph, reach, reach_in_graph};
 use skycover::model::field::{InterestField, Rbf, Vec2};
 use skycover::model::scenario::{Scenario, BUNDLED};
 use skycover::model::swarm::Command;
@@ -835,8 +835,87 @@ fn swarm_and_commands() -> impl Strategy<Value = (Pairs, Pairs)> {
     })
 }
 
+/// Swarms for comparing the two shortest-path searches: scattered, or snapped to a lattice whose
+/// spacing divides r_c (many equal-cost paths, links exactly r_c long, UAVs sharing a point), with
+/// some UAVs far outside radio range.
+fn swarm_for_search() -> impl Strategy<Value = (Pairs, f64, usize)> {
+    (
+        1usize..40,
+        prop::bool::ANY,
+        prop::sample::select(vec![50.0, 100.0, 150.0]),
+    )
+        .prop_flat_map(|(n, lattice, r_c)| {
+            let step = r_c / 2.0;
+            (
+                prop::collection::vec((0.0..=400.0f64, 0.0..=400.0f64, 0u8..10), n).prop_map(
+                    move |pts| {
+                        pts.into_iter()
+                            .map(|(x, y, far)| {
+                                let (x, y) = if lattice {
+                                    ((x / step).round() * step, (y / step).round() * step)
+                                } else {
+                                    (x, y)
+                                };
+                                // One UAV in ten is out of everyone's range.
+                                if far == 0 {
+                                    (x + 5000.0, y)
+                                } else {
+                                    (x, y)
+                                }
+                            })
+                            .collect::<Pairs>()
+                    },
+                ),
+                Just(r_c),
+                0..n,
+            )
+        })
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn field_value_is_the_plain_sum_bit_for_bit(
+        bases in prop::collection::vec(
+            (0.0..3000.0f64, 0.0..3000.0f64, 1.0..400.0f64, prop::sample::select(vec![1e-300, 1e-12, 0.01, 1.0, 7.5, 1e6, -3.0])),
+            1..40,
+        ),
+        points in prop::collection::vec((-100.0..3100.0f64, -100.0..3100.0f64), 1..20),
+    ) {
+        // value() skips terms too small to change the sum; it must give the float the plain
+        // sum of every term gives, on fields mixing huge, tiny and negative weights.
+        let field = InterestField::new(
+            bases.iter().map(|&(x, y, sigma, beta)| Rbf { x, y, sigma, beta }).collect(),
+        );
+        for &(x, y) in &points {
+            let p = Vec2::new(x, y);
+            let plain: f64 = field
+                .bases()
+                .iter()
+                .map(|b| {
+                    let (dx, dy) = (p.x - b.x, p.y - b.y);
+                    b.beta * (-(dx * dx + dy * dy) / (2.0 * b.sigma * b.sigma)).exp()
+                })
+                .sum();
+            prop_assert_eq!(field.value(p).to_bits(), plain.to_bits(), "at {:?}", p);
+        }
+    }
+
+    #[test]
+    fn reach_is_petgraphs_dijkstra_bit_for_bit((pos, r_c, sink) in swarm_for_search()) {
+        // reach() is a hand-rolled search that must settle ties in petgraph's order: every path
+        // length must be the same float, not merely close.
+        let positions: Vec<Vec2> = pos.iter().map(|(x, y)| Vec2::new(*x, *y)).collect();
+        let fast = reach(&positions, r_c, sink);
+        let graph = reach_in_graph(&radio_graph(&positions, r_c), sink);
+        prop_assert_eq!(fast.len(), graph.len());
+        for (i, (a, b)) in fast.iter().zip(&graph).enumerate() {
+            prop_assert_eq!(a.connected, b.connected, "UAV {}", i);
+            prop_assert_eq!(a.hops, b.hops, "UAV {}", i);
+            prop_assert_eq!(a.path_m.map(f64::to_bits), b.path_m.map(f64::to_bits), "UAV {}", i);
+        }
+    }
 
     #[test]
     fn invariants_of_one_period((pos, cmd) in swarm_and_commands()) {

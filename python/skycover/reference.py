@@ -86,10 +86,14 @@ class ReferenceSwarm:
         return out.astype(np.float32).ravel()
 
     def interest_share(self, pos: np.ndarray) -> float:
-        """Share of the grid's interest mass whose cell centres lie within r_s of a position:
-        each position marks only the window of cells around its disc."""
+        """Share of the grid's interest mass whose cell centres lie within r_s of a position."""
         if self.total_mass <= 0:
             return 0.0
+        return min(float(self.density_grid[self.covered_mask(pos)].sum() / self.total_mass), 1.0)
+
+    def covered_mask(self, pos: np.ndarray) -> np.ndarray:
+        """The cells (rows y, columns x) whose centres lie within r_s of a position: each
+        position marks only the window of cells around its disc."""
         covered = np.zeros(self.density_grid.shape, dtype=bool)
         r = self.r_s
         for px, py in pos:
@@ -99,7 +103,7 @@ class ReferenceSwarm:
             y1 = min(len(self.cy), int(np.ceil((py + r) / self.ch + 0.5)) + 1)
             d2 = (self.cy[y0:y1, None] - py) ** 2 + (self.cx[None, x0:x1] - px) ** 2
             covered[y0:y1, x0:x1] |= d2 <= r * r
-        return min(float(self.density_grid[covered].sum() / self.total_mass), 1.0)
+        return covered
 
     def connected(self, pos: np.ndarray) -> np.ndarray:
         """c_i: reachable from the sink over links of length <= r_c (breadth-first search)."""

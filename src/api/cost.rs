@@ -14,10 +14,11 @@
 //! - the planner's own work, from [`crate::planner::Planner::work`].
 
 use crate::model::scenario::Scenario;
+use crate::planner::Planner;
 
-/// Default budget of one request, in work units: a request of 9e7 units (inline hover, N =
-/// 1000, M = 900, 100 bases) took a median 1.7-4.4 s on the build machine shared with other
-/// jobs (load 10-13; `scripts/attack-bench.sh`). The bundled scenarios need at most
+/// Default budget of one request, in work units: a request of 9e7 units (inline, N = 1000,
+/// M = 900 samples a period on each UAV's path, 100 bases) took a median 1.7-4.4 s on the build
+/// machine shared with other jobs (load 10-13; `scripts/attack-bench.sh`). The bundled scenarios need at most
 /// about 3e6 (`large-n200`, convex, N = 200); an inline scenario of 4 million cells and 100
 /// basis functions needs 4e8 and is refused.
 pub const DEFAULT_WORK_BUDGET: f64 = 1.0e8;
@@ -27,12 +28,52 @@ pub const DEFAULT_WORK_BUDGET: f64 = 1.0e8;
 /// Lloyd need about 5e4 at N = 20 (`paper-n20`) and 1e6 at N = 200 (`large-n200`).
 pub const CHEAP_WORK: f64 = 2.0e6;
 
-/// Plans of a cheap planner estimated at or below this many work units are computed on the
-/// async worker that received the request, without a hop to a thread pool: the hop (a wake-up
-/// of another thread and back) costs more than such a plan. Hover and Lloyd at N = 20 on
-/// `paper-n20` need about 5e4, a fraction of a millisecond, so a worker is not held long enough
-/// to delay other requests more than parsing a body does.
+/// Plans estimated at or below this many work units, by a planner whose estimate bounds its
+/// work ([`Planner::work_is_bounded`]: no solver iterations), are computed on the async worker
+/// that received the request, without a hop to a thread pool: the hop (a wake-up of another
+/// thread and back) costs about as much as such a plan. A unit of a whole plan request took
+/// 1.2-1.6 ns on the build machine at load 1.9, 2.2-2.5 ns while a build ran beside it
+/// (`cargo bench --bench cost_calibration`), so an inline plan holds a worker at most about a
+/// quarter of a millisecond. Hover, Lloyd and the DDPG policies
+/// at N = 20 on `paper-n20` (2.7e4-7.4e4 units) are inline; at N = 200 nothing is.
 pub const INLINE_WORK: f64 = 1.0e5;
+
+/// Where the service computes a request's work.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Lane {
+    /// Work smaller than a hop to another thread ([`INLINE_WORK`]): computed on the async worker
+    /// itself.
+    Inline,
+    /// Work about as costly as scoring a plan: its own threads, never behind a solver.
+    Cheap,
+    /// Solvers, networks over the inline size, inline scenarios, anything the service cannot
+    /// estimate.
+    Costly,
+}
+
+impl Lane {
+    /// The lane of a request with this estimate.
+    pub fn of(cheap: bool) -> Lane {
+        if cheap {
+            Lane::Cheap
+        } else {
+            Lane::Costly
+        }
+    }
+
+    /// The lane of a plan: inline when the estimate is tiny and bounds the planner's work; the
+    /// cheap lane when the planner is cheap (no solver, no network) and the estimate within
+    /// [`CHEAP_WORK`]; else the costly lane.
+    pub fn of_plan(planner: &dyn Planner, est: &WorkEstimate) -> Lane {
+        if planner.work_is_bounded() && est.is_inline() {
+            Lane::Inline
+        } else if planner.is_cheap() && est.is_cheap() {
+            Lane::Cheap
+        } else {
+            Lane::Costly
+        }
+    }
+}
 
 /// A request's estimated work, by part (work units).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -154,5 +195,31 @@ mod tests {
         let by_hand = 16_000.0 + 40_000.0 + 240_000.0 + 4000.0 * 200f64.powf(1.2);
         assert!((c - by_hand).abs() < 1e-6 * by_hand, "{c} vs {by_hand}");
         assert!(!convex.is_cheap());
+    }
+
+    #[test]
+    fn plans_are_inline_only_when_tiny_and_bounded() {
+        let small = Scenario::bundled("paper-n20").unwrap();
+        let large = Scenario::bundled("large-n200").unwrap();
+        let lane = |planner: &str, s: &Scenario| {
+            let p = crate::planner::bundled_by_name(planner).unwrap();
+            let n = s.start.len();
+            Lane::of_plan(p.as_ref(), &estimate(s, n, false, p.work(s, n)))
+        };
+        assert_eq!(lane("hover", &small), Lane::Inline);
+        assert_eq!(lane("lloyd", &small), Lane::Inline);
+        assert_eq!(lane("ddpg", &small), Lane::Inline);
+        assert_eq!(lane("ddpg:paper-n20", &small), Lane::Inline);
+        // Convex's estimate is of typical solver iterations, not a bound: never inline.
+        let convex = crate::planner::by_name("convex").unwrap();
+        assert!(!convex.work_is_bounded());
+        assert_eq!(lane("convex", &small), Lane::Costly);
+        assert_eq!(lane("hover", &large), Lane::Cheap);
+        assert_eq!(lane("lloyd", &large), Lane::Cheap);
+        assert_eq!(lane("ddpg", &large), Lane::Costly);
+        // An inline scenario's grid counts too: hover with it is over the inline size.
+        let p = crate::planner::by_name("hover").unwrap();
+        let est = estimate(&small, 20, true, p.work(&small, 20));
+        assert_eq!(Lane::of_plan(p.as_ref(), &est), Lane::Cheap);
     }
 }

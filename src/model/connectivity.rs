@@ -47,6 +47,20 @@ impl Add for PathCost {
     }
 }
 
+/// The length of the link between UAVs at `a` and `b`, `None` when they are further apart than
+/// r_c.
+fn link_length(a: Vec2, b: Vec2, r_c: f64) -> Option<f64> {
+    let d = a - b;
+    crate::model::field::within(d.x, d.y, r_c, false).then(|| {
+        let d2 = d.norm_squared();
+        if d2.is_finite() {
+            d2.sqrt()
+        } else {
+            d.x.hypot(d.y)
+        }
+    })
+}
+
 /// The radio graph: nodes are UAV indices, an edge joins i and j when d_ij <= r_c.
 pub fn radio_graph(positions: &[Vec2], r_c: f64) -> UnGraph<(), f64> {
     let n = positions.len();
@@ -56,14 +70,7 @@ pub fn radio_graph(positions: &[Vec2], r_c: f64) -> UnGraph<(), f64> {
     }
     for i in 0..n {
         for j in i + 1..n {
-            let d = positions[i] - positions[j];
-            if crate::model::field::within(d.x, d.y, r_c, false) {
-                let d2 = d.norm_squared();
-                let len = if d2.is_finite() {
-                    d2.sqrt()
-                } else {
-                    d.x.hypot(d.y)
-                };
+            if let Some(len) = link_length(positions[i], positions[j], r_c) {
                 g.add_edge(NodeIndex::new(i), NodeIndex::new(j), len);
             }
         }
@@ -93,9 +100,121 @@ pub fn reach_in_graph(graph: &UnGraph<(), f64>, sink: usize) -> Vec<Reach> {
         .collect()
 }
 
-/// Every UAV's path to the sink, from positions.
+/// Every UAV's path to the sink, from positions: the same answer as [`reach_in_graph`] on
+/// [`radio_graph`], bit for bit, without building a petgraph graph or hashing its scores (the
+/// scoring of every plan runs this; at N = 200 the graph and the hash map cost more than the
+/// search).
+///
+/// It is the same search in the same order: petgraph lists an undirected node's edges newest
+/// first, outgoing then incoming, which for edges added as (i, j), i < j, in row order is the
+/// neighbours in descending index; the queue is a binary heap with petgraph's `MinScored`
+/// order, fed the same pushes. So equal-cost ties (lattices, UAVs at one point) settle in the
+/// same order and every float sum is the same.
 pub fn reach(positions: &[Vec2], r_c: f64, sink: usize) -> Vec<Reach> {
-    reach_in_graph(&radio_graph(positions, r_c), sink)
+    let n = positions.len();
+    // Neighbours in descending index with the link lengths radio_graph computes, as one array.
+    let mut edges: Vec<(u32, u32, f64)> = Vec::with_capacity(4 * n);
+    for i in (0..n).rev() {
+        for j in (i + 1..n).rev() {
+            if let Some(len) = link_length(positions[i], positions[j], r_c) {
+                edges.push((i as u32, j as u32, len));
+            }
+        }
+    }
+    let mut start = vec![0usize; n + 1];
+    for &(i, j, _) in &edges {
+        start[i as usize + 1] += 1;
+        start[j as usize + 1] += 1;
+    }
+    for k in 0..n {
+        start[k + 1] += start[k];
+    }
+    let mut fill = start.clone();
+    let mut adjacent = vec![(0usize, 0.0f64); 2 * edges.len()];
+    // Edges come in descending (i, j): node i receives j (descending) when its own row is
+    // reached, and node j receives i in descending i afterwards, as in petgraph's lists.
+    for &(i, j, len) in &edges {
+        let (i, j) = (i as usize, j as usize);
+        adjacent[fill[i]] = (j, len);
+        fill[i] += 1;
+        adjacent[fill[j]] = (i, len);
+        fill[j] += 1;
+    }
+    let mut score: Vec<Option<PathCost>> = vec![None; n];
+    let mut settled = vec![false; n];
+    let mut queue = std::collections::BinaryHeap::new();
+    if sink < n {
+        score[sink] = Some(PathCost::default());
+        queue.push(Queued(PathCost::default(), sink));
+    }
+    while let Some(Queued(cost, node)) = queue.pop() {
+        if settled[node] {
+            continue;
+        }
+        for &(next, len) in &adjacent[start[node]..start[node + 1]] {
+            if settled[next] {
+                continue;
+            }
+            let c = cost
+                + PathCost {
+                    length: len,
+                    hops: 1,
+                };
+            // PathCost's order is total (`total_cmp` on lengths), so this is "not shorter".
+            if score[next].is_some_and(|old| c >= old) {
+                continue;
+            }
+            score[next] = Some(c);
+            queue.push(Queued(c, next));
+        }
+        settled[node] = true;
+    }
+    score
+        .into_iter()
+        .map(|c| Reach {
+            connected: c.is_some(),
+            hops: c.map(|c| c.hops),
+            path_m: c.map(|c| c.length),
+        })
+        .collect()
+}
+
+/// A node in [`reach`]'s queue, ordered as petgraph's `MinScored` (the least cost first; a
+/// cost that is not comparable, NaN, last).
+#[derive(Clone, Copy)]
+struct Queued(PathCost, usize);
+
+impl PartialEq for Queued {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+
+impl Eq for Queued {}
+
+impl PartialOrd for Queued {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Queued {
+    fn cmp(&self, other: &Self) -> Ordering {
+        let (a, b) = (&self.0, &other.0);
+        if a == b {
+            Ordering::Equal
+        } else if a < b {
+            Ordering::Greater
+        } else if a > b {
+            Ordering::Less
+        } else if a.ne(a) && b.ne(b) {
+            Ordering::Equal
+        } else if a.ne(a) {
+            Ordering::Less
+        } else {
+            Ordering::Greater
+        }
+    }
 }
 
 /// C of Eq. 9: how many UAVs reach the sink.

@@ -23,6 +23,22 @@ pub fn within(dx: f64, dy: f64, r: f64, strict: bool) -> bool {
     }
 }
 
+/// Whether adding `beta * exp(arg)` (`arg <= 0`) to `sum` leaves `sum` unchanged, decided
+/// without the `exp`, from the exponents alone: with `sum` normal in [2^e_s, 2^(e_s + 1)) and
+/// |beta| < 2^(e_b + 1), a term below 2^(e_s - 54) is under half the spacing of the floats next to
+/// `sum` and rounds away. `-arg log2(e) >= e_b - e_s + 58` puts the term below 2^(e_s - 56), two
+/// powers of two of room for the rounding of `arg`, of the product and of `exp` (under one ulp).
+/// A zero, subnormal or non-finite `sum`, or a NaN `arg`, is never negligible.
+#[inline]
+pub fn negligible(sum: f64, beta: f64, arg: f64) -> bool {
+    let biased = |v: f64| ((v.to_bits() >> 52) & 0x7ff) as i64;
+    let (e_s, e_b) = (biased(sum), biased(beta));
+    if e_s == 0 || e_s == 0x7ff {
+        return false;
+    }
+    -arg * std::f64::consts::LOG2_E >= (e_b - e_s + 58) as f64
+}
+
 /// One Gaussian radial basis function `beta * exp(-||p - q||^2 / (2 sigma^2))`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -54,16 +70,23 @@ impl InterestField {
         &self.bases
     }
 
-    /// delta(p).
+    /// delta(p): the terms summed in file order, from -0.0 as `Iterator::sum` does.
+    ///
+    /// A term too small to change the sum so far is not evaluated: the sum is then the same
+    /// float, bit for bit ([`negligible`]). Far from most of its bases (a large area of narrow
+    /// Gaussians) most of the `exp` calls are skipped so.
     pub fn value(&self, p: Vec2) -> f64 {
-        self.bases
-            .iter()
-            .map(|b| {
-                let dx = p.x - b.x;
-                let dy = p.y - b.y;
-                b.beta * (-(dx * dx + dy * dy) / (2.0 * b.sigma * b.sigma)).exp()
-            })
-            .sum()
+        let mut sum = -0.0;
+        for b in &self.bases {
+            let dx = p.x - b.x;
+            let dy = p.y - b.y;
+            let arg = -(dx * dx + dy * dy) / (2.0 * b.sigma * b.sigma);
+            if negligible(sum, b.beta, arg) {
+                continue;
+            }
+            sum += b.beta * arg.exp();
+        }
+        sum
     }
 
     /// grad delta(p) = sum_k -beta_k f_k(p) (p - q_k) / sigma_k^2.

@@ -30,6 +30,23 @@ pub struct UavState {
     pub sensed: Option<f64>,
 }
 
+impl UavState {
+    /// Reports of UAVs at `positions` named `u0`, `u1`, ... in order, without `sensed`: the
+    /// swarm of a scenario's start as the examples and the dashboard's demo send it.
+    pub fn numbered(positions: &[Vec2]) -> Vec<UavState> {
+        positions
+            .iter()
+            .enumerate()
+            .map(|(i, p)| UavState {
+                id: format!("u{i}"),
+                x: p.x,
+                y: p.y,
+                sensed: None,
+            })
+            .collect()
+    }
+}
+
 /// A command for one UAV, matched by id.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -184,7 +201,8 @@ impl SwarmState {
         let mut positions = Vec::with_capacity(uavs.len());
         let mut sensed = Vec::with_capacity(uavs.len());
         for (i, u) in uavs.iter().enumerate() {
-            check_id(&u.id, &format!("uavs[{i}].id"))?;
+            // Field names are formatted only for an error or a warning: most reports need none.
+            check_id(&u.id, || format!("uavs[{i}].id"))?;
             if let Some(j) = seen.insert(u.id.as_str(), i) {
                 return Err(RequestError::at(
                     "duplicate_id",
@@ -198,11 +216,11 @@ impl SwarmState {
                 .enumerate()
             {
                 let v = xy[k];
-                let field = format!("uavs[{i}].{name}");
+                let field = || format!("uavs[{i}].{name}");
                 if !v.is_finite() {
                     return Err(RequestError::at(
                         "invalid_value",
-                        field,
+                        field(),
                         format!("UAV {:?}: {name} must be a finite number (m)", u.id),
                     ));
                 }
@@ -212,7 +230,7 @@ impl SwarmState {
                 if !(-tol_m..=limit + tol_m).contains(&v) {
                     return Err(RequestError::at(
                         "invalid_value",
-                        field,
+                        field(),
                         format!(
                             "UAV {:?}: {name} = {v} lies outside the area (expected 0 to {limit} m; up to {tol_m} m outside is accepted and clamped)",
                             u.id
@@ -222,7 +240,7 @@ impl SwarmState {
                 let used = v.clamp(0.0, limit);
                 warnings.push(InputWarning {
                     id: u.id.clone(),
-                    field,
+                    field: field(),
                     reported: v,
                     used,
                     message: format!(
@@ -366,11 +384,11 @@ impl SwarmState {
     }
 }
 
-fn check_id(id: &str, field: &str) -> Result<(), RequestError> {
+fn check_id(id: &str, field: impl FnOnce() -> String) -> Result<(), RequestError> {
     if id.is_empty() || id.chars().count() > MAX_ID_LEN || id.chars().any(|c| c.is_control()) {
         return Err(RequestError::at(
             "invalid_value",
-            field,
+            field(),
             format!(
                 "a UAV id must be 1-{MAX_ID_LEN} printable characters, got {}",
                 quote(id, MAX_ID_LEN)

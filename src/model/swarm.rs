@@ -98,11 +98,18 @@ pub fn step(
     for (p, c) in positions.iter().zip(commands) {
         let travel = c.direction() * (kin.tau * c.speed);
         let mut phi = 0.0;
+        // A hovering UAV takes all M samples at one point: the field is evaluated once and
+        // added M times, the same sum as evaluating it at every sample.
+        let hover_value =
+            (travel.x == 0.0 && travel.y == 0.0).then(|| field.value(kin.area.clamp(*p)));
         for k in 1..=m {
             if k % 64 == 1 && cancelled() {
                 break;
             }
-            phi += field.value(kin.area.clamp(p + travel * (k as f64 / m as f64)));
+            phi += match hover_value {
+                Some(v) => v,
+                None => field.value(kin.area.clamp(p + travel * (k as f64 / m as f64))),
+            };
         }
         out.positions.push(kin.area.clamp(p + travel));
         out.sensed.push(phi);

@@ -149,7 +149,12 @@ impl Planner for DdpgPolicy {
         // Dijkstras.
         let step = n as f64 * (s.samples_per_period() * s.field.bases().len()) as f64;
         let checks = (1 + crate::model::shield::PER_UAV_ROUNDS + 8) as f64;
-        Some(self.actor.num_params() as f64 + checks * (step + (n * n) as f64))
+        Some(self.actor.num_params() as f64 * super::MAC_UNITS + checks * (step + (n * n) as f64))
+    }
+
+    fn work_is_bounded(&self) -> bool {
+        // A forward pass of fixed size, and at worst the shield's 1 + 6 + 8 checks.
+        true
     }
 
     fn recovers(&self) -> bool {
@@ -291,6 +296,11 @@ impl Planner for DdpgSelector {
 
     fn work(&self, s: &crate::model::scenario::Scenario, n: usize) -> Option<f64> {
         self.choose(&s.name, n).ok()?.work(s, n)
+    }
+
+    fn work_is_bounded(&self) -> bool {
+        // Every policy it chooses between is.
+        true
     }
 }
 

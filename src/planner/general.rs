@@ -145,12 +145,17 @@ impl Planner for GeneralPolicy {
         let checks = (1 + crate::model::shield::PER_UAV_ROUNDS + 8) as f64;
         Some(
             (2 * nx * ny + ny * n + 3 * n * n) as f64
-                + (n * self.actor.macs_per_sample()) as f64
+                + (n * self.actor.macs_per_sample()) as f64 * super::MAC_UNITS
                 + checks * (step + (n * n) as f64),
         )
     }
 
     fn recovers(&self) -> bool {
+        true
+    }
+
+    fn work_is_bounded(&self) -> bool {
+        // A forward pass of fixed size, and at worst the shield's 1 + 6 + 8 checks.
         true
     }
 

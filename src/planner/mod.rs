@@ -80,6 +80,14 @@ pub trait Planner: Send + Sync {
         false
     }
 
+    /// Whether [`Planner::work`] bounds the work of every plan, whatever the state (a fixed
+    /// count of operations, or a worst case, rather than a solver's typical iterations): the
+    /// service computes plans estimated below [`crate::api::cost::INLINE_WORK`] inline only for
+    /// such planners. Default: [`Planner::is_cheap`].
+    fn work_is_bounded(&self) -> bool {
+        self.is_cheap()
+    }
+
     /// The trained policy that plans a request of `n` UAVs in `scenario` (a policy file's name,
     /// `ddpg:<stem>`), for planners that run one; `None` for the others. Default: `None`.
     fn policy(&self, scenario: &Scenario, n: usize) -> Option<String> {
@@ -94,6 +102,14 @@ pub trait Planner: Send + Sync {
         false
     }
 }
+
+/// Work units of one multiply-add of a network's forward pass (the DDPG policies'
+/// [`Planner::work`]): with weights read in place or one matrix product over the swarm's rows, a
+/// multiply-add costs a small fraction of a basis-function evaluation. At a twentieth of a unit
+/// the two DDPG policies' plans at N = 20 cost 1.5-1.6 ns a unit against hover's and Lloyd's
+/// 1.2-1.3 ns (load 1.9; 2.5 against 2.2 ns with a build running beside it;
+/// `cargo bench --bench cost_calibration`).
+pub const MAC_UNITS: f64 = 0.05;
 
 /// Every UAV hovers: the baseline that spends nothing.
 #[derive(Debug, Clone, Copy, Default)]
@@ -155,4 +171,20 @@ pub fn by_name(name: &str) -> Option<Box<dyn Planner>> {
         "lawnmower" => Some(Box::new(Lawnmower)),
         _ => None,
     }
+}
+
+/// A planner the binary carries, by the service's name for it: a built-in one ([`by_name`]),
+/// `ddpg` over the bundled policies, or one bundled policy, `ddpg:<stem>`.
+pub fn bundled_by_name(name: &str) -> Option<std::sync::Arc<dyn Planner>> {
+    if let Some(p) = by_name(name) {
+        return Some(p.into());
+    }
+    let policies = ddpg::bundled();
+    if name == "ddpg" {
+        return Some(std::sync::Arc::new(ddpg::selector(&policies)));
+    }
+    policies
+        .iter()
+        .find(|p| p.name() == name)
+        .map(|p| p.planner())
 }

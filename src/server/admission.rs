@@ -8,11 +8,13 @@
 //! 2. The handler estimates the request's work ([`crate::api::cost`]) and refuses it over
 //!    [`ServerConfig::max_request_work`] (422 `scenario_too_large`, naming the budget).
 //! 3. [`run_job`] runs the work inline on the async worker when it is tinier than a hop to
-//!    another thread (hover and Lloyd at N = 20: [`crate::api::cost::INLINE_WORK`]), else in one
+//!    another thread (hover, Lloyd and the DDPG policies at N = 20:
+//!    [`crate::api::cost::INLINE_WORK`]), else in one
 //!    of two lanes, each with its own threads (the costly lane's at a lower scheduling
 //!    priority): **cheap**
 //!    (hover and Lloyd within [`crate::api::cost::CHEAP_WORK`], evaluations, small field
-//!    grids) and **costly** (everything else: convex, DDPG, inline scenarios, unknown planners).
+//!    grids) and **costly** (everything else: convex, DDPG over the inline size, inline
+//!    scenarios, unknown planners).
 //!    The costly lane queues at most [`ServerConfig::costly_in_flight`] requests and sheds the
 //!    rest at once (503 `overloaded`), so a saturated solver never fills the in-flight limit.
 //! 4. Every job runs under a [`CancelFlag`] (a child of the service's shutdown flag) that is set
@@ -35,38 +37,7 @@ use axum::response::{IntoResponse, Response};
 use http_body_util::BodyExt;
 use std::sync::Arc;
 
-/// Where a job runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Lane {
-    /// Work smaller than a hop to another thread ([`crate::api::cost::INLINE_WORK`]): computed
-    /// on the async worker itself.
-    Inline,
-    /// Work about as costly as scoring a plan: its own threads, never behind a solver.
-    Cheap,
-    /// Solvers, networks, inline scenarios, anything the service cannot estimate.
-    Costly,
-}
-
-impl Lane {
-    /// The lane of a request with this estimate.
-    pub fn of(cheap: bool) -> Lane {
-        if cheap {
-            Lane::Cheap
-        } else {
-            Lane::Costly
-        }
-    }
-
-    /// The lane of a plan: inline when its planner is cheap and its estimate tiny, the cheap
-    /// lane when both are cheap, else the costly lane.
-    pub fn of_plan(cheap_planner: bool, est: &crate::api::cost::WorkEstimate) -> Lane {
-        match (cheap_planner, est.is_inline(), est.is_cheap()) {
-            (true, true, _) => Lane::Inline,
-            (true, false, true) => Lane::Cheap,
-            _ => Lane::Costly,
-        }
-    }
-}
+pub use crate::api::cost::Lane;
 
 /// Sets its flag when dropped: a request future dropped by the timeout (or by a client that went
 /// away) cancels its job.

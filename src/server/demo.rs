@@ -101,18 +101,7 @@ pub async fn trial(st: &Arc<AppState>, d: &DemoOptions) -> anyhow::Result<()> {
 }
 
 fn start(world: &World) -> Vec<UavState> {
-    world
-        .scenario
-        .start
-        .iter()
-        .enumerate()
-        .map(|(i, p)| UavState {
-            id: format!("u{i}"),
-            x: p.x,
-            y: p.y,
-            sensed: None,
-        })
-        .collect()
+    UavState::numbered(&world.scenario.start)
 }
 
 /// Fly the demo until the task is aborted (on shutdown). A failed plan call is reported on

@@ -229,7 +229,7 @@ pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanRe
             let w = named_world(&cat, name, "scenario")?;
             let est = cost::estimate(&w.scenario, n, false, entry.planner.work(&w.scenario, n));
             check_budget(&est, &w.scenario, n, budget)?;
-            let lane = Lane::of_plan(entry.planner.is_cheap(), &est);
+            let lane = Lane::of_plan(entry.planner.as_ref(), &est);
             (Some(w), lane)
         }
         ScenarioSpec::Inline(_) => (None, Lane::Costly),
