@@ -866,16 +866,12 @@ impl Planner {
                 )));
             }
         }
-        let uavs: Vec<UavState> = pts
-            .iter()
-            .enumerate()
-            .map(|(i, p)| UavState {
-                id: format!("u{i}"),
-                x: p.x,
-                y: p.y,
-                sensed: sensed.as_ref().map(|s| s[i]),
-            })
-            .collect();
+        let mut uavs = UavState::numbered(&pts);
+        if let Some(s) = &sensed {
+            for (u, &v) in uavs.iter_mut().zip(s) {
+                u.sensed = Some(v);
+            }
+        }
         let sink_id = match sink {
             Some(i) if i >= pts.len() => {
                 return Err(value_error(format!(
