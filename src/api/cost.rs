@@ -18,8 +18,8 @@ use crate::planner::Planner;
 
 /// Default budget of one request, in work units: a request of 9e7 units (inline, N = 1000,
 /// M = 900 samples a period on each UAV's path, 100 bases) took a median 1.7-4.4 s on the build
-/// machine shared with other jobs (load 10-13; `scripts/attack-bench.sh`). The bundled scenarios need at most
-/// about 3e6 (`large-n200`, convex, N = 200); an inline scenario of 4 million cells and 100
+/// machine shared with other jobs (load 10-13; `scripts/attack-bench.sh`). The bundled scenarios
+/// need at most about 3e6 (`large-n200`, convex, N = 200); an inline scenario of 4 million cells and 100
 /// basis functions needs 4e8 and is refused.
 pub const DEFAULT_WORK_BUDGET: f64 = 1.0e8;
 
@@ -34,8 +34,8 @@ pub const CHEAP_WORK: f64 = 2.0e6;
 /// thread and back) costs about as much as such a plan. A unit of a whole plan request took
 /// 1.2-1.6 ns on the build machine at load 1.9, 2.2-2.5 ns while a build ran beside it
 /// (`cargo bench --bench cost_calibration`), so an inline plan holds a worker at most about a
-/// quarter of a millisecond. Hover, Lloyd and the DDPG policies
-/// at N = 20 on `paper-n20` (2.7e4-7.4e4 units) are inline; at N = 200 nothing is.
+/// quarter of a millisecond. Hover, Lloyd and the DDPG policies at N = 20 on `paper-n20`
+/// (2.7e4-7.4e4 units) are inline; at N = 200 nothing is.
 pub const INLINE_WORK: f64 = 1.0e5;
 
 /// Where the service computes a request's work.

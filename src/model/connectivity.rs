@@ -1,5 +1,8 @@
 //! Connectivity to the sink (Eq. 9): a radio graph with an edge wherever two UAVs are within
-//! r_c (weight: their distance), searched with petgraph's Dijkstra from the sink.
+//! r_c (weight: their distance), searched with Dijkstra from the sink: [`reach`] on a compact
+//! adjacency array (every plan's scoring); [`reach_in_graph`], petgraph's Dijkstra on the
+//! [`radio_graph`] the links, spanning trees and shield use, is the reference it is tested
+//! against.
 
 use crate::model::field::Vec2;
 use petgraph::algo::dijkstra;
@@ -78,7 +81,8 @@ pub fn radio_graph(positions: &[Vec2], r_c: f64) -> UnGraph<(), f64> {
     g
 }
 
-/// Every UAV's path to the sink in a radio graph.
+/// Every UAV's path to the sink in a radio graph, by petgraph's Dijkstra: the second method
+/// [`reach`] is tested against.
 pub fn reach_in_graph(graph: &UnGraph<(), f64>, sink: usize) -> Vec<Reach> {
     let costs = dijkstra(graph, NodeIndex::new(sink), None, |e| PathCost {
         length: *e.weight(),
