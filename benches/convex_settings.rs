@@ -21,25 +21,15 @@ use skycover::planner::{Convex, ConvexConfig};
 use std::collections::BTreeMap;
 use std::time::Instant;
 
+mod common;
+use common::median;
+
 fn state(world: &World, positions: &[Vec2]) -> SwarmState {
     SwarmState {
         ids: (0..positions.len()).map(|i| format!("u{i}")).collect(),
         positions: positions.to_vec(),
         sensed: positions.iter().map(|p| world.sensed_at(*p)).collect(),
         sink: world.scenario.sink,
-    }
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n == 0 {
-        return f64::NAN;
-    }
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
     }
 }
 
@@ -120,14 +110,14 @@ fn main() {
             "{name} (N = {}): paired solves on one trajectory of {periods} periods",
             s.n()
         );
-        let t_ref = median(&mut paired[0].times.clone());
+        let t_ref = median(paired[0].times.clone());
         for ((label, _), p) in cands.iter().zip(&mut paired) {
-            let t = median(&mut p.times);
+            let t = median(p.times.clone());
             let st: Vec<String> = p.statuses.iter().map(|(k, v)| format!("{k}={v}")).collect();
             println!(
                 "  {label:<16} median {t:>8.3} ms ({:>4.2}x of the first)  iterations {:>4.1}  differs >1 cm {:>3}  {}",
                 t / t_ref,
-                median(&mut p.iterations),
+                median(p.iterations.clone()),
                 p.differs,
                 st.join(" ")
             );
@@ -161,7 +151,7 @@ fn main() {
                 "  {label:<16} fallbacks {fallbacks:>3}  AlmostSolved {almost:>3}  coverage mean {:.4} final {final_cov:.4}  connected min {conn_min}/{}  median {:.3} ms",
                 cov_sum / periods as f64,
                 s.n(),
-                median(&mut times)
+                median(times)
             );
         }
     }

@@ -16,10 +16,8 @@ use skycover::planner::Planner;
 use std::sync::Arc;
 use std::time::Instant;
 
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
+mod common;
+use common::median;
 
 /// Median seconds of one request's work, over about `secs` seconds.
 fn time_plan(world: &World, planner: &dyn Planner, uavs: &[UavState], secs: f64) -> f64 {
@@ -32,7 +30,7 @@ fn time_plan(world: &World, planner: &dyn Planner, uavs: &[UavState], secs: f64)
         std::hint::black_box(body);
         times.push(t1.elapsed().as_secs_f64());
     }
-    median(&mut times)
+    median(times)
 }
 
 fn main() {

@@ -15,15 +15,8 @@ use skycover::learn::nn::{Adam, Mlp, Workspace};
 use std::hint::black_box;
 use std::time::Instant;
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
+mod common;
+use common::median;
 
 /// FLOPs (2 per multiply-add) of the matrix products in one update, layer by layer as the code
 /// runs them. Bias adds, activations, Adam and soft updates are element-wise and not counted

@@ -13,22 +13,15 @@ use skycover::planner::{Convex, Hover, Lloyd, Plan, Planner};
 use std::collections::BTreeMap;
 use std::time::Instant;
 
+mod common;
+use common::median;
+
 fn state(world: &World, positions: &[Vec2]) -> SwarmState {
     SwarmState {
         ids: (0..positions.len()).map(|i| format!("u{i}")).collect(),
         positions: positions.to_vec(),
         sensed: positions.iter().map(|p| world.sensed_at(*p)).collect(),
         sink: world.scenario.sink,
-    }
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
     }
 }
 
@@ -119,7 +112,7 @@ fn main() {
                 name,
                 planner,
                 periods,
-                median(&mut times),
+                median(times),
                 max,
                 cov,
                 format!("{conn_min}/{}", s.n()),
