@@ -1629,6 +1629,8 @@ components:
         reward: { type: object }
         metrics: { type: object }
         seed: { type: integer, minimum: 0 }
+        field_knowledge: { type: string, enum: [known, sensed, prior], description: "What planners are told of field: known (they read it; default), sensed (nothing: they plan on a belief fitted to the reports' sensed values, which every report must then carry), prior (field is a prior the sensed values correct)." }
+        belief: { type: object, description: "Settings of the field belief in sensed and prior mode (docs/blindness.md): length_scale_m, weight_std, noise_floor, noise_rel, forgetting, explore_weight, explore_periods." }
     PlanRequest:
       type: object
       additionalProperties: false
@@ -1710,6 +1712,17 @@ components:
           type: array
           description: UAVs of the swarm's previous call absent from this one (needs swarm_id), planned around where they are assumed to hold.
           items: { $ref: '#/components/schemas/MissingUav' }
+        field:
+          type: object
+          additionalProperties: false
+          description: Present when the scenario does not know its field (field_knowledge sensed or prior) - what the plan had learned of it. The metrics then score the plan on the belief, the service having no other field.
+          required: [knowledge, unexplored_share, periods, observations, remembered]
+          properties:
+            knowledge: { type: string, enum: [sensed, prior] }
+            unexplored_share: { type: number, minimum: 0, maximum: 1, description: "Share of the area whose belief is still about as uncertain as the prior." }
+            periods: { type: integer, minimum: 0 }
+            observations: { type: integer, minimum: 0 }
+            remembered: { type: boolean, description: "Whether the belief came from this swarm's earlier calls (swarm_id); false: from this call's values alone." }
     InputWarning:
       type: object
       additionalProperties: false

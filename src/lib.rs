@@ -12,15 +12,19 @@
 //!    convex, trained DDPG policies).
 //! 4. [`api`]: the request and response bodies shared by the CLI and the service.
 //!
-//! Shells (they do I/O): [`server`] (`skycover serve`, the HTTP service), [`batch`] (`skycover
-//! run` and `skycover merge`: batch runs, reports, sharding) and [`cli`] (`skycover train`, the
-//! container healthcheck, and the file helpers the shells share). The binary (`src/main.rs`)
-//! parses the command line and calls into them.
+//! Shells (they do I/O), on one shared floor: [`io`] (bounded file reading and atomic writing,
+//! charts, progress bars) is what every shell may use; [`server`] (`skycover serve`, the HTTP
+//! service) and [`batch`] (`skycover run` and `skycover merge`: batch runs, reports, sharding)
+//! import it and the library, never each other; [`cli`] (`skycover train`, the container
+//! healthcheck, `skycover plan`) and the binary (`src/main.rs`) are the top, which parses the
+//! command line and calls into all of them.
 
 pub mod api;
 pub mod learn;
 pub mod model;
 pub mod planner;
+
+pub mod io;
 
 pub mod batch;
 pub mod cli;

@@ -4,7 +4,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use skycover::api::{evaluation, EvaluateRequest, EvaluateResponse};
 use skycover::batch;
-use skycover::cli::files::load_scenario;
+use skycover::io::files::load_scenario;
 use skycover::cli::healthcheck;
 use skycover::cli::land;
 use skycover::cli::train;
@@ -376,6 +376,11 @@ enum Command {
         /// Probability that a UAV's report is lost in a period, comma-separated.
         #[arg(long, value_delimiter = ',')]
         telemetry_loss: Vec<f64>,
+        /// What the planners are told of the field, comma-separated: known, sensed, prior.
+        /// Each scenario is run once per mode, named `<scenario>-<mode>` when several are given
+        /// (every run is scored on the true field). Default: each scenario's own.
+        #[arg(long, value_delimiter = ',', value_parser = parse_field_knowledge)]
+        field_knowledge: Vec<skycover::model::belief::FieldKnowledge>,
     },
     /// Combine the output directories of all shards of a batch into its reports.
     Merge {
@@ -772,6 +777,7 @@ fn run(cli: Cli) -> Result<()> {
             position_noise,
             sensed_noise,
             telemetry_loss,
+            field_knowledge,
         } => {
             let noise = batch::NoiseLevel::grid(&position_noise, &sensed_noise, &telemetry_loss)
                 .map_err(anyhow::Error::msg)?;
@@ -802,18 +808,19 @@ fn run(cli: Cli) -> Result<()> {
                     waypoint_period_s: waypoint_period,
                 }),
                 noise,
+                field_knowledge,
             };
             let done = batch::run(&opts)?;
             if done.reports {
                 eprintln!(
                     "{}; reports in {}",
-                    batch::plural(done.runs, "run"),
+                    skycover::io::plural(done.runs, "run"),
                     done.out.display()
                 );
             } else {
                 eprintln!(
                     "shard {shard}: {}; raw results in {} (combine with `skycover merge`)",
-                    batch::plural(done.runs, "run"),
+                    skycover::io::plural(done.runs, "run"),
                     done.out.display()
                 );
             }
@@ -822,8 +829,8 @@ fn run(cli: Cli) -> Result<()> {
             let done = batch::merge(&dirs, &out)?;
             eprintln!(
                 "merged {}, {}; reports in {}",
-                batch::plural(dirs.len(), "shard"),
-                batch::plural(done.runs, "run"),
+                skycover::io::plural(dirs.len(), "shard"),
+                skycover::io::plural(done.runs, "run"),
                 done.out.display()
             );
         }
@@ -896,10 +903,16 @@ fn read_input(input: &str) -> Result<String> {
             .context("cannot read standard input")?;
         Ok(s)
     } else {
-        skycover::cli::files::read_text(
+        skycover::io::files::read_text(
             std::path::Path::new(input),
-            skycover::cli::files::MAX_SCENARIO_BYTES,
+            skycover::io::files::MAX_SCENARIO_BYTES,
             "input",
         )
     }
+}
+
+/// `--field-knowledge`'s values.
+fn parse_field_knowledge(s: &str) -> Result<skycover::model::belief::FieldKnowledge, String> {
+    skycover::model::belief::FieldKnowledge::parse(s)
+        .ok_or_else(|| format!("{s:?} is not a field knowledge mode: known, sensed or prior"))
 }

@@ -12,10 +12,13 @@ fn allowed(layer: &str) -> &'static [&'static str] {
         "learn" => &["learn", "model"],
         "planner" => &["planner", "learn", "model"],
         "api" => &["api", "planner", "learn", "model"],
-        // Shells: everything below them and each other's helpers.
-        "server" | "batch" | "cli" => {
-            &["server", "batch", "cli", "api", "planner", "learn", "model"]
-        }
+        // The shells' shared floor: file handling, charts, progress bars.
+        "io" => &["io", "api", "planner", "learn", "model"],
+        // The service and the batch runner: the library and the shared floor, never each other.
+        "server" => &["server", "io", "api", "planner", "learn", "model"],
+        "batch" => &["batch", "io", "api", "planner", "learn", "model"],
+        // The top (with main.rs): everything.
+        "cli" => &["cli", "server", "batch", "io", "api", "planner", "learn", "model"],
         other => panic!(
             "src/{other} is not a known layer: add it to tests/layers.rs and ARCHITECTURE.md"
         ),
@@ -139,6 +142,27 @@ fn crate_targets_reads_paths_and_groups() {
     assert_eq!(crate_targets(code), want);
     let no_comments = code_only("// crate::server\n/* crate::batch */ let m = \"crate::cli\";\n");
     assert!(crate_targets(&no_comments).is_empty(), "{no_comments}");
+}
+
+#[test]
+fn shells_may_not_import_each_other_or_the_top() {
+    for (shell, other) in [
+        ("server", "batch"),
+        ("server", "cli"),
+        ("batch", "server"),
+        ("batch", "cli"),
+        ("io", "server"),
+        ("io", "batch"),
+        ("io", "cli"),
+    ] {
+        let targets = crate_targets(&format!("use crate::{other}::x;"));
+        let refused: Vec<&String> = targets
+            .iter()
+            .filter(|t| !allowed(shell).contains(&t.as_str()))
+            .collect();
+        assert_eq!(refused.len(), 1, "src/{shell} naming crate::{other} must be refused");
+    }
+    assert!(allowed("cli").contains(&"server") && allowed("cli").contains(&"batch"));
 }
 
 #[test]

@@ -1118,7 +1118,7 @@ fn save_policy(
             "{path} exists; pass overwrite=True to replace it"
         )));
     }
-    skycover::cli::files::write_atomic(p, &bytes).map_err(|e| PyOSError::new_err(format!("{e:#}")))
+    skycover::io::files::write_atomic(p, &bytes).map_err(|e| PyOSError::new_err(format!("{e:#}")))
 }
 
 /// Read a policy file: (layers [(weight, bias)], metadata).

@@ -13,6 +13,7 @@
 //! missing for more than [`MAX_MISSING_CALLS`] calls in a row is forgotten (its position is no
 //! longer worth trusting) and no longer listed.
 
+use crate::model::belief::FieldBelief;
 use crate::model::field::Vec2;
 use crate::model::swarm::Command;
 use crate::model::World;
@@ -40,6 +41,9 @@ pub struct SwarmMemory {
     /// the last commands predict, an exponential average over calls ([`INNOVATION_WEIGHT`]).
     /// 0 until a call could compare.
     pub innovation_ms: f64,
+    /// What the swarm has learned of the field, when its scenario does not know it
+    /// ([`crate::model::belief`]).
+    pub belief: Option<FieldBelief>,
 }
 
 /// Weight of the newest call in [`SwarmMemory::innovation_ms`]: 0.1 (about the last 10 calls).

@@ -5,6 +5,8 @@
 #![warn(missing_docs)]
 use super::memory::{MissingUav, SwarmMemory};
 use super::{outcome, EvaluateRequest, RequestError, SwarmState, UavCommand, UavState};
+use crate::model::belief::{FieldBelief, FieldKnowledge};
+use crate::model::field::Vec2;
 use crate::model::metrics::CoverageMetrics;
 use crate::model::recovery::{self, RecoveryKind};
 use crate::model::reward::RewardTerms;
@@ -205,6 +207,28 @@ pub struct PlanResponse {
     /// at their assumed positions (see [`super::memory`]); no command is returned for them.
     #[serde(default)]
     pub missing: Vec<MissingUav>,
+    /// What the plan knew of the field, when the scenario does not know it (`field_knowledge`
+    /// `sensed` or `prior`); absent when the field is known.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub field: Option<FieldSummary>,
+}
+
+/// How much of an unknown field a plan had learned ([`crate::model::belief`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FieldSummary {
+    /// The scenario's `field_knowledge`: `sensed` or `prior`.
+    pub knowledge: FieldKnowledge,
+    /// Share of the area whose belief is still about as uncertain as the prior (standard
+    /// deviation above half the prior's): ground the swarm has not explored.
+    pub unexplored_share: f64,
+    /// Control periods the belief has taken in (this call's included).
+    pub periods: u64,
+    /// Sensed values it has taken in.
+    pub observations: u64,
+    /// Whether the belief came from this swarm's earlier calls (a `swarm_id` with memory of
+    /// the same scenario); `false`: it holds this call's values alone.
+    pub remembered: bool,
 }
 
 /// A UAV being steered back toward the swarm.
@@ -393,6 +417,58 @@ pub fn adapted_margin(world: &World, innovation_ms: f64) -> f64 {
     s.link_margin.max(want.min(0.5 * s.r_c))
 }
 
+/// The swarm's field belief after this call's reports, or `None` when the scenario knows its
+/// field. Each reported UAV's sensed value is taken as sampled along the straight path from
+/// where the swarm's memory last had it to where it reports now (at its report alone when it is
+/// not remembered). In `sensed` and `prior` mode every report must carry `sensed` (422
+/// `sensed_required`): without it there is nothing to learn the field from.
+fn believe(
+    world: &World,
+    memory: Option<&SwarmMemory>,
+    reported: &SwarmState,
+    uavs: &[UavState],
+) -> Result<Option<FieldBelief>, RequestError> {
+    let s = &world.scenario;
+    if s.field_knowledge == FieldKnowledge::Known {
+        return Ok(None);
+    }
+    if let Some(i) = uavs.iter().position(|u| u.sensed.is_none()) {
+        return Err(RequestError::at(
+            "sensed_required",
+            format!("uavs[{i}].sensed"),
+            format!(
+                "scenario {:?} plans with field_knowledge {:?}: the field is learned from what the UAVs sense, so every report needs its sensed value (UAV {:?} has none)",
+                s.name,
+                s.field_knowledge.name(),
+                uavs[i].id
+            ),
+        ));
+    }
+    let mut belief = memory
+        .and_then(|m| m.belief.clone())
+        .unwrap_or_else(|| FieldBelief::new(&s.area, s.belief));
+    let from: Vec<Vec2> = reported
+        .ids
+        .iter()
+        .zip(&reported.positions)
+        .map(|(id, p)| {
+            memory
+                .and_then(|m| m.ids.iter().position(|k| k == id).map(|k| m.positions[k]))
+                .unwrap_or(*p)
+        })
+        .collect();
+    let prior = (s.field_knowledge == FieldKnowledge::Prior).then_some(&s.field);
+    belief.observe_period(
+        &s.area,
+        &from,
+        &reported.positions,
+        &reported.sensed,
+        s.samples_per_period(),
+        prior,
+    );
+    Ok(Some(belief))
+}
+
 /// [`plan_swarm`] for a swarm whose previous call is remembered: UAVs of `memory` absent from
 /// `uavs` are planned around as [`super::memory`] says and listed in `missing`.
 pub fn plan_swarm_tracked(
@@ -421,6 +497,26 @@ pub fn plan_swarm_tracked(
         &widened
     } else {
         world
+    };
+    // What the planners are told of the field: in `sensed` and `prior` mode they plan on the
+    // swarm's belief, updated with this call's sensed values (and so does the scoring of the
+    // predicted positions, the service having no other field).
+    let remembered = memory.filter(|m| m.scenario == world.scenario.name);
+    let belief = believe(world, remembered, &reported, uavs)?;
+    let believed;
+    let (world, field_summary) = match &belief {
+        Some(b) => {
+            let summary = FieldSummary {
+                knowledge: world.scenario.field_knowledge,
+                unexplored_share: b.unexplored_share(world),
+                periods: b.periods(),
+                observations: b.observations(),
+                remembered: remembered.is_some_and(|m| m.belief.is_some()),
+            };
+            believed = b.planning_world(world, world.scenario.field_knowledge);
+            (&believed, Some(summary))
+        }
+        None => (world, None),
     };
     // A fixed-N planner that already has its N reported needs no missing UAVs (a client that
     // renamed its UAVs would otherwise be refused until the old names are forgotten).
@@ -587,8 +683,10 @@ pub fn plan_swarm_tracked(
                 y: g.position.y,
             })
             .collect(),
+        field: field_summary,
     };
     let memory = SwarmMemory {
+        belief,
         scenario: world.scenario.name.clone(),
         sink: planning.ids[planning.sink].clone(),
         ids: planning.ids,

@@ -19,7 +19,7 @@
 //! The plan reproduces the path at the waypoints' resolution, not its timing: a vehicle flies
 //! from waypoint to waypoint at its own speed (at most v_max).
 
-use crate::cli::files::write_atomic;
+use crate::io::files::write_atomic;
 use crate::model::field::Vec2;
 use crate::model::geodesy::{Geodetic, LatLonAlt};
 use crate::model::scenario::Scenario;

@@ -33,7 +33,9 @@ pub mod plot;
 
 pub use noise::{NoiseLevel, RunRobustness, StepRobustness};
 
-use crate::cli::files::{load_scenario, write_atomic};
+use crate::io::files::{load_scenario, write_atomic};
+use crate::io::plural;
+use crate::model::belief::{FieldBelief, FieldKnowledge};
 use crate::model::field::Vec2;
 use crate::model::metrics::CoverageMetrics;
 use crate::model::reward::RewardTerms;
@@ -101,15 +103,6 @@ impl FromStr for Shard {
     }
 }
 
-/// `n` and the word, plural unless n is 1: "1 episode", "3 episodes".
-pub fn plural(n: usize, word: &str) -> String {
-    if n == 1 {
-        format!("1 {word}")
-    } else {
-        format!("{n} {word}s")
-    }
-}
-
 impl std::fmt::Display for Shard {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "{}/{}", self.index, self.count)
@@ -141,6 +134,9 @@ pub struct BatchOptions {
     /// Write every episode's trajectories as GeoJSON and QGroundControl plans (`geo/`); every
     /// scenario must then carry a geodetic origin. Default: none.
     pub export_geo: Option<GeoExport>,
+    /// What the planners are told of the field ([`FieldKnowledge`]): every scenario is run in
+    /// each mode listed, as `<name>-<mode>` when there are several. Empty: each scenario's own.
+    pub field_knowledge: Vec<FieldKnowledge>,
 }
 
 /// Options of the geodetic exports ([`geo`]).
@@ -267,6 +263,27 @@ impl Values {
     }
 }
 
+/// How well a blind run's belief knew the field after a period ([`crate::model::belief`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StepBelief {
+    /// RMS error of the belief's mean against the true field on the metrics grid, over the
+    /// true field's largest value.
+    pub nrmse: f64,
+    /// Share of the area not yet explored (standard deviation above half the prior's).
+    pub unexplored_share: f64,
+}
+
+impl StepBelief {
+    /// How well `belief` knows `world`'s true field (`prior_density`: the prior field on the
+    /// metrics grid, in `prior` mode).
+    pub fn of(belief: &FieldBelief, world: &World, prior_density: Option<&[f64]>) -> StepBelief {
+        StepBelief {
+            nrmse: belief.nrmse(world, prior_density),
+            unexplored_share: belief.unexplored_share(world),
+        }
+    }
+}
+
 /// One control period of a run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StepRecord {
@@ -281,6 +298,9 @@ pub struct StepRecord {
     /// In a noise-robustness batch: cut-off UAVs, lost streaks, missing reports.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub robustness: Option<StepRobustness>,
+    /// In a run whose scenario does not know its field: how well the belief knew it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub belief: Option<StepBelief>,
 }
 
 /// One (scenario, planner, episode) run: what `results.json` holds.
@@ -386,9 +406,13 @@ pub fn run_episode(
     let snap = |ps: &[Vec2]| ps.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>();
     let mut trajectory = keep_trajectory.then(|| vec![snap(&state.positions)]);
     let mut steps = Vec::with_capacity(s.episode_length as usize);
+    // A field the planners are not told: they fly on the swarm's belief (`model::belief`),
+    // which starts with what the swarm senses hovering at its start; scoring stays on the truth.
+    let mut field = BlindField::new(world, &state);
     for period in 1..=s.episode_length {
+        let believed = field.as_ref().map(|f| f.planning_world(world));
         let t = Instant::now();
-        let plan = planner.plan(world, &state)?;
+        let plan = planner.plan(believed.as_ref().unwrap_or(world), &state)?;
         let plan_ms = t.elapsed().as_secs_f64() * 1e3;
         if plan.commands.len() != state.ids.len() {
             return Err(PlanError {
@@ -409,12 +433,16 @@ pub fn run_episode(
         let moved = world.step(&state.positions, &commands, state.sink);
         let a = world.assess(&moved, state.sink, true);
         let m = a.metrics.expect("assess was asked for metrics");
+        let belief = field
+            .as_mut()
+            .map(|f| f.observe(world, &state.positions, &moved.positions, &moved.sensed));
         steps.push(StepRecord {
             period,
             values: Values::new(a.reward, &a.terms, &m),
             fallback: plan.fallback.is_some(),
             plan_ms,
             robustness: None,
+            belief,
         });
         state.positions = moved.positions;
         state.sensed = moved.sensed;
@@ -423,6 +451,46 @@ pub fn run_episode(
         }
     }
     Ok((steps, trajectory))
+}
+
+/// The belief of a closed-loop episode whose scenario does not know its field.
+struct BlindField {
+    belief: FieldBelief,
+    knowledge: FieldKnowledge,
+    /// The prior field on the metrics grid (`prior` mode), for the belief's error.
+    prior_density: Option<Vec<f64>>,
+}
+
+impl BlindField {
+    /// `None` when the scenario knows its field; otherwise a belief that has taken in the
+    /// swarm's start (each UAV hovering where it starts).
+    fn new(world: &World, start: &SwarmState) -> Option<BlindField> {
+        let s = &world.scenario;
+        if s.field_knowledge == FieldKnowledge::Known {
+            return None;
+        }
+        let mut f = BlindField {
+            belief: FieldBelief::new(&s.area, s.belief),
+            knowledge: s.field_knowledge,
+            prior_density: (s.field_knowledge == FieldKnowledge::Prior)
+                .then(|| world.grid.density().to_vec()),
+        };
+        f.observe(world, &start.positions, &start.positions, &start.sensed);
+        Some(f)
+    }
+
+    fn planning_world(&self, world: &World) -> World {
+        self.belief.planning_world(world, self.knowledge)
+    }
+
+    /// Takes in one period's sensed values and says how good the belief now is.
+    fn observe(&mut self, world: &World, from: &[Vec2], to: &[Vec2], sensed: &[f64]) -> StepBelief {
+        let s = &world.scenario;
+        let prior = (self.knowledge == FieldKnowledge::Prior).then_some(&s.field);
+        self.belief
+            .observe_period(&s.area, from, to, sensed, s.samples_per_period(), prior);
+        StepBelief::of(&self.belief, world, self.prior_density.as_deref())
+    }
 }
 
 /// Run one noise-robustness episode ([`noise::run_noisy_episode`]) from
@@ -913,7 +981,7 @@ pub fn parse_planner_list(list: &[String]) -> Result<Vec<String>> {
 
 /// The policy files of `dir`; an unreadable directory has none (the batch notes the skip).
 fn policy_files(dir: &Path) -> Vec<PathBuf> {
-    crate::cli::files::policy_paths(dir).unwrap_or_default()
+    crate::io::files::policy_paths(dir).unwrap_or_default()
 }
 
 type Resolved = (Vec<(PlannerEntry, Arc<dyn Planner>)>, Vec<String>);
@@ -951,9 +1019,9 @@ fn resolve_planners(
                 if wanted.is_some_and(|w| w != stem) {
                     continue;
                 }
-                let bytes = crate::cli::files::read_regular(
+                let bytes = crate::io::files::read_regular(
                     &path,
-                    crate::cli::files::MAX_POLICY_BYTES,
+                    crate::io::files::MAX_POLICY_BYTES,
                     "policy",
                 )?;
                 sources.retain(|(s, _, _)| *s != stem);
@@ -1051,8 +1119,21 @@ pub fn run(opts: &BatchOptions) -> Result<BatchOutcome> {
     let mut entries = Vec::new();
     let mut planner_objs = Vec::new();
     let mut warnings = Vec::new();
+    let mut loaded = Vec::new();
     for spec in &opts.scenarios {
         let s = load_scenario(Some(spec))?;
+        match opts.field_knowledge.as_slice() {
+            [] => loaded.push((spec, s)),
+            [mode] => loaded.push((spec, Scenario { field_knowledge: *mode, ..s })),
+            modes => {
+                for mode in modes {
+                    let name = format!("{}-{}", s.name, mode.name());
+                    loaded.push((spec, Scenario { field_knowledge: *mode, name, ..s.clone() }));
+                }
+            }
+        }
+    }
+    for (spec, s) in loaded {
         if opts.export_geo.is_some() && s.geodetic.is_none() {
             bail!(
                 "--export-geo: scenario {:?} ({spec}) has no geodetic origin; add \"geodetic\": {{\"lat\": ..., \"lon\": ...}} to it (degrees, WGS84; optional \"alt\" and \"flight_altitude\" in m)",
@@ -1291,7 +1372,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<BatchOutcome> {
     }
     // Compared once resolved: `./s1/`, an absolute spelling, `../x/s1` or a link to a shard
     // is that shard.
-    if let Some(d) = dirs.iter().find(|d| crate::cli::files::same_path(d, out)) {
+    if let Some(d) = dirs.iter().find(|d| crate::io::files::same_path(d, out)) {
         bail!(
             "--out {} is one of the shard directories ({}, once both are resolved): merge into a new directory",
             out.display(),

@@ -12,7 +12,7 @@
 //! episode) and `plots/episode-K.svg` (the city and every navigator's trajectory for the first
 //! few episodes).
 
-use crate::cli::files::write_atomic;
+use crate::io::files::write_atomic;
 use crate::model::city::{City, CityConfig, Obstacle, Transit};
 use crate::model::navigation::{NavConfig, Outcome};
 use crate::planner::navigate::astar::{grid_distances, Astar};
@@ -313,7 +313,7 @@ pub fn run(a: &NavEvalArgs) -> Result<Vec<NavSummary>> {
         specs.iter().map(|s| navigator(s)).collect::<Result<_>>()?;
     let city = CityConfig::default();
     let astar = Astar::new(NavConfig::default());
-    let bar = crate::cli::train::progress_bar(
+    let bar = crate::io::progress::progress_bar(
         std::io::IsTerminal::is_terminal(&std::io::stderr()),
         a.episodes,
         0,

@@ -166,6 +166,9 @@ pub fn run_noisy_episode(
     let mut truth = start;
     let mut sensed: Vec<f64> = truth.iter().map(|p| world.sensed_at(*p)).collect();
     let mut memory: Option<SwarmMemory> = None;
+    // The prior on the metrics grid, for the belief's error in `prior` mode.
+    let prior_density = (s.field_knowledge == crate::model::belief::FieldKnowledge::Prior)
+        .then(|| world.grid.density().to_vec());
     let mut lost_for = vec![0u32; n];
     let mut longest = 0u32;
     let mut steps = Vec::with_capacity(s.episode_length as usize);
@@ -241,6 +244,10 @@ pub fn run_noisy_episode(
                 missing: (n - reporting) as u32,
                 refused,
             }),
+            belief: memory
+                .as_ref()
+                .and_then(|m| m.belief.as_ref())
+                .map(|b| super::StepBelief::of(b, world, prior_density.as_deref())),
         });
         truth = moved.positions;
         sensed = moved.sensed;

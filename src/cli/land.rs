@@ -5,10 +5,11 @@
 //! metadata, `episodes.csv`, `reward.svg`, `summary.json`, `--resume`) and progress bar; the
 //! evaluation writes the paper-style tables, every trial as CSV, and a plot of a few landings.
 
-use crate::batch::plot::PALETTE;
-use crate::cli::files::write_atomic;
+use crate::io::plot::PALETTE;
+use crate::io::files::write_atomic;
+use crate::io::progress::progress_bar;
 use crate::cli::train::{
-    convergence_episode, progress_bar, reward_gain, rewards_of, run_identity, RecentEpisodes,
+    convergence_episode, reward_gain, rewards_of, run_identity, RecentEpisodes,
     RunFiles,
 };
 use crate::learn::ddpg::{Ddpg, DdpgConfig, Env};

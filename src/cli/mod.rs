@@ -1,5 +1,6 @@
-//! Shells behind `skycover`'s subcommands that are not a service or a batch run, and the file
-//! helpers every shell shares (the CLI in `main.rs`, [`crate::server`] and [`crate::batch`]).
+//! Shells behind `skycover`'s subcommands that are not a service or a batch run. This is the
+//! top floor with `main.rs`: it may call into [`crate::server`] and [`crate::batch`], which never
+//! call into it (what they share with it is in [`crate::io`]).
 //!
 //! - [`train`]: `skycover train`, the shell around [`crate::learn`]: progress, CSV, plots,
 //!   atomic checkpoints, `--resume`.
@@ -10,9 +11,7 @@
 //!   convex (behaviour cloning, DAgger rounds).
 //! - [`healthcheck`]: `skycover healthcheck`, the container probe.
 //! - [`plan`]: `skycover plan`, one `POST /v1/plan` through the service's code, no socket.
-//! - [`files`]: loading scenarios and policies from disk, atomic writes.
 
-pub mod files;
 pub mod healthcheck;
 pub mod land;
 pub mod plan;

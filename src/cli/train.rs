@@ -7,7 +7,8 @@
 //! rows so far. The CSV and the plot are rewritten from those rows at every checkpoint, so after
 //! a kill they always agree with the checkpoint that `--resume` continues from.
 
-use crate::cli::files::{read_regular, write_atomic, MAX_CHECKPOINT_BYTES};
+use crate::io::files::{read_regular, write_atomic, MAX_CHECKPOINT_BYTES};
+use crate::io::progress::progress_bar;
 use crate::learn::checkpoint::{decode_state, encode_policy, encode_state};
 use crate::learn::ddpg::{Ddpg, DdpgConfig, Env};
 use crate::learn::env::swarm::{EpisodeSummary, SwarmEnv};
@@ -325,7 +326,7 @@ pub fn train(scenario: Scenario, opts: &TrainOptions) -> Result<TrainReport> {
         eprintln!(
             "train {}: {} done; evaluating the policy and hovering (one episode each)",
             s.name,
-            crate::batch::plural(agent.episodes() as usize, "episode")
+            crate::io::plural(agent.episodes() as usize, "episode")
         );
     }
     if agent.episodes() == start_episode {
@@ -506,27 +507,6 @@ impl RunFiles {
     }
 }
 
-/// The training progress bar (episodes `position`/`total`), or a hidden one when `show` is
-/// false (then the shells print a line per checkpoint instead).
-pub fn progress_bar(show: bool, total: u64, position: u64, prefix: &str) -> indicatif::ProgressBar {
-    if !show {
-        return indicatif::ProgressBar::hidden();
-    }
-    let b = indicatif::ProgressBar::new(total);
-    b.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{prefix} [{bar:30}] ep {pos}/{len} | {msg} | {elapsed_precise} elapsed, {eta_precise} left",
-        )
-        .expect("valid template")
-        .progress_chars("=> "),
-    );
-    b.set_prefix(prefix.to_string());
-    b.set_position(position);
-    // The time left is estimated from this invocation's episodes only.
-    b.reset_eta();
-    b
-}
-
 /// An SVG line plot of episode rewards and their 10-episode moving average.
 pub fn reward_plot_svg(title: &str, rewards: &[f64]) -> String {
     let raw: Vec<(f64, f64)> = rewards
@@ -540,7 +520,7 @@ pub fn reward_plot_svg(title: &str, rewards: &[f64]) -> String {
             (i as f64 + 1.0, w.iter().sum::<f64>() / w.len() as f64)
         })
         .collect();
-    crate::batch::plot::line_chart_svg(
+    crate::io::plot::line_chart_svg(
         &format!("{title}: episode reward"),
         "episode",
         "reward",

@@ -20,7 +20,7 @@
 //! validation coverage of the DAgger result and every fine-tuned block, so fine-tuning never
 //! ships a policy worse on validation than imitation alone.
 
-use crate::cli::files::{read_regular, write_atomic};
+use crate::io::files::{read_regular, write_atomic};
 use crate::cli::train::{check_outputs, check_resume_options, process_cpu_seconds};
 use crate::learn::checkpoint::{
     decode_finetune_state, decode_imitation_state, encode_actor, encode_finetune_state,
@@ -471,7 +471,7 @@ fn learning_svg(rows: &[String]) -> String {
             .filter_map(|r| Some((field(r, 0)?.parse().ok()?, field(r, k)?.parse().ok()?)))
             .collect()
     };
-    crate::batch::plot::line_chart_svg(
+    crate::io::plot::line_chart_svg(
         "general policy: validation coverage_interest by row (0 = behaviour cloning, then DAgger rounds, then fine-tuning blocks)",
         "round",
         "coverage_interest",
@@ -621,7 +621,7 @@ pub fn run(a: TrainGeneralArgs, progress: bool) -> Result<TrainGeneralReport> {
         + tuning
             .as_ref()
             .map_or(0, |t| t.episodes.div_ceil(a.finetune_block)) as u64;
-    let bar = crate::cli::train::progress_bar(
+    let bar = crate::io::progress::progress_bar(
         progress,
         (a.rounds + blocks) as u64,
         done_before,

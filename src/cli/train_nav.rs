@@ -6,9 +6,10 @@
 //! function of the seed; the held-out evaluation (`skycover nav-eval`) draws its cities from a
 //! separate seed range.
 
-use crate::cli::files::{read_regular, write_atomic, MAX_CHECKPOINT_BYTES};
+use crate::io::files::{read_regular, write_atomic, MAX_CHECKPOINT_BYTES};
+use crate::io::progress::progress_bar;
 use crate::cli::train::{
-    check_resume_options, checkpoint_rows, process_cpu_seconds, progress_bar, write_episode_log,
+    check_resume_options, checkpoint_rows, process_cpu_seconds, write_episode_log,
     RecentEpisodes,
 };
 use crate::learn::checkpoint::{
@@ -526,7 +527,7 @@ pub fn run(a: TrainNavArgs, progress: bool) -> Result<TrainNavReport> {
     let mut city = CityConfig::default();
     let mut fixed = vec![];
     if let Some(spec) = &a.scenario {
-        let s = crate::cli::files::load_scenario(Some(spec))?;
+        let s = crate::io::files::load_scenario(Some(spec))?;
         let scale = (s.area.width * s.area.height) / (city.width * city.height);
         city.buildings = ((city.buildings as f64) * scale).round() as usize;
         city.width = s.area.width;

@@ -81,6 +81,18 @@ impl CoverageGrid {
                 density.push(field.value(centre(ix, iy, cell_w, cell_h)));
             }
         }
+        Self::from_density(area, cell, density)
+    }
+
+    /// A grid of `area` at `cell` whose density is given, one value per cell in the order of
+    /// [`CoverageGrid::density`] (row-major, y outer): a density that is not a sum of basis
+    /// functions, such as what a swarm believes of the field ([`crate::model::belief`]).
+    /// Panics unless there is one value per cell.
+    pub fn from_density(area: &Area, cell: f64, density: Vec<f64>) -> Self {
+        let (nx, ny) = grid_dims(area, cell);
+        assert_eq!(density.len(), nx * ny, "one density value per cell");
+        let cell_w = area.width / nx as f64;
+        let cell_h = area.height / ny as f64;
         let total_mass = density.iter().sum();
         let max_density = density.iter().cloned().fold(0.0, f64::max);
         CoverageGrid {

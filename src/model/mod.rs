@@ -1,6 +1,8 @@
 //! The core model: everything about a swarm over an interest field that does no I/O and knows
 //! nothing of planners, learning, requests or the shells. It imports nothing above itself.
 //!
+//! - [`belief`]: what a swarm believes of a field it was not told, fitted to what it sensed;
+//!   the world planners fly on when the field is unknown.
 //! - [`cancel`]: cooperative cancellation: a flag the shell sets, which long loops poll.
 //! - [`field`]: the interest field delta(p) and its gradient (Eq. 1-2).
 //! - [`scenario`]: the scenario file format, defaults, validation and the bundled scenarios.
@@ -21,6 +23,7 @@
 //!   casting, collision tests, seeded random cities.
 //! - [`navigation`]: one UAV in transit through a city: motion, rays, observation, rewards.
 
+pub mod belief;
 pub mod cancel;
 pub mod city;
 pub mod connectivity;

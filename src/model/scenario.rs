@@ -6,6 +6,7 @@
 //! `skycover scenario NAME` is itself a valid scenario file.
 
 use crate::model::field::{InterestField, Rbf, Vec2};
+use crate::model::belief::{BeliefConfig, FieldKnowledge};
 use crate::model::geodesy::Geodetic;
 use crate::model::reward::{RewardMode, RewardWeights};
 use serde::{Deserialize, Serialize};
@@ -252,6 +253,16 @@ pub struct ScenarioFile {
     /// Default: none (the scenario is not anchored; nothing else changes).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub geodetic: Option<Geodetic>,
+    /// What the planners are told of `field` ([`FieldKnowledge`]): `known` (they read it),
+    /// `sensed` (nothing: they fly on what the swarm senses, and `field` is only the
+    /// simulator's truth) or `prior` (it is a prior, corrected by what is sensed). Default
+    /// `known`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub field_knowledge: Option<FieldKnowledge>,
+    /// The settings of the swarm's field belief in `sensed` and `prior` mode
+    /// ([`BeliefConfig`], each with its default).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub belief: Option<BeliefConfig>,
 }
 
 /// A resolved, validated scenario: every docs/model.md parameter with its value.
@@ -305,6 +316,10 @@ pub struct Scenario {
     pub seed: u64,
     /// Geodetic origin and flight altitude, when the scenario is anchored to the Earth.
     pub geodetic: Option<Geodetic>,
+    /// What the planners are told of the field.
+    pub field_knowledge: FieldKnowledge,
+    /// The settings of the field belief (used in `sensed` and `prior` mode).
+    pub belief: BeliefConfig,
 }
 
 /// A scenario that failed to parse or validate: where, which field, what was expected.
@@ -430,6 +445,10 @@ impl Scenario {
                 "report_smoothing",
                 format!("expected a finite number >= 0 and < 1, got {report_smoothing}"),
             ));
+        }
+        let belief = file.belief.unwrap_or_default();
+        if let Some((field, want)) = belief.invalid() {
+            return Err(err(&format!("belief.{field}"), format!("expected {want}")));
         }
         let adaptive_margin = file.adaptive_margin.unwrap_or(DEFAULT_ADAPTIVE_MARGIN);
         if !(adaptive_margin.is_finite() && (0.0..=10.0).contains(&adaptive_margin)) {
@@ -673,6 +692,8 @@ impl Scenario {
             cell,
             seed: file.seed.unwrap_or(0),
             geodetic: file.geodetic,
+            field_knowledge: file.field_knowledge.unwrap_or_default(),
+            belief,
         })
     }
 
@@ -714,6 +735,11 @@ impl Scenario {
             }),
             seed: Some(self.seed),
             geodetic: self.geodetic,
+            // Written only where they differ from the defaults, so files of scenarios that
+            // know their field read as they did before these settings existed.
+            field_knowledge: (self.field_knowledge != FieldKnowledge::Known)
+                .then_some(self.field_knowledge),
+            belief: (self.belief != BeliefConfig::default()).then_some(self.belief),
         }
     }
 }

@@ -154,6 +154,29 @@ pub struct ConvexConfig {
     /// refinement); the displacements agreed within 1 cm at N = 20 and in 194 of 200 periods at
     /// N = 200.
     pub iterative_refinement: bool,
+    /// On a belief of the field (a scenario whose `field_knowledge` is not `known`,
+    /// [`crate::model::belief`]), `w_coverage` is multiplied by this. Default 30: the gradient
+    /// of a belief at the UAVs is flat wherever the swarm has not been, so the Lloyd cost on
+    /// the belief's grid (which carries the exploration bonus) has to lead.
+    pub belief_coverage_scale: f64,
+    /// On a belief, `w_spread` is multiplied by this. Default 0: the Voronoi term spreads the
+    /// swarm already, and the repulsion held UAVs off the peaks they had found.
+    pub belief_spread_scale: f64,
+}
+
+impl ConvexConfig {
+    /// The weights to plan `world` with: these, or on a belief of the field, with
+    /// `belief_coverage_scale` and `belief_spread_scale` applied.
+    pub fn for_world(&self, world: &World) -> ConvexConfig {
+        if world.scenario.field_knowledge == crate::model::belief::FieldKnowledge::Known {
+            return self.clone();
+        }
+        ConvexConfig {
+            w_coverage: self.w_coverage * self.belief_coverage_scale,
+            w_spread: self.w_spread * self.belief_spread_scale,
+            ..self.clone()
+        }
+    }
 }
 
 impl Default for ConvexConfig {
@@ -175,15 +198,25 @@ impl Default for ConvexConfig {
             tol_feas: 1e-6,
             tol_gap: 1e-6,
             iterative_refinement: false,
+            belief_coverage_scale: 30.0,
+            belief_spread_scale: 0.0,
         }
     }
 }
 
-/// The convex receding-horizon planner (`convex`).
-#[derive(Debug, Clone, Default)]
+/// The convex receding-horizon planner (`convex`, and `convex-cvt` with
+/// [`Convex::coverage_led`]'s weights).
+#[derive(Debug, Clone)]
 pub struct Convex {
     /// Weights and solver settings.
     pub config: ConvexConfig,
+    name: &'static str,
+}
+
+impl Default for Convex {
+    fn default() -> Self {
+        Convex::new(ConvexConfig::default())
+    }
 }
 
 /// What one convex solve did, beyond the plan.
@@ -207,13 +240,34 @@ pub struct ConvexReport {
 impl Convex {
     /// A convex planner with the given configuration.
     pub fn new(config: ConvexConfig) -> Self {
-        Convex { config }
+        Convex {
+            config,
+            name: "convex",
+        }
+    }
+
+    /// `convex-cvt`: convex with the weights `convex` plans a belief with on every field
+    /// (the Lloyd-cost majoriser at `belief_coverage_scale` times its weight, spreading at
+    /// `belief_spread_scale`), so a blind `convex` can be compared with the same planner
+    /// knowing the field.
+    pub fn coverage_led() -> Self {
+        let d = ConvexConfig::default();
+        Convex {
+            config: ConvexConfig {
+                w_coverage: d.w_coverage * d.belief_coverage_scale,
+                w_spread: d.w_spread * d.belief_spread_scale,
+                belief_coverage_scale: 1.0,
+                belief_spread_scale: 1.0,
+                ..d
+            },
+            name: "convex-cvt",
+        }
     }
 
     /// Plan one period and report the solver's status and raw solution.
     pub fn solve(&self, world: &World, state: &SwarmState) -> ConvexReport {
         let s = &world.scenario;
-        let c = &self.config;
+        let c = &self.config.for_world(world);
         let n = state.positions.len();
         let p = &state.positions;
         let sink = state.sink;
@@ -543,7 +597,7 @@ const SNAP_M: f64 = 1e-4;
 
 impl Planner for Convex {
     fn name(&self) -> &str {
-        "convex"
+        self.name
     }
 
     fn description(&self) -> String {
@@ -622,7 +676,8 @@ pub fn curvature_bound(field: &InterestField, p: Vec2, reach: f64) -> f64 {
         .map(|b| {
             let r = (p - Vec2::new(b.x, b.y)).norm();
             let x = (r - reach).max(0.0) / b.sigma;
-            b.beta / (b.sigma * b.sigma) * hessian_envelope(x)
+            // A signed weight (a belief's mean, `model::belief`) curves as much either way.
+            b.beta.abs() / (b.sigma * b.sigma) * hessian_envelope(x)
         })
         .sum()
 }

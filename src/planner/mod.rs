@@ -168,6 +168,8 @@ pub fn by_name(name: &str) -> Option<Box<dyn Planner>> {
         "hover" => Some(Box::new(Hover)),
         "lloyd" => Some(Box::new(Lloyd)),
         "convex" => Some(Box::new(Convex::default())),
+        // Not in BUILT_IN (the service's list): the clairvoyant reference of a blind convex.
+        "convex-cvt" => Some(Box::new(Convex::coverage_led())),
         "lawnmower" => Some(Box::new(Lawnmower)),
         _ => None,
     }

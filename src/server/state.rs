@@ -174,9 +174,9 @@ pub fn load_scenario_dir(dir: &Path) -> Result<Vec<(PathBuf, Scenario)>> {
     paths
         .iter()
         .map(|p| {
-            let text = crate::cli::files::read_text(
+            let text = crate::io::files::read_text(
                 p,
-                crate::cli::files::MAX_SCENARIO_BYTES,
+                crate::io::files::MAX_SCENARIO_BYTES,
                 "scenario file",
             )?;
             Ok((
@@ -191,13 +191,13 @@ pub fn load_scenario_dir(dir: &Path) -> Result<Vec<(PathBuf, Scenario)>> {
 /// general ones) as planners named `ddpg:<file stem>`. A file that is not a policy is an error
 /// naming it.
 pub fn load_policies(dir: &Path) -> Result<Vec<LoadedPolicy>> {
-    let paths = crate::cli::files::policy_paths(dir)?;
+    let paths = crate::io::files::policy_paths(dir)?;
     paths
         .iter()
         .map(|p| {
-            let bytes = crate::cli::files::read_regular(
+            let bytes = crate::io::files::read_regular(
                 p,
-                crate::cli::files::MAX_POLICY_BYTES,
+                crate::io::files::MAX_POLICY_BYTES,
                 "policy file",
             )?;
             let stem = p

@@ -14,6 +14,7 @@
 use super::handlers::{SwarmList, SwarmSummary};
 use super::swarms::{SwarmRecord, SwarmStore, SwarmView, MAX_LINKS, MAX_ZONES};
 use crate::api::{SwarmMemory, UavCommand, UavState};
+use crate::model::belief::FieldBelief;
 use crate::model::field::Vec2;
 use crate::model::scenario::NoFlyZone;
 use crate::model::swarm::Command;
@@ -305,6 +306,10 @@ struct StoredMemory {
     missing_calls: Vec<u32>,
     sink: String,
     innovation_ms: f64,
+    /// The field belief of a swarm whose scenario does not know its field (absent otherwise,
+    /// and in memories written before beliefs existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    belief: Option<FieldBelief>,
 }
 
 impl From<&SwarmMemory> for StoredMemory {
@@ -317,6 +322,7 @@ impl From<&SwarmMemory> for StoredMemory {
             missing_calls: m.missing_calls.clone(),
             sink: m.sink.clone(),
             innovation_ms: m.innovation_ms,
+            belief: m.belief.clone(),
         }
     }
 }
@@ -331,6 +337,7 @@ impl From<StoredMemory> for SwarmMemory {
             missing_calls: m.missing_calls,
             sink: m.sink,
             innovation_ms: m.innovation_ms,
+            belief: m.belief,
         }
     }
 }

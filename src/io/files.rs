@@ -1,4 +1,4 @@
-//! Shell-side file handling shared by the CLI and the service: finding scenarios by bundled name
+//! Shell-side file handling shared by the CLI, the service and batch runs: finding scenarios by bundled name
 //! or path, and writing files atomically. (The core modules never touch the file system.)
 
 use crate::model::scenario::{Scenario, BUNDLED};

@@ -1,0 +1,813 @@
+//! What a swarm believes of an interest field it was never told: a Bayesian fit of the field
+//! to what its UAVs sensed, which planners can fly on in place of the true field.
+//!
+//! **The model.** The field is taken to be a sum of Gaussians of one width `l` (the length
+//! scale) centred on a square lattice of spacing `l` over the area,
+//! `f(x) = prior(x) + sum_j w_j phi_j(x)`, `phi_j(x) = exp(-|x - z_j|^2 / (2 l^2))`, cut to 0
+//! beyond [`CUTOFF_LENGTHS`] `l` (so each observation touches a few dozen weights). The weights
+//! have the prior `w ~ N(0, s_w^2 I)` (`s_w` = [`BeliefConfig::weight_std`]); `prior` is 0 when
+//! nothing is known ([`FieldKnowledge::Sensed`]) and the scenario's field when it is a prior
+//! ([`FieldKnowledge::Prior`]). This is the field's own model class (a sum of Gaussian RBFs),
+//! and also a Gaussian process with a Gaussian kernel written in weight space.
+//!
+//! **Observations** are linear functionals of the field: a UAV's sensed value over a period is
+//! the sum of the field at its M sample points (docs/model.md, Eq. 7), so it is observed as
+//! `y = sum_k f(x_k) + e` with feature row `a = sum_k phi(x_k)`; one raw sample is the case
+//! M = 1. The noise `e` has standard deviation `sqrt((M noise_floor)^2 + (noise_rel y)^2)`, so
+//! a relative error on the sensor is expected rather than fitted.
+//!
+//! **Information form.** The belief keeps `A = I / s_w^2 + sum a a^T / var` and
+//! `b = sum a y / var`; the posterior mean of the weights solves `A w = b`. History costs nothing
+//! beyond `A` and `b`: their size is fixed by the area and `l` ([`FieldBelief::bytes`]), whatever
+//! the number of periods or UAVs. `A` is banded on the lattice (two weights are coupled only
+//! when some observation touched both, at most `2 CUTOFF_LENGTHS l` plus one path apart), and
+//! only its upper half-stencil is stored. The mean is solved by conjugate gradients with a
+//! Jacobi preconditioner, warm-started from the last period's weights.
+//!
+//! **Forgetting** (fields that drift): each period first shrinks the information toward the
+//! prior, `A <- lambda A + (1 - lambda) I / s_w^2`, `b <- lambda b`, so an observation `t`
+//! periods old weighs `lambda^t`. `lambda` = 1 (the default) never forgets.
+//!
+//! **Uncertainty.** The standard deviation reported is `sqrt(sum_j phi_j(x)^2 / A_jj)`, the
+//! posterior standard deviation with each weight's variance taken as its conditional one
+//! (`1 / A_jj`): exact where nothing was observed (the prior's), and an underestimate near
+//! data, where the weights are correlated. It serves to tell explored from unexplored ground
+//! ([`FieldBelief::unexplored_share`]) and to drive exploration, not as a calibrated interval.
+//!
+//! **Planning on the belief** ([`FieldBelief::planning_world`]): the planners are written for a
+//! [`World`]; the belief's world has the belief's mean as its field (the lattice Gaussians with
+//! their signed weights, plus the prior), and as its metrics-grid density the mean clipped at 0
+//! plus an optional exploration bonus `kappa(t) std`, `kappa(t) = explore_weight exp(-t /
+//! explore_periods)` (off by default: measured, it parked UAVs on empty ground; the mean alone,
+//! whose Gaussians reach 2.5 l past the samples, drew the swarm out faster).
+
+use crate::model::field::{InterestField, Rbf, Vec2};
+use crate::model::metrics::CoverageGrid;
+use crate::model::scenario::Area;
+use crate::model::World;
+use serde::{Deserialize, Serialize};
+
+/// How much of the interest field the planners are told.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FieldKnowledge {
+    /// The field is known exactly (the scenario's field): every planner reads it. The default.
+    #[default]
+    Known,
+    /// Nothing of the field is known: planners fly on what the swarm sensed
+    /// ([`FieldBelief`], from a zero prior). The scenario's field is then only the simulator's
+    /// truth (batch runs, training, the demo), which planners never read.
+    Sensed,
+    /// The scenario's field is a prior, corrected by what the swarm senses.
+    Prior,
+}
+
+impl FieldKnowledge {
+    /// The name as written in scenarios and requests.
+    pub fn name(self) -> &'static str {
+        match self {
+            FieldKnowledge::Known => "known",
+            FieldKnowledge::Sensed => "sensed",
+            FieldKnowledge::Prior => "prior",
+        }
+    }
+
+    /// The mode of a name ([`FieldKnowledge::name`]).
+    pub fn parse(s: &str) -> Option<FieldKnowledge> {
+        match s {
+            "known" => Some(FieldKnowledge::Known),
+            "sensed" => Some(FieldKnowledge::Sensed),
+            "prior" => Some(FieldKnowledge::Prior),
+            _ => None,
+        }
+    }
+}
+
+/// Features are cut to 0 beyond this many length scales (exp(-3.125) = 0.044 of the peak).
+pub const CUTOFF_LENGTHS: f64 = 2.5;
+
+/// The settings of a belief. Every field has a default ([`BeliefConfig::default`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BeliefConfig {
+    /// l: the width of the belief's Gaussians and the spacing of their lattice (m), > 0.
+    /// Default 50, the narrowest width of the generated scenarios' Gaussians (50-150 m): a
+    /// belief can represent fields as wide or wider, and smooths narrower peaks.
+    pub length_scale_m: f64,
+    /// s_w: prior standard deviation of each weight, > 0. Default 0.5: with the lattice at
+    /// spacing l, about 0.9 of prior standard deviation of the field at a point, the height of
+    /// the scenarios' peaks (beta 0.5-1).
+    pub weight_std: f64,
+    /// Noise of one sample, absolute (interest units), >= 0. Default 0.01.
+    pub noise_floor: f64,
+    /// Noise of a sensed value relative to the value, >= 0. Default 0.1 (10%).
+    pub noise_rel: f64,
+    /// lambda: the weight kept each period of what was learned before, in (0, 1]. Default 1
+    /// (a field that does not change; 0.95 tracked a plume drifting at 0.75 m/s).
+    pub forgetting: f64,
+    /// kappa_0: exploration bonus at the start, in units of the belief's standard deviation,
+    /// >= 0. Default 0 (off): the mean's own reach beyond the samples (each Gaussian of the
+    /// lattice extends 2.5 l) drew the swarm out fastest; on four tuning fields a bonus of 1
+    /// decaying over 30 periods cost blind convex 13% of its coverage, a constant 0.5 (UCB)
+    /// 21%, a constant 0.1 6% (`scripts/blindness-report.sh`, docs/blindness.md).
+    pub explore_weight: f64,
+    /// T: periods over which the exploration bonus decays by e, > 0. Default 30.
+    pub explore_periods: f64,
+}
+
+impl Default for BeliefConfig {
+    fn default() -> Self {
+        BeliefConfig {
+            length_scale_m: 50.0,
+            weight_std: 0.5,
+            noise_floor: 0.01,
+            noise_rel: 0.1,
+            forgetting: 1.0,
+            explore_weight: 0.0,
+            explore_periods: 30.0,
+        }
+    }
+}
+
+impl BeliefConfig {
+    /// The first setting out of range, as (field name, what it must be), or `None`.
+    pub fn invalid(&self) -> Option<(&'static str, &'static str)> {
+        let pos = |v: f64| v.is_finite() && v > 0.0;
+        let nonneg = |v: f64| v.is_finite() && v >= 0.0;
+        if !pos(self.length_scale_m) {
+            return Some(("length_scale_m", "a finite number of metres > 0"));
+        }
+        if !pos(self.weight_std) {
+            return Some(("weight_std", "a finite number > 0"));
+        }
+        if !nonneg(self.noise_floor) {
+            return Some(("noise_floor", "a finite number >= 0"));
+        }
+        if !nonneg(self.noise_rel) {
+            return Some(("noise_rel", "a finite number >= 0"));
+        }
+        if !(self.forgetting > 0.0 && self.forgetting <= 1.0) {
+            return Some(("forgetting", "a number in (0, 1]"));
+        }
+        if !nonneg(self.explore_weight) {
+            return Some(("explore_weight", "a finite number >= 0"));
+        }
+        if !pos(self.explore_periods) {
+            return Some(("explore_periods", "a finite number of periods > 0"));
+        }
+        None
+    }
+}
+
+/// The longest spread of one observation's sample points that keeps its couplings inside the
+/// stored stencil, in length scales; an observation spread wider is taken at its last point.
+pub const MAX_SPAN_LENGTHS: f64 = 0.5;
+
+/// Conjugate-gradient iterations of one solve, at most.
+const MAX_CG_ITERATIONS: usize = 60;
+
+/// A swarm's belief of the field (module docs).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FieldBelief {
+    config: BeliefConfig,
+    /// The lattice: `nx` by `ny` weights at `(ix l, iy l)`.
+    nx: usize,
+    ny: usize,
+    /// Stencil radius in lattice steps: weights up to `radius` steps apart (per axis) couple.
+    radius: usize,
+    /// Upper half of `A`: per weight, the entries toward the offsets of [`half_stencil`].
+    precision: Vec<f64>,
+    /// b.
+    info: Vec<f64>,
+    /// The posterior mean of the weights (the last solve).
+    weights: Vec<f64>,
+    /// Periods observed (each [`FieldBelief::advance_period`]).
+    periods: u64,
+    /// Observations taken.
+    observations: u64,
+}
+
+/// The offsets (dx, dy) of the upper half-stencil of radius `r`: (0, 0), then dx > 0 on the
+/// row dy = 0, then every dx on the rows dy > 0.
+fn half_stencil(r: usize) -> Vec<(isize, isize)> {
+    let r = r as isize;
+    let mut out = vec![(0, 0)];
+    out.extend((1..=r).map(|dx| (dx, 0)));
+    for dy in 1..=r {
+        out.extend((-r..=r).map(|dx| (dx, dy)));
+    }
+    out
+}
+
+impl FieldBelief {
+    /// A belief of nothing yet over `area` (the prior alone). `config` must be valid
+    /// ([`BeliefConfig::invalid`]).
+    pub fn new(area: &Area, config: BeliefConfig) -> FieldBelief {
+        debug_assert!(config.invalid().is_none(), "{:?}", config.invalid());
+        let l = config.length_scale_m;
+        let nx = (area.width / l).ceil() as usize + 1;
+        let ny = (area.height / l).ceil() as usize + 1;
+        let span = 2.0 * CUTOFF_LENGTHS + MAX_SPAN_LENGTHS;
+        let radius = span.ceil() as usize;
+        let s = half_stencil(radius).len();
+        let mut precision = vec![0.0; nx * ny * s];
+        let prior = 1.0 / (config.weight_std * config.weight_std);
+        for j in 0..nx * ny {
+            precision[j * s] = prior;
+        }
+        FieldBelief {
+            config,
+            nx,
+            ny,
+            radius,
+            precision,
+            info: vec![0.0; nx * ny],
+            weights: vec![0.0; nx * ny],
+            periods: 0,
+            observations: 0,
+        }
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &BeliefConfig {
+        &self.config
+    }
+
+    /// Periods observed so far.
+    pub fn periods(&self) -> u64 {
+        self.periods
+    }
+
+    /// Observations taken so far.
+    pub fn observations(&self) -> u64 {
+        self.observations
+    }
+
+    /// The lattice's size, weights along x and y.
+    pub fn lattice(&self) -> (usize, usize) {
+        (self.nx, self.ny)
+    }
+
+    /// Bytes the belief's numbers take (the information matrix's half-stencil, `b` and the
+    /// weights, 8 bytes each): fixed by the area and the length scale. At l = 50 m, 300 kB for
+    /// a 1 km square and 2.8 MB for a 3.2 km one.
+    pub fn bytes(&self) -> usize {
+        8 * (self.precision.len() + self.info.len() + self.weights.len())
+    }
+
+    /// Entries per weight of the half-stencil: 1 + r + r (2 r + 1).
+    fn stencil_len(&self) -> usize {
+        2 * self.radius * (self.radius + 1) + 1
+    }
+
+    /// The centre of weight j.
+    fn centre(&self, j: usize) -> Vec2 {
+        let l = self.config.length_scale_m;
+        Vec2::new((j % self.nx) as f64 * l, (j / self.nx) as f64 * l)
+    }
+
+    /// Calls `visit(j, phi_j(p))` for every weight whose feature reaches p.
+    fn features_at(&self, p: Vec2, mut visit: impl FnMut(usize, f64)) {
+        let l = self.config.length_scale_m;
+        let c = CUTOFF_LENGTHS * l;
+        let range = |v: f64, n: usize| {
+            let lo = ((v - c) / l).ceil().max(0.0) as usize;
+            let hi = (((v + c) / l).floor().max(-1.0) + 1.0).min(n as f64) as usize;
+            lo..hi
+        };
+        let inv = 1.0 / (2.0 * l * l);
+        for iy in range(p.y, self.ny) {
+            let dy = p.y - iy as f64 * l;
+            for ix in range(p.x, self.nx) {
+                let dx = p.x - ix as f64 * l;
+                let d2 = dx * dx + dy * dy;
+                if d2 < c * c {
+                    visit(iy * self.nx + ix, (-d2 * inv).exp());
+                }
+            }
+        }
+    }
+
+    /// The offset slot of the pair (j, k) in j's half-stencil when k >= j in stencil order;
+    /// `None` when they are too far apart to be stored.
+    fn slot(&self, j: usize, k: usize) -> Option<usize> {
+        let r = self.radius as isize;
+        let dx = (k % self.nx) as isize - (j % self.nx) as isize;
+        let dy = (k / self.nx) as isize - (j / self.nx) as isize;
+        if dx.abs() > r || dy.abs() > r {
+            return None;
+        }
+        match dy {
+            0 if dx >= 0 => Some(dx as usize),
+            d if d > 0 => Some(self.radius + 1 + (d as usize - 1) * (2 * self.radius + 1) + (dx + r) as usize),
+            _ => None,
+        }
+    }
+
+    /// Starts a new period: what was learned before is kept at weight `forgetting` (module
+    /// docs). Call once per control period, before its observations.
+    pub fn advance_period(&mut self) {
+        self.periods += 1;
+        let lambda = self.config.forgetting;
+        if lambda >= 1.0 {
+            return;
+        }
+        let prior = 1.0 / (self.config.weight_std * self.config.weight_std);
+        let s = self.stencil_len();
+        for (j, row) in self.precision.chunks_mut(s).enumerate() {
+            for v in row.iter_mut() {
+                *v *= lambda;
+            }
+            row[0] += (1.0 - lambda) * prior;
+            self.info[j] *= lambda;
+        }
+    }
+
+    /// Takes one observation: `value` is the sum of the field at `points` (a UAV's sensed
+    /// value over a period, at its M sample points; or one raw sample), less `prior_sum`, the
+    /// prior field's sum at the same points (0 without a prior). Points spread wider than
+    /// [`MAX_SPAN_LENGTHS`] length scales are taken as all at the last point. Non-finite
+    /// values and an empty point list are ignored (the caller validates reports).
+    pub fn observe(&mut self, points: &[Vec2], value: f64, prior_sum: f64) {
+        let Some(last) = points.last() else {
+            return;
+        };
+        if !(value.is_finite() && prior_sum.is_finite()) || points.iter().any(|p| !p.x.is_finite() || !p.y.is_finite()) {
+            return;
+        }
+        let span = points.iter().map(|p| (p - points[0]).norm()).fold(0.0, f64::max);
+        let collapsed;
+        let points = if span > MAX_SPAN_LENGTHS * self.config.length_scale_m {
+            collapsed = vec![*last; points.len()];
+            &collapsed[..]
+        } else {
+            points
+        };
+        // The feature row a = sum_k phi(x_k), as (weight, value) pairs.
+        let mut row: Vec<(usize, f64)> = Vec::with_capacity(64);
+        for p in points {
+            self.features_at(*p, |j, v| match row.iter_mut().find(|(k, _)| *k == j) {
+                Some((_, a)) => *a += v,
+                None => row.push((j, v)),
+            });
+        }
+        let m = points.len() as f64;
+        let sd_floor = m * self.config.noise_floor;
+        let sd_rel = self.config.noise_rel * value.abs();
+        // A floor keeps an exact, noise-free observation from being weighted infinitely.
+        let var = (sd_floor * sd_floor + sd_rel * sd_rel).max(1e-12);
+        let y = value - prior_sum;
+        let s = self.stencil_len();
+        for &(j, aj) in &row {
+            self.info[j] += aj * y / var;
+            for &(k, ak) in &row {
+                if let Some(slot) = self.slot(j, k) {
+                    self.precision[j * s + slot] += aj * ak / var;
+                }
+            }
+        }
+        self.observations += 1;
+    }
+
+    /// `out = A x`.
+    fn apply(&self, x: &[f64], out: &mut [f64]) {
+        let s = self.stencil_len();
+        let offsets = half_stencil(self.radius);
+        let (nx, ny) = (self.nx as isize, self.ny as isize);
+        out.iter_mut().for_each(|v| *v = 0.0);
+        for j in 0..self.nx * self.ny {
+            let (jx, jy) = ((j % self.nx) as isize, (j / self.nx) as isize);
+            let row = &self.precision[j * s..(j + 1) * s];
+            out[j] += row[0] * x[j];
+            for (slot, &(dx, dy)) in offsets.iter().enumerate().skip(1) {
+                let a = row[slot];
+                if a == 0.0 {
+                    continue;
+                }
+                let (kx, ky) = (jx + dx, jy + dy);
+                if kx < 0 || kx >= nx || ky >= ny {
+                    continue;
+                }
+                let k = (ky * nx + kx) as usize;
+                out[j] += a * x[k];
+                out[k] += a * x[j];
+            }
+        }
+    }
+
+    /// Solves `A w = b` for the posterior mean (preconditioned conjugate gradients from the
+    /// last weights, to a relative residual of 1e-9 or [`MAX_CG_ITERATIONS`]). Returns the
+    /// iterations taken.
+    pub fn solve(&mut self) -> usize {
+        let n = self.nx * self.ny;
+        let s = self.stencil_len();
+        let diag: Vec<f64> = (0..n).map(|j| self.precision[j * s]).collect();
+        let norm_b = self.info.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if norm_b == 0.0 {
+            self.weights.iter_mut().for_each(|w| *w = 0.0);
+            return 0;
+        }
+        let mut x = std::mem::take(&mut self.weights);
+        let mut ax = vec![0.0; n];
+        self.apply(&x, &mut ax);
+        let mut r: Vec<f64> = (0..n).map(|j| self.info[j] - ax[j]).collect();
+        let mut z: Vec<f64> = (0..n).map(|j| r[j] / diag[j]).collect();
+        let mut p = z.clone();
+        let mut rz: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
+        let mut ap = vec![0.0; n];
+        let mut iterations = 0;
+        while iterations < MAX_CG_ITERATIONS {
+            let norm_r = r.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if norm_r <= 1e-9 * norm_b {
+                break;
+            }
+            self.apply(&p, &mut ap);
+            let pap: f64 = p.iter().zip(&ap).map(|(a, b)| a * b).sum();
+            if !(pap > 0.0) {
+                break;
+            }
+            let alpha = rz / pap;
+            for j in 0..n {
+                x[j] += alpha * p[j];
+                r[j] -= alpha * ap[j];
+                z[j] = r[j] / diag[j];
+            }
+            let rz_new: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
+            let beta = rz_new / rz;
+            rz = rz_new;
+            for j in 0..n {
+                p[j] = z[j] + beta * p[j];
+            }
+            iterations += 1;
+        }
+        self.weights = x;
+        iterations
+    }
+
+    /// The residual mean at p (without the prior): `sum_j w_j phi_j(p)`, from the last solve.
+    pub fn mean_at(&self, p: Vec2) -> f64 {
+        let mut sum = 0.0;
+        self.features_at(p, |j, v| sum += self.weights[j] * v);
+        sum
+    }
+
+    /// The standard deviation at p (module docs: each weight at its conditional variance).
+    pub fn std_at(&self, p: Vec2) -> f64 {
+        let s = self.stencil_len();
+        let mut var = 0.0;
+        self.features_at(p, |j, v| var += v * v / self.precision[j * s]);
+        var.sqrt()
+    }
+
+    /// The prior's standard deviation at p (what [`FieldBelief::std_at`] is before any
+    /// observation).
+    pub fn prior_std_at(&self, p: Vec2) -> f64 {
+        let mut sum = 0.0;
+        self.features_at(p, |_, v| sum += v * v);
+        self.config.weight_std * sum.sqrt()
+    }
+
+    /// The residual mean and the standard deviation at every cell centre of a grid of `area`
+    /// at `cell` (the metrics grid; row-major, y outer), in one pass over the weights: each
+    /// feature is separable, `phi = e_x(dx) e_y(dy)`, so a weight costs one `exp` per row and
+    /// column it reaches.
+    pub fn maps(&self, area: &Area, cell: f64) -> (Vec<f64>, Vec<f64>) {
+        let (gx, gy) = crate::model::metrics::grid_dims(area, cell);
+        let (cw, ch) = (area.width / gx as f64, area.height / gy as f64);
+        let l = self.config.length_scale_m;
+        let c = CUTOFF_LENGTHS * l;
+        let inv = 1.0 / (2.0 * l * l);
+        let s = self.stencil_len();
+        let mut mean = vec![0.0; gx * gy];
+        let mut var = vec![0.0; gx * gy];
+        let mut ex = Vec::new();
+        let mut ey = Vec::new();
+        for j in 0..self.nx * self.ny {
+            let z = self.centre(j);
+            let w = self.weights[j];
+            let v = 1.0 / self.precision[j * s];
+            // Cells whose centre (i + 0.5) cell lies within c of z.
+            let cells = |zc: f64, size: f64, n: usize| {
+                let lo = ((zc - c) / size - 0.5).ceil().max(0.0) as usize;
+                let hi = ((((zc + c) / size - 0.5).floor() + 1.0).max(0.0) as usize).min(n);
+                lo..hi.max(lo)
+            };
+            let (xs, ys) = (cells(z.x, cw, gx), cells(z.y, ch, gy));
+            ex.clear();
+            ex.extend(xs.clone().map(|ix| {
+                let dx = (ix as f64 + 0.5) * cw - z.x;
+                (dx * dx, (-dx * dx * inv).exp())
+            }));
+            ey.clear();
+            ey.extend(ys.clone().map(|iy| {
+                let dy = (iy as f64 + 0.5) * ch - z.y;
+                (dy * dy, (-dy * dy * inv).exp())
+            }));
+            for (iy, &(dy2, fy)) in ys.zip(&ey) {
+                let base = iy * gx;
+                for (ix, &(dx2, fx)) in xs.clone().zip(&ex) {
+                    if dx2 + dy2 < c * c {
+                        let phi = fx * fy;
+                        mean[base + ix] += w * phi;
+                        var[base + ix] += v * phi * phi;
+                    }
+                }
+            }
+        }
+        let std = var.into_iter().map(f64::sqrt).collect();
+        (mean, std)
+    }
+
+    /// The share of `world`'s metrics-grid cells where the belief's standard deviation is still
+    /// above half the prior's: ground the swarm has not explored.
+    pub fn unexplored_share(&self, world: &World) -> f64 {
+        let s = &world.scenario;
+        let (_, std) = self.maps(&s.area, s.cell);
+        let prior = FieldBelief::new(&s.area, self.config);
+        let (_, prior_std) = prior.maps(&s.area, s.cell);
+        let n = std.len().max(1) as f64;
+        std.iter()
+            .zip(&prior_std)
+            .filter(|(a, b)| **a > 0.5 * **b)
+            .count() as f64
+            / n
+    }
+
+    /// The exploration bonus now, in standard deviations: `kappa(t)` of the module docs.
+    pub fn explore_bonus(&self) -> f64 {
+        self.config.explore_weight * (-(self.periods as f64) / self.config.explore_periods).exp()
+    }
+
+    /// The belief's mean as a field: the lattice's Gaussians with their signed weights
+    /// (weights below 1e-9 in magnitude left out), after the prior's bases when `prior` is
+    /// given. (Unlike the belief itself, these Gaussians are not cut off: their values differ
+    /// from [`FieldBelief::mean_at`] by less than 5% of a weight.)
+    pub fn mean_field(&self, prior: Option<&InterestField>) -> InterestField {
+        let l = self.config.length_scale_m;
+        let mut bases: Vec<Rbf> = prior.map(|f| f.bases().to_vec()).unwrap_or_default();
+        for (j, &w) in self.weights.iter().enumerate() {
+            if w.abs() > 1e-9 {
+                let z = self.centre(j);
+                bases.push(Rbf {
+                    x: z.x,
+                    y: z.y,
+                    sigma: l,
+                    beta: w,
+                });
+            }
+        }
+        InterestField::new(bases)
+    }
+
+    /// The world planners fly on (module docs): `truth`'s scenario with the belief's mean as
+    /// its field and, on its metrics grid, the mean (plus `prior_density`, the prior field on
+    /// that grid, when there is a prior) clipped at 0 plus the exploration bonus.
+    pub fn planning_world(&self, truth: &World, knowledge: FieldKnowledge) -> World {
+        let s = &truth.scenario;
+        let (mut mean, std) = self.maps(&s.area, s.cell);
+        let with_prior = knowledge == FieldKnowledge::Prior;
+        if with_prior {
+            for (m, p) in mean.iter_mut().zip(truth.grid.density()) {
+                *m += p;
+            }
+        }
+        let kappa = self.explore_bonus();
+        let density: Vec<f64> = mean
+            .iter()
+            .zip(&std)
+            .map(|(m, sd)| m.max(0.0) + kappa * sd)
+            .collect();
+        let mut scenario = s.clone();
+        scenario.field = self.mean_field(with_prior.then_some(&s.field));
+        World {
+            grid: CoverageGrid::from_density(&s.area, s.cell, density),
+            scenario,
+        }
+    }
+
+    /// The belief's error against the true field on `truth`'s metrics grid: the root-mean-
+    /// square difference of the mean (with the prior where there is one) from the true density,
+    /// over the true density's largest value (NRMSE). 0 for a field that is 0 everywhere and
+    /// believed so.
+    pub fn nrmse(&self, truth: &World, prior: Option<&[f64]>) -> f64 {
+        let s = &truth.scenario;
+        let (mean, _) = self.maps(&s.area, s.cell);
+        let t = truth.grid.density();
+        let mut sq = 0.0;
+        for (i, (m, v)) in mean.iter().zip(t).enumerate() {
+            let m = m + prior.map_or(0.0, |p| p[i]);
+            sq += (m - v) * (m - v);
+        }
+        let rmse = (sq / t.len().max(1) as f64).sqrt();
+        let scale = truth.grid.max_density();
+        if scale > 0.0 {
+            rmse / scale
+        } else {
+            rmse
+        }
+    }
+
+    /// One control period of a swarm: starts the period ([`FieldBelief::advance_period`]),
+    /// takes each UAV's sensed value as the sum of the field at its `samples` points along the
+    /// straight path from `from[i]` to `to[i]` (clamped to `area`, as the model samples them),
+    /// less the prior's sum there when `prior` is given, and solves. Returns the solve's
+    /// iterations.
+    pub fn observe_period(
+        &mut self,
+        area: &Area,
+        from: &[Vec2],
+        to: &[Vec2],
+        sensed: &[f64],
+        samples: usize,
+        prior: Option<&InterestField>,
+    ) -> usize {
+        self.advance_period();
+        let m = samples.max(1);
+        let mut points = Vec::with_capacity(m);
+        for ((a, b), y) in from.iter().zip(to).zip(sensed) {
+            points.clear();
+            points.extend((1..=m).map(|k| area.clamp(a + (b - a) * (k as f64 / m as f64))));
+            let prior_sum = prior.map_or(0.0, |f| points.iter().map(|p| f.value(*p)).sum());
+            self.observe(&points, *y, prior_sum);
+        }
+        self.solve()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{DMatrix, DVector};
+
+    fn area(w: f64, h: f64) -> Area {
+        Area {
+            width: w,
+            height: h,
+        }
+    }
+
+    /// phi_j(p) with the cutoff, written out from the module docs (not through the belief).
+    fn feature(cfg: &BeliefConfig, centre: Vec2, p: Vec2) -> f64 {
+        let l = cfg.length_scale_m;
+        let d2 = (p - centre).norm_squared();
+        if d2 < (CUTOFF_LENGTHS * l).powi(2) {
+            (-d2 / (2.0 * l * l)).exp()
+        } else {
+            0.0
+        }
+    }
+
+    #[test]
+    fn the_stored_stencil_is_the_upper_half_of_the_square() {
+        for r in 1..8 {
+            let s = half_stencil(r);
+            assert_eq!(s.len(), 2 * r * (r + 1) + 1);
+            // With each offset's mirror, the full (2r+1)^2 square, the centre once.
+            let mut all: Vec<(isize, isize)> = s.iter().flat_map(|&(x, y)| [(x, y), (-x, -y)]).collect();
+            all.sort();
+            all.dedup();
+            assert_eq!(all.len(), (2 * r + 1) * (2 * r + 1));
+        }
+    }
+
+    #[test]
+    fn the_mean_solves_the_dense_normal_equations() {
+        // A 250 m x 200 m area: a 6 x 5 lattice, small enough to write A out in full.
+        let a = area(250.0, 200.0);
+        let cfg = BeliefConfig::default();
+        let mut belief = FieldBelief::new(&a, cfg);
+        let (nx, ny) = belief.lattice();
+        assert_eq!((nx, ny), (6, 5));
+        let centres: Vec<Vec2> = (0..nx * ny)
+            .map(|j| Vec2::new((j % nx) as f64 * 50.0, (j / nx) as f64 * 50.0))
+            .collect();
+        // Observations: four-sample path sums and raw samples, values of either sign.
+        let obs: Vec<(Vec<Vec2>, f64)> = (0..40)
+            .map(|k| {
+                let t = k as f64;
+                let start = Vec2::new((37.0 * t) % 250.0, (53.0 * t + 11.0) % 200.0);
+                let step = Vec2::new(4.0 * (t * 0.7).cos(), 4.0 * (t * 0.7).sin());
+                let m = if k % 3 == 0 { 1 } else { 4 };
+                let pts: Vec<Vec2> = (1..=m).map(|i| a.clamp(start + step * i as f64)).collect();
+                (pts, 0.8 * (t * 0.37).sin() + 0.3)
+            })
+            .collect();
+        let n = nx * ny;
+        let mut dense = DMatrix::<f64>::identity(n, n) / (cfg.weight_std * cfg.weight_std);
+        let mut rhs = DVector::<f64>::zeros(n);
+        for (pts, y) in &obs {
+            belief.observe(pts, *y, 0.0);
+            let row = DVector::from_iterator(
+                n,
+                centres.iter().map(|c| pts.iter().map(|p| feature(&cfg, *c, *p)).sum::<f64>()),
+            );
+            let sd = ((pts.len() as f64 * cfg.noise_floor).powi(2) + (cfg.noise_rel * y).powi(2)).sqrt();
+            dense += &row * row.transpose() / (sd * sd);
+            rhs += &row * (*y / (sd * sd));
+        }
+        // Warm-started solves go on where the last stopped (as period after period would).
+        let mut solves = 1;
+        while belief.solve() == MAX_CG_ITERATIONS {
+            solves += 1;
+            assert!(solves < 20, "conjugate gradients did not converge");
+        }
+        let w = dense.cholesky().expect("positive definite").solve(&rhs);
+        for p in [Vec2::new(10.0, 10.0), Vec2::new(120.0, 95.0), Vec2::new(240.0, 180.0)] {
+            let want: f64 = centres.iter().zip(w.iter()).map(|(c, wj)| wj * feature(&cfg, *c, p)).sum();
+            let got = belief.mean_at(p);
+            assert!((got - want).abs() < 1e-5 * (1.0 + want.abs()), "at {p:?}: {got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn a_field_of_the_model_class_is_recovered_from_dense_samples() {
+        // The truth: two Gaussians on lattice points at the belief's width, one of them negative
+        // in weight is not a field, so both positive; sampled without noise on a 10 m grid.
+        let a = area(400.0, 400.0);
+        let cfg = BeliefConfig {
+            noise_rel: 0.0,
+            noise_floor: 1e-3,
+            ..BeliefConfig::default()
+        };
+        let truth = InterestField::new(vec![
+            Rbf { x: 150.0, y: 200.0, sigma: 50.0, beta: 0.9 },
+            Rbf { x: 300.0, y: 100.0, sigma: 50.0, beta: 0.5 },
+        ]);
+        let mut belief = FieldBelief::new(&a, cfg);
+        for iy in 0..40 {
+            for ix in 0..40 {
+                let p = Vec2::new(5.0 + 10.0 * ix as f64, 5.0 + 10.0 * iy as f64);
+                belief.observe(&[p], truth.value(p), 0.0);
+            }
+        }
+        // Conjugate gradients from zero: a few solves (as a few periods would) converge.
+        for _ in 0..10 {
+            belief.solve();
+        }
+        for p in [Vec2::new(150.0, 200.0), Vec2::new(300.0, 100.0), Vec2::new(50.0, 350.0), Vec2::new(230.0, 160.0)] {
+            let (got, want) = (belief.mean_at(p), truth.value(p));
+            assert!((got - want).abs() < 0.03, "at {p:?}: {got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn uncertainty_is_the_prior_far_from_data_and_falls_where_sensed() {
+        let a = area(1000.0, 1000.0);
+        let mut belief = FieldBelief::new(&a, BeliefConfig::default());
+        let here = Vec2::new(500.0, 500.0);
+        let far = Vec2::new(100.0, 900.0);
+        assert!((belief.std_at(far) - belief.prior_std_at(far)).abs() < 1e-12);
+        for _ in 0..20 {
+            belief.observe(&[here; 4], 2.0, 0.0);
+        }
+        assert!(belief.std_at(here) < 0.2 * belief.prior_std_at(here));
+        assert!((belief.std_at(far) - belief.prior_std_at(far)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn forgetting_returns_the_belief_to_its_prior() {
+        let a = area(300.0, 300.0);
+        let cfg = BeliefConfig {
+            forgetting: 0.5,
+            ..BeliefConfig::default()
+        };
+        let mut belief = FieldBelief::new(&a, cfg);
+        let p = Vec2::new(150.0, 150.0);
+        belief.advance_period();
+        belief.observe(&[p; 4], 3.0, 0.0);
+        belief.solve();
+        let learned = belief.mean_at(p);
+        assert!(learned > 0.5, "{learned}");
+        for _ in 0..40 {
+            belief.advance_period();
+            belief.solve();
+        }
+        // 0.5^40 of the information is left.
+        assert!(belief.mean_at(p).abs() < 1e-6 * learned, "{}", belief.mean_at(p));
+        assert!((belief.std_at(p) - belief.prior_std_at(p)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_planning_world_carries_the_mean_and_clips_it_at_zero() {
+        let a = area(500.0, 500.0);
+        let mut s = crate::model::scenario::Scenario::embedded_default();
+        s.area = a;
+        s.field_knowledge = FieldKnowledge::Sensed;
+        let world = World::new(s);
+        let mut belief = FieldBelief::new(&a, BeliefConfig::default());
+        belief.observe(&[Vec2::new(100.0, 100.0); 4], 4.0, 0.0);
+        belief.observe(&[Vec2::new(400.0, 400.0); 4], 0.0, 0.0);
+        belief.solve();
+        let planning = belief.planning_world(&world, FieldKnowledge::Sensed);
+        assert!(planning.grid.density().iter().all(|d| *d >= 0.0));
+        // The grid and the field agree with the belief's mean at a cell centre near the data.
+        let (gx, _) = planning.grid.dims();
+        let (ix, iy) = (10, 10);
+        let c = planning.grid.centre(ix, iy);
+        let mean = belief.mean_at(c);
+        assert!((planning.grid.density()[iy * gx + ix] - mean.max(0.0)).abs() < 1e-12);
+        assert!((planning.scenario.field.value(c) - mean).abs() < 0.05 * mean.abs().max(0.1));
+        // The truth's field is not what the planners get.
+        assert_ne!(planning.scenario.field, world.scenario.field);
+    }
+}
