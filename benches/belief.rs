@@ -34,7 +34,14 @@ fn measure(name: &str, periods: usize) {
     for _ in 0..periods {
         let moved = world.step(&positions, &commands, s.sink);
         let t = Instant::now();
-        let it = belief.observe_period(&s.area, &positions, &moved.positions, &moved.sensed, s.samples_per_period(), None);
+        let it = belief.observe_period(
+            &s.area,
+            &positions,
+            &moved.positions,
+            &moved.sensed,
+            s.samples_per_period(),
+            None,
+        );
         update.push(t.elapsed().as_secs_f64() * 1e3);
         iterations.push(it as f64);
         let t = Instant::now();
@@ -54,7 +61,12 @@ fn measure(name: &str, periods: usize) {
 }
 
 fn main() {
-    println!("load: {}", std::fs::read_to_string("/proc/loadavg").unwrap_or_default().trim());
+    println!(
+        "load: {}",
+        std::fs::read_to_string("/proc/loadavg")
+            .unwrap_or_default()
+            .trim()
+    );
     measure("paper-n20", 200);
     measure("large-n200", 50);
 }

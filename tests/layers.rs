@@ -18,7 +18,9 @@ fn allowed(layer: &str) -> &'static [&'static str] {
         "server" => &["server", "io", "api", "planner", "learn", "model"],
         "batch" => &["batch", "io", "api", "planner", "learn", "model"],
         // The top (with main.rs): everything.
-        "cli" => &["cli", "server", "batch", "io", "api", "planner", "learn", "model"],
+        "cli" => &[
+            "cli", "server", "batch", "io", "api", "planner", "learn", "model",
+        ],
         other => panic!(
             "src/{other} is not a known layer: add it to tests/layers.rs and ARCHITECTURE.md"
         ),
@@ -160,7 +162,11 @@ fn shells_may_not_import_each_other_or_the_top() {
             .iter()
             .filter(|t| !allowed(shell).contains(&t.as_str()))
             .collect();
-        assert_eq!(refused.len(), 1, "src/{shell} naming crate::{other} must be refused");
+        assert_eq!(
+            refused.len(),
+            1,
+            "src/{shell} naming crate::{other} must be refused"
+        );
     }
     assert!(allowed("cli").contains(&"server") && allowed("cli").contains(&"batch"));
 }

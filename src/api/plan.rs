@@ -707,3 +707,98 @@ pub fn plan_swarm_tracked(
         memory,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::field::{InterestField, Rbf};
+    use crate::planner::{Convex, Lloyd};
+
+    fn blind_world(field: InterestField) -> World {
+        let mut s = Scenario::embedded_default();
+        s.field = field;
+        s.field_knowledge = FieldKnowledge::Sensed;
+        World::new(s)
+    }
+
+    fn reports(world: &World) -> Vec<UavState> {
+        let mut uavs = UavState::numbered(&world.scenario.start);
+        for (u, p) in uavs.iter_mut().zip(&world.scenario.start) {
+            u.sensed = Some(world.sensed_at(*p));
+        }
+        uavs
+    }
+
+    #[test]
+    fn a_blind_plan_needs_every_sensed_value() {
+        let world = blind_world(Scenario::embedded_default().field);
+        let mut uavs = reports(&world);
+        uavs[3].sensed = None;
+        let e = plan_swarm(&world, &Lloyd, &uavs, None).unwrap_err();
+        assert_eq!(e.code, "sensed_required");
+        assert_eq!(e.field.as_deref(), Some("uavs[3].sensed"));
+    }
+
+    #[test]
+    fn a_blind_plan_depends_on_the_reports_not_on_the_true_field() {
+        // Two worlds whose true fields differ, and the same reports (the values the first
+        // field gives): a planner that cannot see the field plans the same in both.
+        let a = blind_world(Scenario::embedded_default().field);
+        let b = blind_world(InterestField::new(vec![Rbf {
+            x: 900.0,
+            y: 100.0,
+            sigma: 60.0,
+            beta: 1.0,
+        }]));
+        let uavs = reports(&a);
+        for planner in [&Lloyd as &dyn Planner, &Convex::default()] {
+            let pa = plan_swarm(&a, planner, &uavs, None).unwrap();
+            let pb = plan_swarm(&b, planner, &uavs, None).unwrap();
+            assert_eq!(
+                pa.response.commands,
+                pb.response.commands,
+                "{}",
+                planner.name()
+            );
+        }
+        // Knowing its field, the same planner does see the difference.
+        let mut known_a = a.clone();
+        known_a.scenario.field_knowledge = FieldKnowledge::Known;
+        let mut known_b = b.clone();
+        known_b.scenario.field_knowledge = FieldKnowledge::Known;
+        let ka = plan_swarm(&known_a, &Lloyd, &uavs, None).unwrap();
+        let kb = plan_swarm(&known_b, &Lloyd, &uavs, None).unwrap();
+        assert_ne!(ka.response.commands, kb.response.commands);
+    }
+
+    #[test]
+    fn the_belief_is_remembered_between_calls() {
+        let world = blind_world(Scenario::embedded_default().field);
+        let uavs = reports(&world);
+        let first = plan_swarm(&world, &Lloyd, &uavs, None).unwrap();
+        let f = first
+            .response
+            .field
+            .clone()
+            .expect("a blind plan says what it knew");
+        assert_eq!(
+            (f.periods, f.observations, f.remembered),
+            (1, uavs.len() as u64, false)
+        );
+        assert!(
+            f.unexplored_share > 0.5 && f.unexplored_share <= 1.0,
+            "{f:?}"
+        );
+        let second = plan_swarm_tracked(&world, &Lloyd, &uavs, None, Some(&first.memory)).unwrap();
+        let f = second.response.field.expect("field block");
+        assert_eq!(
+            (f.periods, f.observations, f.remembered),
+            (2, 2 * uavs.len() as u64, true)
+        );
+        // A known field gives no field block and keeps no belief.
+        let mut known = world.clone();
+        known.scenario.field_knowledge = FieldKnowledge::Known;
+        let k = plan_swarm(&known, &Lloyd, &uavs, None).unwrap();
+        assert!(k.response.field.is_none() && k.memory.belief.is_none());
+    }
+}

@@ -1124,11 +1124,24 @@ pub fn run(opts: &BatchOptions) -> Result<BatchOutcome> {
         let s = load_scenario(Some(spec))?;
         match opts.field_knowledge.as_slice() {
             [] => loaded.push((spec, s)),
-            [mode] => loaded.push((spec, Scenario { field_knowledge: *mode, ..s })),
+            [mode] => loaded.push((
+                spec,
+                Scenario {
+                    field_knowledge: *mode,
+                    ..s
+                },
+            )),
             modes => {
                 for mode in modes {
                     let name = format!("{}-{}", s.name, mode.name());
-                    loaded.push((spec, Scenario { field_knowledge: *mode, name, ..s.clone() }));
+                    loaded.push((
+                        spec,
+                        Scenario {
+                            field_knowledge: *mode,
+                            name,
+                            ..s.clone()
+                        },
+                    ));
                 }
             }
         }

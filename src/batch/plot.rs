@@ -2,11 +2,11 @@
 //! per planner, and a map of the field with the swarm at the end of episode 0.
 
 use super::RunResult;
+use crate::io::plot::line_chart_svg;
 use crate::model::connectivity::{links, reach};
 use crate::model::field::Vec2;
 use crate::model::World;
 use plotters::prelude::*;
-use crate::io::plot::line_chart_svg;
 
 /// The metrics plotted over time, one SVG each per scenario.
 pub const TIME_METRICS: [&str; 7] = [
@@ -18,7 +18,6 @@ pub const TIME_METRICS: [&str; 7] = [
     "energy_j",
     "collisions",
 ];
-
 
 /// Mean over episodes of `metric` at each period, for one planner's runs.
 pub fn mean_series(runs: &[&RunResult], planner: &str, metric: &str) -> Vec<(f64, f64)> {
@@ -53,7 +52,6 @@ pub fn metric_over_time_svg(
         &series,
     )
 }
-
 
 fn circle_points(c: Vec2, r: f64, area_w: f64, area_h: f64) -> Vec<(f64, f64)> {
     (0..=48)

@@ -5,13 +5,12 @@
 //! metadata, `episodes.csv`, `reward.svg`, `summary.json`, `--resume`) and progress bar; the
 //! evaluation writes the paper-style tables, every trial as CSV, and a plot of a few landings.
 
-use crate::io::plot::PALETTE;
-use crate::io::files::write_atomic;
-use crate::io::progress::progress_bar;
 use crate::cli::train::{
-    convergence_episode, reward_gain, rewards_of, run_identity, RecentEpisodes,
-    RunFiles,
+    convergence_episode, reward_gain, rewards_of, run_identity, RecentEpisodes, RunFiles,
 };
+use crate::io::files::write_atomic;
+use crate::io::plot::PALETTE;
+use crate::io::progress::progress_bar;
 use crate::learn::ddpg::{Ddpg, DdpgConfig, Env};
 use crate::learn::env::landing::{ActionFrame, LandingEncoding, LandingEnv};
 use crate::model::landing::{LandingScenario, MeasurementNoise, BUNDLED_LANDING};

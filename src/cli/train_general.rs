@@ -20,8 +20,8 @@
 //! validation coverage of the DAgger result and every fine-tuned block, so fine-tuning never
 //! ships a policy worse on validation than imitation alone.
 
-use crate::io::files::{read_regular, write_atomic};
 use crate::cli::train::{check_outputs, check_resume_options, process_cpu_seconds};
+use crate::io::files::{read_regular, write_atomic};
 use crate::learn::checkpoint::{
     decode_finetune_state, decode_imitation_state, encode_actor, encode_finetune_state,
     encode_imitation_state, format_of, FinetuneState, ImitationState, FINETUNE_STATE_FORMAT,

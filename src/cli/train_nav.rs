@@ -6,12 +6,11 @@
 //! function of the seed; the held-out evaluation (`skycover nav-eval`) draws its cities from a
 //! separate seed range.
 
+use crate::cli::train::{
+    check_resume_options, checkpoint_rows, process_cpu_seconds, write_episode_log, RecentEpisodes,
+};
 use crate::io::files::{read_regular, write_atomic, MAX_CHECKPOINT_BYTES};
 use crate::io::progress::progress_bar;
-use crate::cli::train::{
-    check_resume_options, checkpoint_rows, process_cpu_seconds, write_episode_log,
-    RecentEpisodes,
-};
 use crate::learn::checkpoint::{
     decode_dqn_state, decode_rdpg_state, decode_state, encode_dqn_policy, encode_dqn_state,
     encode_policy, encode_rdpg_policy, encode_rdpg_state, encode_state,

@@ -299,7 +299,9 @@ impl FieldBelief {
         }
         match dy {
             0 if dx >= 0 => Some(dx as usize),
-            d if d > 0 => Some(self.radius + 1 + (d as usize - 1) * (2 * self.radius + 1) + (dx + r) as usize),
+            d if d > 0 => {
+                Some(self.radius + 1 + (d as usize - 1) * (2 * self.radius + 1) + (dx + r) as usize)
+            }
             _ => None,
         }
     }
@@ -332,10 +334,15 @@ impl FieldBelief {
         let Some(last) = points.last() else {
             return;
         };
-        if !(value.is_finite() && prior_sum.is_finite()) || points.iter().any(|p| !p.x.is_finite() || !p.y.is_finite()) {
+        if !(value.is_finite() && prior_sum.is_finite())
+            || points.iter().any(|p| !p.x.is_finite() || !p.y.is_finite())
+        {
             return;
         }
-        let span = points.iter().map(|p| (p - points[0]).norm()).fold(0.0, f64::max);
+        let span = points
+            .iter()
+            .map(|p| (p - points[0]).norm())
+            .fold(0.0, f64::max);
         let collapsed;
         let points = if span > MAX_SPAN_LENGTHS * self.config.length_scale_m {
             collapsed = vec![*last; points.len()];
@@ -663,7 +670,8 @@ mod tests {
             let s = half_stencil(r);
             assert_eq!(s.len(), 2 * r * (r + 1) + 1);
             // With each offset's mirror, the full (2r+1)^2 square, the centre once.
-            let mut all: Vec<(isize, isize)> = s.iter().flat_map(|&(x, y)| [(x, y), (-x, -y)]).collect();
+            let mut all: Vec<(isize, isize)> =
+                s.iter().flat_map(|&(x, y)| [(x, y), (-x, -y)]).collect();
             all.sort();
             all.dedup();
             assert_eq!(all.len(), (2 * r + 1) * (2 * r + 1));
@@ -699,9 +707,12 @@ mod tests {
             belief.observe(pts, *y, 0.0);
             let row = DVector::from_iterator(
                 n,
-                centres.iter().map(|c| pts.iter().map(|p| feature(&cfg, *c, *p)).sum::<f64>()),
+                centres
+                    .iter()
+                    .map(|c| pts.iter().map(|p| feature(&cfg, *c, *p)).sum::<f64>()),
             );
-            let sd = ((pts.len() as f64 * cfg.noise_floor).powi(2) + (cfg.noise_rel * y).powi(2)).sqrt();
+            let sd =
+                ((pts.len() as f64 * cfg.noise_floor).powi(2) + (cfg.noise_rel * y).powi(2)).sqrt();
             dense += &row * row.transpose() / (sd * sd);
             rhs += &row * (*y / (sd * sd));
         }
@@ -712,10 +723,21 @@ mod tests {
             assert!(solves < 20, "conjugate gradients did not converge");
         }
         let w = dense.cholesky().expect("positive definite").solve(&rhs);
-        for p in [Vec2::new(10.0, 10.0), Vec2::new(120.0, 95.0), Vec2::new(240.0, 180.0)] {
-            let want: f64 = centres.iter().zip(w.iter()).map(|(c, wj)| wj * feature(&cfg, *c, p)).sum();
+        for p in [
+            Vec2::new(10.0, 10.0),
+            Vec2::new(120.0, 95.0),
+            Vec2::new(240.0, 180.0),
+        ] {
+            let want: f64 = centres
+                .iter()
+                .zip(w.iter())
+                .map(|(c, wj)| wj * feature(&cfg, *c, p))
+                .sum();
             let got = belief.mean_at(p);
-            assert!((got - want).abs() < 1e-5 * (1.0 + want.abs()), "at {p:?}: {got} vs {want}");
+            assert!(
+                (got - want).abs() < 1e-5 * (1.0 + want.abs()),
+                "at {p:?}: {got} vs {want}"
+            );
         }
     }
 
@@ -730,8 +752,18 @@ mod tests {
             ..BeliefConfig::default()
         };
         let truth = InterestField::new(vec![
-            Rbf { x: 150.0, y: 200.0, sigma: 50.0, beta: 0.9 },
-            Rbf { x: 300.0, y: 100.0, sigma: 50.0, beta: 0.5 },
+            Rbf {
+                x: 150.0,
+                y: 200.0,
+                sigma: 50.0,
+                beta: 0.9,
+            },
+            Rbf {
+                x: 300.0,
+                y: 100.0,
+                sigma: 50.0,
+                beta: 0.5,
+            },
         ]);
         let mut belief = FieldBelief::new(&a, cfg);
         for iy in 0..40 {
@@ -744,7 +776,12 @@ mod tests {
         for _ in 0..10 {
             belief.solve();
         }
-        for p in [Vec2::new(150.0, 200.0), Vec2::new(300.0, 100.0), Vec2::new(50.0, 350.0), Vec2::new(230.0, 160.0)] {
+        for p in [
+            Vec2::new(150.0, 200.0),
+            Vec2::new(300.0, 100.0),
+            Vec2::new(50.0, 350.0),
+            Vec2::new(230.0, 160.0),
+        ] {
             let (got, want) = (belief.mean_at(p), truth.value(p));
             assert!((got - want).abs() < 0.03, "at {p:?}: {got} vs {want}");
         }
@@ -783,7 +820,11 @@ mod tests {
             belief.solve();
         }
         // 0.5^40 of the information is left.
-        assert!(belief.mean_at(p).abs() < 1e-6 * learned, "{}", belief.mean_at(p));
+        assert!(
+            belief.mean_at(p).abs() < 1e-6 * learned,
+            "{}",
+            belief.mean_at(p)
+        );
         assert!((belief.std_at(p) - belief.prior_std_at(p)).abs() < 1e-6);
     }
 

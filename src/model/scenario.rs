@@ -5,8 +5,8 @@
 //! and every value checked. [`Scenario::to_file`] writes the resolved form back, so the output of
 //! `skycover scenario NAME` is itself a valid scenario file.
 
-use crate::model::field::{InterestField, Rbf, Vec2};
 use crate::model::belief::{BeliefConfig, FieldKnowledge};
+use crate::model::field::{InterestField, Rbf, Vec2};
 use crate::model::geodesy::Geodetic;
 use crate::model::reward::{RewardMode, RewardWeights};
 use serde::{Deserialize, Serialize};
