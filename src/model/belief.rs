@@ -403,9 +403,14 @@ impl FieldBelief {
     }
 
     /// Solves `A w = b` for the posterior mean (preconditioned conjugate gradients from the
-    /// last weights, to a relative residual of 1e-9 or [`MAX_CG_ITERATIONS`]). Returns the
-    /// iterations taken.
+    /// last weights, to a relative residual of 1e-6 or [`MAX_CG_ITERATIONS`]): what a period's
+    /// update does. Returns the iterations taken.
     pub fn solve(&mut self) -> usize {
+        self.solve_to(1e-6, MAX_CG_ITERATIONS)
+    }
+
+    /// [`FieldBelief::solve`] to a relative residual of `tolerance` or `max_iterations`.
+    pub fn solve_to(&mut self, tolerance: f64, max_iterations: usize) -> usize {
         let n = self.nx * self.ny;
         let s = self.stencil_len();
         let diag: Vec<f64> = (0..n).map(|j| self.precision[j * s]).collect();
@@ -423,9 +428,9 @@ impl FieldBelief {
         let mut rz: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
         let mut ap = vec![0.0; n];
         let mut iterations = 0;
-        while iterations < MAX_CG_ITERATIONS {
+        while iterations < max_iterations {
             let norm_r = r.iter().map(|v| v * v).sum::<f64>().sqrt();
-            if norm_r <= 1e-9 * norm_b {
+            if norm_r <= tolerance * norm_b {
                 break;
             }
             self.apply(&p, &mut ap);
@@ -716,12 +721,11 @@ mod tests {
             dense += &row * row.transpose() / (sd * sd);
             rhs += &row * (*y / (sd * sd));
         }
-        // Warm-started solves go on where the last stopped (as period after period would).
-        let mut solves = 1;
-        while belief.solve() == MAX_CG_ITERATIONS {
-            solves += 1;
-            assert!(solves < 20, "conjugate gradients did not converge");
-        }
+        // Solved tightly: this checks the equations, not the period's tolerance.
+        assert!(
+            belief.solve_to(1e-12, 1000) < 1000,
+            "conjugate gradients did not converge"
+        );
         let w = dense.cholesky().expect("positive definite").solve(&rhs);
         for p in [
             Vec2::new(10.0, 10.0),
