@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The generalisation report (README "The general policy"): held-out random scenarios at the
+# The generalisation report (docs/training.md, "The general policy"): held-out random scenarios at the
 # paper's density, 20 per swarm size N in {15, 20, 50, 100, 200} (generator seeds 9 000 000 +
 # 1000 N + k, never used in training, which draws from 1 000 000 up, nor in validation, 5 000 000
 # up), 200 periods each, flown by the general policy, convex (its expert) and Lloyd; one

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Reproduces the bundled policies and the comparison runs in README.md ("Trained policies").
+# Reproduces the bundled policies and the comparison runs in docs/paper-policies.md.
 # Seed 1 everywhere; about 1 s an episode on one free core (N = 20). Same seed, same machine:
 # the same policy bit for bit. --force: these runs overwrite the committed policies and logs.
 set -euo pipefail

@@ -5,7 +5,7 @@
 # Adam 1e-4 / 1e-3, batch 64, OU noise). The training scenario is the paper's (3 m x 6 m, linear
 # periodic platform up to 1 m/s) with sigma = 1 noise on the altitude and contact readings
 # (land-train-altitude-noise), and the actor commands velocity relative to the platform
-# (--frame platform); README "Landing on a moving platform" says why. Same seed, same machine:
+# (--frame platform); docs/landing.md ("State and action") says why. Same seed, same machine:
 # the same policy bit for bit. With a checkpoint already in the run directory the run is resumed (and a finished
 # one only rewrites its outputs); delete the checkpoint yourself to train from scratch.
 set -euo pipefail

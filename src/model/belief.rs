@@ -14,7 +14,8 @@
 //! the sum of the field at its M sample points (docs/model.md, Eq. 7), so it is observed as
 //! `y = sum_k f(x_k) + e` with feature row `a = sum_k phi(x_k)`; one raw sample is the case
 //! M = 1. The noise `e` has standard deviation `sqrt((M noise_floor)^2 + (noise_rel y)^2)`, so
-//! a relative error on the sensor is expected rather than fitted.
+//! a relative error on the sensor is expected rather than fitted; the defaults are wider than
+//! a sensor's noise, to cover the belief's own error of representation too.
 //!
 //! **Information form.** The belief keeps `A = I / s_w^2 + sum a a^T / var` and
 //! `b = sum a y / var`; the posterior mean of the weights solves `A w = b`. History costs nothing
@@ -98,9 +99,13 @@ pub struct BeliefConfig {
     /// spacing l, about 0.9 of prior standard deviation of the field at a point, the height of
     /// the scenarios' peaks (beta 0.5-1).
     pub weight_std: f64,
-    /// Noise of one sample, absolute (interest units), >= 0. Default 0.01.
+    /// Noise of one sample, absolute (interest units), >= 0. Default 0.05.
     pub noise_floor: f64,
-    /// Noise of a sensed value relative to the value, >= 0. Default 0.1 (10%).
+    /// Noise of a sensed value relative to the value, >= 0. Default 0.5. Both stand for the
+    /// sensor's noise plus the belief's own error (one width of Gaussians, cut off, cannot
+    /// represent every field): set to a 10% sensor's 0.01 and 0.1, blind convex fell to 0.90x
+    /// of its coverage under 10% noise on four tuning fields; at 0.05 and 0.5 it kept 0.98-1.0x
+    /// with 0% and 10% noise and 0.90x with 20% (docs/blindness.md).
     pub noise_rel: f64,
     /// lambda: the weight kept each period of what was learned before, in (0, 1]. Default 1
     /// (a field that does not change; 0.95 tracked a plume drifting at 0.75 m/s).
@@ -120,8 +125,8 @@ impl Default for BeliefConfig {
         BeliefConfig {
             length_scale_m: 50.0,
             weight_std: 0.5,
-            noise_floor: 0.01,
-            noise_rel: 0.1,
+            noise_floor: 0.05,
+            noise_rel: 0.5,
             forgetting: 1.0,
             explore_weight: 0.0,
             explore_periods: 30.0,
@@ -163,8 +168,12 @@ impl BeliefConfig {
 /// stored stencil, in length scales; an observation spread wider is taken at its last point.
 pub const MAX_SPAN_LENGTHS: f64 = 0.5;
 
-/// Conjugate-gradient iterations of one solve, at most.
-const MAX_CG_ITERATIONS: usize = 60;
+/// Conjugate-gradient iterations of one period's solve, at most.
+pub const MAX_CG_ITERATIONS: usize = 60;
+
+/// A period's solve stops once its residual has fallen to this share of what it was at the
+/// solve's start (the new information of the period, on a warm start).
+pub const PERIOD_RESIDUAL_DROP: f64 = 1e-3;
 
 /// A swarm's belief of the field (module docs).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -376,44 +385,50 @@ impl FieldBelief {
         self.observations += 1;
     }
 
-    /// `out = A x`.
-    fn apply(&self, x: &[f64], out: &mut [f64]) {
+    /// `out = A x`, from the upper half-stencil (each stored entry used for (j, k) and (k, j)).
+    /// `offsets`: [`half_stencil`] of the belief's radius.
+    fn apply(&self, offsets: &[(isize, isize)], x: &[f64], out: &mut [f64]) {
         let s = self.stencil_len();
-        let offsets = half_stencil(self.radius);
         let (nx, ny) = (self.nx as isize, self.ny as isize);
+        let r = self.radius as isize;
         out.iter_mut().for_each(|v| *v = 0.0);
         for j in 0..self.nx * self.ny {
             let (jx, jy) = ((j % self.nx) as isize, (j / self.nx) as isize);
             let row = &self.precision[j * s..(j + 1) * s];
-            out[j] += row[0] * x[j];
+            let xj = x[j];
+            let mut acc = row[0] * xj;
+            // Rows whose whole stencil lies on the lattice skip the bounds checks.
+            let interior = jx >= r && jx < nx - r && jy < ny - r;
             for (slot, &(dx, dy)) in offsets.iter().enumerate().skip(1) {
                 let a = row[slot];
                 if a == 0.0 {
                     continue;
                 }
                 let (kx, ky) = (jx + dx, jy + dy);
-                if kx < 0 || kx >= nx || ky >= ny {
+                if !interior && (kx < 0 || kx >= nx || ky >= ny) {
                     continue;
                 }
                 let k = (ky * nx + kx) as usize;
-                out[j] += a * x[k];
-                out[k] += a * x[j];
+                acc += a * x[k];
+                out[k] += a * xj;
             }
+            out[j] += acc;
         }
     }
 
-    /// Solves `A w = b` for the posterior mean (preconditioned conjugate gradients from the
-    /// last weights, to a relative residual of 1e-6 or [`MAX_CG_ITERATIONS`]): what a period's
-    /// update does. Returns the iterations taken.
+    /// Solves `A w = b` for the posterior mean, as a period's update does: preconditioned
+    /// conjugate gradients from the last weights, until the residual is 1e-6 of `|b|` or
+    /// [`PERIOD_RESIDUAL_DROP`] of what it was at the start of this solve, or after
+    /// [`MAX_CG_ITERATIONS`]. Warm-started period after period, the solves go on converging
+    /// where the last stopped. Returns the iterations taken.
     pub fn solve(&mut self) -> usize {
-        self.solve_to(1e-6, MAX_CG_ITERATIONS)
+        self.solve_to(1e-6, PERIOD_RESIDUAL_DROP, MAX_CG_ITERATIONS)
     }
 
-    /// [`FieldBelief::solve`] to a relative residual of `tolerance` or `max_iterations`.
-    pub fn solve_to(&mut self, tolerance: f64, max_iterations: usize) -> usize {
+    /// [`FieldBelief::solve`] until the residual is `tolerance` of `|b|` or `drop` of its
+    /// value at the start (0: no such stop), or after `max_iterations`.
+    pub fn solve_to(&mut self, tolerance: f64, drop: f64, max_iterations: usize) -> usize {
         let n = self.nx * self.ny;
-        let s = self.stencil_len();
-        let diag: Vec<f64> = (0..n).map(|j| self.precision[j * s]).collect();
         let norm_b = self.info.iter().map(|v| v * v).sum::<f64>().sqrt();
         if norm_b == 0.0 {
             self.weights.iter_mut().for_each(|w| *w = 0.0);
@@ -421,19 +436,23 @@ impl FieldBelief {
         }
         let mut x = std::mem::take(&mut self.weights);
         let mut ax = vec![0.0; n];
-        self.apply(&x, &mut ax);
+        self.apply(&half_stencil(self.radius), &x, &mut ax);
+        let offsets = half_stencil(self.radius);
+        let s = self.stencil_len();
+        let diag: Vec<f64> = (0..n).map(|j| self.precision[j * s]).collect();
         let mut r: Vec<f64> = (0..n).map(|j| self.info[j] - ax[j]).collect();
         let mut z: Vec<f64> = (0..n).map(|j| r[j] / diag[j]).collect();
         let mut p = z.clone();
         let mut rz: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
         let mut ap = vec![0.0; n];
+        let norm_r0 = r.iter().map(|v| v * v).sum::<f64>().sqrt();
         let mut iterations = 0;
         while iterations < max_iterations {
             let norm_r = r.iter().map(|v| v * v).sum::<f64>().sqrt();
-            if norm_r <= tolerance * norm_b {
+            if norm_r <= tolerance * norm_b || norm_r <= drop * norm_r0 {
                 break;
             }
-            self.apply(&p, &mut ap);
+            self.apply(&offsets, &p, &mut ap);
             let pap: f64 = p.iter().zip(&ap).map(|(a, b)| a * b).sum();
             if !(pap > 0.0) {
                 break;
@@ -723,7 +742,7 @@ mod tests {
         }
         // Solved tightly: this checks the equations, not the period's tolerance.
         assert!(
-            belief.solve_to(1e-12, 1000) < 1000,
+            belief.solve_to(1e-12, 0.0, 1000) < 1000,
             "conjugate gradients did not converge"
         );
         let w = dense.cholesky().expect("positive definite").solve(&rhs);
@@ -798,7 +817,8 @@ mod tests {
         let here = Vec2::new(500.0, 500.0);
         let far = Vec2::new(100.0, 900.0);
         assert!((belief.std_at(far) - belief.prior_std_at(far)).abs() < 1e-12);
-        for _ in 0..20 {
+        // A UAV hovering there for 100 periods.
+        for _ in 0..100 {
             belief.observe(&[here; 4], 2.0, 0.0);
         }
         assert!(belief.std_at(here) < 0.2 * belief.prior_std_at(here));
