@@ -506,14 +506,16 @@ pub fn plan_swarm_tracked(
     let believed;
     let (world, field_summary) = match &belief {
         Some(b) => {
+            let s = &world.scenario;
+            let maps = b.maps(&s.area, s.cell);
             let summary = FieldSummary {
-                knowledge: world.scenario.field_knowledge,
-                unexplored_share: b.unexplored_share(world),
+                knowledge: s.field_knowledge,
+                unexplored_share: maps.unexplored_share(),
                 periods: b.periods(),
                 observations: b.observations(),
                 remembered: remembered.is_some_and(|m| m.belief.is_some()),
             };
-            believed = b.planning_world(world, world.scenario.field_knowledge);
+            believed = b.planning_world_on(&maps, world, s.field_knowledge);
             (&believed, Some(summary))
         }
         None => (world, None),

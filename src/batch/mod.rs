@@ -277,9 +277,10 @@ impl StepBelief {
     /// How well `belief` knows `world`'s true field (`prior_density`: the prior field on the
     /// metrics grid, in `prior` mode).
     pub fn of(belief: &FieldBelief, world: &World, prior_density: Option<&[f64]>) -> StepBelief {
+        let maps = belief.maps(&world.scenario.area, world.scenario.cell);
         StepBelief {
-            nrmse: belief.nrmse(world, prior_density),
-            unexplored_share: belief.unexplored_share(world),
+            nrmse: maps.nrmse(world, prior_density),
+            unexplored_share: maps.unexplored_share(),
         }
     }
 }

@@ -168,8 +168,10 @@ impl BeliefConfig {
 /// stored stencil, in length scales; an observation spread wider is taken at its last point.
 pub const MAX_SPAN_LENGTHS: f64 = 0.5;
 
-/// Conjugate-gradient iterations of one period's solve, at most.
-pub const MAX_CG_ITERATIONS: usize = 60;
+/// Conjugate-gradient iterations of one period's solve, at most: 20 did as well as 60 on the
+/// tuning fields (blind convex 0.997x and 1.001x of clairvoyant convex at 0% and 10% sensed noise,
+/// against 0.984x and 0.996x), warm-started period after period, at a third of the cost.
+pub const MAX_CG_ITERATIONS: usize = 20;
 
 /// A period's solve stops once its residual has fallen to this share of what it was at the
 /// solve's start (the new information of the period, on a warm start).
@@ -206,6 +208,50 @@ fn half_stencil(r: usize) -> Vec<(isize, isize)> {
         out.extend((-r..=r).map(|dx| (dx, dy)));
     }
     out
+}
+
+/// A belief on a grid ([`FieldBelief::maps`]): each cell centre's value, row-major with y
+/// outer, as the metrics grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BeliefMaps {
+    /// The mean, without the prior field.
+    pub mean: Vec<f64>,
+    /// The standard deviation (module docs).
+    pub std: Vec<f64>,
+    /// The prior's standard deviation: what `std` was before any observation.
+    pub prior_std: Vec<f64>,
+}
+
+impl BeliefMaps {
+    /// The share of cells where the standard deviation is still above half the prior's:
+    /// ground the swarm has not explored.
+    pub fn unexplored_share(&self) -> f64 {
+        let n = self.std.len().max(1) as f64;
+        self.std
+            .iter()
+            .zip(&self.prior_std)
+            .filter(|(a, b)| **a > 0.5 * **b)
+            .count() as f64
+            / n
+    }
+
+    /// The error of the mean (plus `prior`, the prior field on the grid, when given) against
+    /// `truth`'s density on the same grid: [`FieldBelief::nrmse`].
+    pub fn nrmse(&self, truth: &World, prior: Option<&[f64]>) -> f64 {
+        let t = truth.grid.density();
+        let mut sq = 0.0;
+        for (i, (m, v)) in self.mean.iter().zip(t).enumerate() {
+            let m = m + prior.map_or(0.0, |p| p[i]);
+            sq += (m - v) * (m - v);
+        }
+        let rmse = (sq / t.len().max(1) as f64).sqrt();
+        let scale = truth.grid.max_density();
+        if scale > 0.0 {
+            rmse / scale
+        } else {
+            rmse
+        }
+    }
 }
 
 impl FieldBelief {
@@ -502,7 +548,7 @@ impl FieldBelief {
     /// at `cell` (the metrics grid; row-major, y outer), in one pass over the weights: each
     /// feature is separable, `phi = e_x(dx) e_y(dy)`, so a weight costs one `exp` per row and
     /// column it reaches.
-    pub fn maps(&self, area: &Area, cell: f64) -> (Vec<f64>, Vec<f64>) {
+    pub fn maps(&self, area: &Area, cell: f64) -> BeliefMaps {
         let (gx, gy) = crate::model::metrics::grid_dims(area, cell);
         let (cw, ch) = (area.width / gx as f64, area.height / gy as f64);
         let l = self.config.length_scale_m;
@@ -511,6 +557,8 @@ impl FieldBelief {
         let s = self.stencil_len();
         let mut mean = vec![0.0; gx * gy];
         let mut var = vec![0.0; gx * gy];
+        let mut prior_var = vec![0.0; gx * gy];
+        let prior = self.config.weight_std * self.config.weight_std;
         let mut ex = Vec::new();
         let mut ey = Vec::new();
         for j in 0..self.nx * self.ny {
@@ -541,27 +589,23 @@ impl FieldBelief {
                         let phi = fx * fy;
                         mean[base + ix] += w * phi;
                         var[base + ix] += v * phi * phi;
+                        prior_var[base + ix] += prior * phi * phi;
                     }
                 }
             }
         }
-        let std = var.into_iter().map(f64::sqrt).collect();
-        (mean, std)
+        BeliefMaps {
+            mean,
+            std: var.into_iter().map(f64::sqrt).collect(),
+            prior_std: prior_var.into_iter().map(f64::sqrt).collect(),
+        }
     }
 
     /// The share of `world`'s metrics-grid cells where the belief's standard deviation is still
     /// above half the prior's: ground the swarm has not explored.
     pub fn unexplored_share(&self, world: &World) -> f64 {
         let s = &world.scenario;
-        let (_, std) = self.maps(&s.area, s.cell);
-        let prior = FieldBelief::new(&s.area, self.config);
-        let (_, prior_std) = prior.maps(&s.area, s.cell);
-        let n = std.len().max(1) as f64;
-        std.iter()
-            .zip(&prior_std)
-            .filter(|(a, b)| **a > 0.5 * **b)
-            .count() as f64
-            / n
+        self.maps(&s.area, s.cell).unexplored_share()
     }
 
     /// The exploration bonus now, in standard deviations: `kappa(t)` of the module docs.
@@ -595,7 +639,18 @@ impl FieldBelief {
     /// that grid, when there is a prior) clipped at 0 plus the exploration bonus.
     pub fn planning_world(&self, truth: &World, knowledge: FieldKnowledge) -> World {
         let s = &truth.scenario;
-        let (mut mean, std) = self.maps(&s.area, s.cell);
+        self.planning_world_on(&self.maps(&s.area, s.cell), truth, knowledge)
+    }
+
+    /// [`FieldBelief::planning_world`] from this belief's `maps` on `truth`'s metrics grid.
+    pub fn planning_world_on(
+        &self,
+        maps: &BeliefMaps,
+        truth: &World,
+        knowledge: FieldKnowledge,
+    ) -> World {
+        let s = &truth.scenario;
+        let (mut mean, std) = (maps.mean.clone(), &maps.std);
         let with_prior = knowledge == FieldKnowledge::Prior;
         if with_prior {
             for (m, p) in mean.iter_mut().zip(truth.grid.density()) {
@@ -605,7 +660,7 @@ impl FieldBelief {
         let kappa = self.explore_bonus();
         let density: Vec<f64> = mean
             .iter()
-            .zip(&std)
+            .zip(std)
             .map(|(m, sd)| m.max(0.0) + kappa * sd)
             .collect();
         let mut scenario = s.clone();
@@ -622,20 +677,7 @@ impl FieldBelief {
     /// believed so.
     pub fn nrmse(&self, truth: &World, prior: Option<&[f64]>) -> f64 {
         let s = &truth.scenario;
-        let (mean, _) = self.maps(&s.area, s.cell);
-        let t = truth.grid.density();
-        let mut sq = 0.0;
-        for (i, (m, v)) in mean.iter().zip(t).enumerate() {
-            let m = m + prior.map_or(0.0, |p| p[i]);
-            sq += (m - v) * (m - v);
-        }
-        let rmse = (sq / t.len().max(1) as f64).sqrt();
-        let scale = truth.grid.max_density();
-        if scale > 0.0 {
-            rmse / scale
-        } else {
-            rmse
-        }
+        self.maps(&s.area, s.cell).nrmse(truth, prior)
     }
 
     /// One control period of a swarm: starts the period ([`FieldBelief::advance_period`]),
