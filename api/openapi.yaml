@@ -1002,6 +1002,27 @@ paths:
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
         '500': { $ref: '#/components/responses/Internal' }
         '503': { $ref: '#/components/responses/Unavailable' }
+  /v1/swarms/{id}/field:
+    get:
+      operationId: swarmField
+      security:
+        - bearer: [read]
+      summary: What a swarm that was not told its field (field_knowledge sensed or prior) believes of it, on a grid of about 50 cells along the longer side.
+      parameters:
+        - { name: id, in: path, required: true, schema: { type: string }, examples: { my_swarm: { value: "my-swarm" } } }
+      responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '403': { $ref: '#/components/responses/Forbidden' }
+        '429': { $ref: '#/components/responses/TooManyRequests' }
+        '200':
+          description: The belief's mean and standard deviation.
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/BeliefGrid' }
+        '404': { $ref: '#/components/responses/NotFound' }
+        '405': { $ref: '#/components/responses/MethodNotAllowed' }
+        '500': { $ref: '#/components/responses/Internal' }
+        '503': { $ref: '#/components/responses/Unavailable' }
   /v1/scenarios/{name}/field:
     get:
       operationId: scenarioField
@@ -1631,6 +1652,23 @@ components:
         seed: { type: integer, minimum: 0 }
         field_knowledge: { type: string, enum: [known, sensed, prior], description: "What planners are told of field: known (they read it; default), sensed (nothing: they plan on a belief fitted to the reports' sensed values, which every report must then carry), prior (field is a prior the sensed values correct)." }
         belief: { type: object, description: "Settings of the field belief in sensed and prior mode (docs/blindness.md): length_scale_m, weight_std, noise_floor, noise_rel, forgetting, explore_weight, explore_periods." }
+    BeliefGrid:
+      type: object
+      additionalProperties: false
+      required: [swarm_id, scenario, area, nx, ny, cell_w, cell_h, mean, std, unexplored_share, periods, observations]
+      properties:
+        swarm_id: { type: string }
+        scenario: { type: string }
+        area: { $ref: '#/components/schemas/Area' }
+        nx: { type: integer, minimum: 1 }
+        ny: { type: integer, minimum: 1 }
+        cell_w: { type: number, minimum: 0 }
+        cell_h: { type: number, minimum: 0 }
+        mean: { type: array, items: { type: number }, description: "The belief's mean at each cell centre (without a prior field), nx * ny values, row-major with y outer (row 0 south); may be negative." }
+        std: { type: array, items: { type: number, minimum: 0 }, description: "Its standard deviation there." }
+        unexplored_share: { type: number, minimum: 0, maximum: 1 }
+        periods: { type: integer, minimum: 0 }
+        observations: { type: integer, minimum: 0 }
     PlanRequest:
       type: object
       additionalProperties: false

@@ -1541,3 +1541,79 @@ async fn real_server_serves_and_shuts_down_gracefully() {
         "no longer listening"
     );
 }
+
+#[tokio::test]
+async fn a_blind_swarm_learns_its_field_keeps_it_between_calls_and_serves_it() {
+    let app = router();
+    let mut scenario = serde_json::to_value(Scenario::embedded_default().to_file()).unwrap();
+    scenario["name"] = json!("blind-n20");
+    scenario["field_knowledge"] = json!("sensed");
+    let uavs = start_uavs("paper-n20");
+    let body = |uavs: &[Value]| json!({"swarm_id": "blind", "scenario": scenario, "planner": "lloyd", "uavs": uavs});
+    // Without sensed values there is nothing to learn the field from.
+    let r = post(&app, "/v1/plan", &body(&uavs)).await;
+    conforms("POST", "/v1/plan", &r);
+    let e = assert_error(
+        &r,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "sensed_required",
+        "sensed value",
+    );
+    assert_eq!(e["field"], "uavs[0].sensed");
+    let sensed: Vec<Value> = uavs
+        .iter()
+        .enumerate()
+        .map(|(i, u)| {
+            let mut u = u.clone();
+            u["sensed"] = json!(0.5 + 0.1 * i as f64);
+            u
+        })
+        .collect();
+    let first = post(&app, "/v1/plan", &body(&sensed)).await;
+    assert_eq!(first.status, StatusCode::OK, "{}", first.text);
+    conforms("POST", "/v1/plan", &first);
+    let f = &first.json()["field"];
+    assert_eq!(
+        (
+            f["knowledge"].as_str(),
+            f["periods"].as_u64(),
+            f["remembered"].as_bool()
+        ),
+        (Some("sensed"), Some(1), Some(false))
+    );
+    let second = post(&app, "/v1/plan", &body(&sensed)).await;
+    conforms("POST", "/v1/plan", &second);
+    let f = &second.json()["field"];
+    assert_eq!(
+        (
+            f["periods"].as_u64(),
+            f["observations"].as_u64(),
+            f["remembered"].as_bool()
+        ),
+        (Some(2), Some(40), Some(true))
+    );
+
+    let r = get(&app, "/v1/swarms/blind/field").await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text);
+    conforms("GET", "/v1/swarms/{id}/field", &r);
+    let v = r.json();
+    let (nx, ny) = (v["nx"].as_u64().unwrap(), v["ny"].as_u64().unwrap());
+    assert_eq!((nx, ny), (50, 50));
+    assert_eq!(v["mean"].as_array().unwrap().len() as u64, nx * ny);
+    assert_eq!(v["observations"], 40);
+    // Where the swarm sensed, the belief is positive and surer than far away.
+    let cell = |x: f64, y: f64| ((y / 20.0) as usize) * 50 + (x / 20.0) as usize;
+    let (hub, corner) = (cell(500.0, 500.0), cell(10.0, 990.0));
+    assert!(v["mean"][hub].as_f64().unwrap() > 0.1, "{}", v["mean"][hub]);
+    assert!(v["std"][hub].as_f64().unwrap() < 0.5 * v["std"][corner].as_f64().unwrap());
+
+    // A swarm whose scenario knows its field keeps no belief; an unknown swarm is unknown.
+    let mut known = plan_body("hover", uavs.clone());
+    known["swarm_id"] = json!("sighted");
+    assert_eq!(post(&app, "/v1/plan", &known).await.status, StatusCode::OK);
+    let r = get(&app, "/v1/swarms/sighted/field").await;
+    conforms("GET", "/v1/swarms/{id}/field", &r);
+    assert_error(&r, StatusCode::NOT_FOUND, "no_belief", "known");
+    let r = get(&app, "/v1/swarms/nobody/field").await;
+    assert_error(&r, StatusCode::NOT_FOUND, "unknown_swarm", "nobody");
+}

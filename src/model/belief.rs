@@ -181,6 +181,8 @@ pub const PERIOD_RESIDUAL_DROP: f64 = 1e-3;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FieldBelief {
     config: BeliefConfig,
+    /// The area the lattice covers.
+    area: Area,
     /// The lattice: `nx` by `ny` weights at `(ix l, iy l)`.
     nx: usize,
     ny: usize,
@@ -272,6 +274,7 @@ impl FieldBelief {
         }
         FieldBelief {
             config,
+            area: *area,
             nx,
             ny,
             radius,
@@ -286,6 +289,11 @@ impl FieldBelief {
     /// The settings.
     pub fn config(&self) -> &BeliefConfig {
         &self.config
+    }
+
+    /// The area the belief covers.
+    pub fn area(&self) -> &Area {
+        &self.area
     }
 
     /// Periods observed so far.

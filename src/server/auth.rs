@@ -79,6 +79,7 @@ pub const ROUTE_ACCESS: &[(&str, &str, Access)] = &[
     ("GET", "/v1/swarms", Access::Needs(Scope::Read)),
     ("GET", "/v1/swarms/{id}/metrics", Access::Needs(Scope::Read)),
     ("GET", "/v1/swarms/{id}/state", Access::Needs(Scope::Read)),
+    ("GET", "/v1/swarms/{id}/field", Access::Needs(Scope::Read)),
     (
         "GET",
         "/v1/scenarios/{name}/field",

@@ -419,7 +419,7 @@ pub async fn planners(State(st): Shared) -> Result<Json<PlannerList>, ApiError> 
 
 /// The dashboard routes' answer when the swarm store cannot be read: 503, never stale or
 /// empty data.
-fn store_unavailable(e: StoreError) -> ApiError {
+pub(super) fn store_unavailable(e: StoreError) -> ApiError {
     ApiError::new(
         StatusCode::SERVICE_UNAVAILABLE,
         "swarm_store_unavailable",
@@ -497,7 +497,7 @@ pub struct SwarmStateView {
     pub no_fly_zones: Vec<NoFlyZone>,
 }
 
-fn unknown_swarm(id: &str) -> ApiError {
+pub(super) fn unknown_swarm(id: &str) -> ApiError {
     ApiError::new(
         StatusCode::NOT_FOUND,
         "unknown_swarm",

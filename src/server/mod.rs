@@ -20,6 +20,7 @@
 #![warn(missing_docs)]
 pub mod admission;
 pub mod auth;
+pub mod belief;
 pub mod demo;
 pub mod deprecation;
 pub mod error;
@@ -67,6 +68,7 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("GET", "/v1/swarms"),
     ("GET", "/v1/swarms/{id}/metrics"),
     ("GET", "/v1/swarms/{id}/state"),
+    ("GET", "/v1/swarms/{id}/field"),
     ("GET", "/v1/scenarios/{name}/field"),
     ("POST", "/v1/land"),
     ("POST", "/v1/navigate"),
@@ -100,6 +102,7 @@ pub fn app(state: Arc<AppState>) -> Router {
         .route("/v1/swarms", get(handlers::swarms))
         .route("/v1/swarms/{id}/metrics", get(handlers::swarm_metrics))
         .route("/v1/swarms/{id}/state", get(handlers::swarm_state))
+        .route("/v1/swarms/{id}/field", get(belief::swarm_field))
         .route("/v1/scenarios/{name}/field", get(handlers::scenario_field))
         .route("/v1/land", post(land::land_route))
         .route("/v1/navigate", post(navigate::navigate_route))
