@@ -1019,7 +1019,34 @@ paths:
           content:
             application/json:
               schema: { $ref: '#/components/schemas/BeliefGrid' }
-        '404': { $ref: '#/components/responses/NotFound' }
+              examples:
+                blind_swarm:
+                  summary: "A swarm after two calls, shown on 2 x 2 cells (the service answers about 50 x 50)"
+                  value: {
+                      "swarm_id": "blind",
+                      "scenario": "blind-n20",
+                      "area": { "width": 1000.0, "height": 1000.0 },
+                      "nx": 2, "ny": 2, "cell_w": 500.0, "cell_h": 500.0,
+                      "mean": [0.0, 0.0, 0.0, 0.61],
+                      "std": [0.88, 0.88, 0.88, 0.12],
+                      "unexplored_share": 0.92,
+                      "periods": 2,
+                      "observations": 40
+                    }
+        '404':
+          description: No plan call recorded for the swarm (`unknown_swarm`), or its scenario knows its field and it keeps no belief (`no_belief`).
+          content:
+            application/json:
+              schema: { $ref: '#/components/schemas/ErrorBody' }
+              examples:
+                my_swarm:
+                  summary: "The plan example's swarm plans in paper-n20, whose field is known"
+                  value: {
+                      "error": {
+                        "code": "no_belief",
+                        "message": "swarm_id \"my-swarm\" plans in a scenario whose field is known (field_knowledge \"known\"): it keeps no belief"
+                      }
+                    }
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
         '500': { $ref: '#/components/responses/Internal' }
         '503': { $ref: '#/components/responses/Unavailable' }
