@@ -409,3 +409,38 @@ fn a_store_that_is_neither_memory_nor_redis_is_refused_with_what_is_accepted() {
         Ok(SwarmStoreSpec::Redis(_))
     ));
 }
+
+/// A blind swarm's field belief goes through Redis with the rest of its memory: a second
+/// instance continues the belief the first started, and serves it.
+#[tokio::test]
+async fn a_blind_swarms_belief_is_shared_through_redis() {
+    let Some(redis) = redis_db(6) else { return };
+    let a = instance(redis_config(&redis.url));
+    let b = instance(redis_config(&redis.url));
+    let mut scenario =
+        serde_json::to_value(skycover::model::scenario::Scenario::embedded_default().to_file())
+            .unwrap();
+    scenario["name"] = json!("blind-n20");
+    scenario["field_knowledge"] = json!("sensed");
+    let uavs: Vec<Value> = start_uavs("paper-n20")
+        .into_iter()
+        .map(|mut u| {
+            u["sensed"] = json!(0.8);
+            u
+        })
+        .collect();
+    let body = json!({"swarm_id": "blind", "scenario": scenario, "planner": "lloyd", "uavs": uavs});
+    let first = post(&a, "/v1/plan", &body).await;
+    assert_eq!(first.status, 200, "{}", first.text);
+    assert_eq!(first.json()["field"]["remembered"], false);
+    let second = post(&b, "/v1/plan", &body).await;
+    assert_eq!(second.status, 200, "{}", second.text);
+    let f = &second.json()["field"];
+    assert_eq!(
+        (f["remembered"].as_bool(), f["periods"].as_u64()),
+        (Some(true), Some(2))
+    );
+    let served = get(&a, "/v1/swarms/blind/field").await;
+    assert_eq!(served.status, 200, "{}", served.text);
+    assert_eq!(served.json()["observations"], 40);
+}
