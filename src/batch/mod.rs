@@ -410,7 +410,11 @@ pub fn run_episode(
     // A field the planners are not told: they fly on the swarm's belief (`model::belief`),
     // which starts with what the swarm senses hovering at its start; scoring stays on the truth.
     let mut field = BlindField::new(world, &state);
+    let start_world = world;
     for period in 1..=s.episode_length {
+        // A drifting field: the truth of this period (what clairvoyant planners read).
+        let drifted = start_world.drifted(f64::from(period - 1) * s.tau);
+        let world = drifted.as_ref().unwrap_or(start_world);
         let believed = field.as_ref().map(|f| f.planning_world(world));
         let t = Instant::now();
         let plan = planner.plan(believed.as_ref().unwrap_or(world), &state)?;

@@ -172,7 +172,11 @@ pub fn run_noisy_episode(
     let mut lost_for = vec![0u32; n];
     let mut longest = 0u32;
     let mut steps = Vec::with_capacity(s.episode_length as usize);
+    let start_world = world;
     for period in 1..=s.episode_length {
+        // A drifting field: the truth of this period (what clairvoyant planners read).
+        let drifted = start_world.drifted(f64::from(period - 1) * s.tau);
+        let world = drifted.as_ref().unwrap_or(start_world);
         let mut reports = Vec::with_capacity(n);
         let mut present = vec![false; n];
         for i in 0..n {

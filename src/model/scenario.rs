@@ -96,6 +96,23 @@ impl Area {
     }
 }
 
+/// A field that changes in time, as a plume does: every basis function's centre moves with a
+/// wind of (vx, vy) and its weight grows (or decays) at `growth` per second, so at time t (s)
+/// basis k is centred at `q_k + v t` with weight `beta_k exp(growth t)`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Drift {
+    /// Wind east (m/s); |v| <= 100.
+    #[serde(default)]
+    pub vx: f64,
+    /// Wind north (m/s).
+    #[serde(default)]
+    pub vy: f64,
+    /// Relative growth of every weight per second, in [-1, 1]; 0 keeps the weights.
+    #[serde(default)]
+    pub growth: f64,
+}
+
 /// A circular no-fly zone (an urban obstacle); a UAV inside one after a move is a collision.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -263,6 +280,10 @@ pub struct ScenarioFile {
     /// ([`BeliefConfig`], each with its default).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub belief: Option<BeliefConfig>,
+    /// How the field drifts in closed-loop runs ([`Drift`]); `field` is then the field at the
+    /// start. Default: none (the field stays as it is). The service plans with `field` as given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub drift: Option<Drift>,
 }
 
 /// A resolved, validated scenario: every docs/model.md parameter with its value.
@@ -320,6 +341,8 @@ pub struct Scenario {
     pub field_knowledge: FieldKnowledge,
     /// The settings of the field belief (used in `sensed` and `prior` mode).
     pub belief: BeliefConfig,
+    /// How the field drifts in closed-loop runs, if it does.
+    pub drift: Option<Drift>,
 }
 
 /// A scenario that failed to parse or validate: where, which field, what was expected.
@@ -348,6 +371,26 @@ impl fmt::Display for ScenarioError {
 }
 
 impl Scenario {
+    /// The field at `t` seconds into a run: `field` itself without a drift, else every basis
+    /// moved and scaled as [`Drift`] says (not clamped to the area: a plume may drift out).
+    pub fn field_at(&self, t: f64) -> InterestField {
+        match self.drift {
+            None => self.field.clone(),
+            Some(d) => InterestField::new(
+                self.field
+                    .bases()
+                    .iter()
+                    .map(|b| Rbf {
+                        x: b.x + d.vx * t,
+                        y: b.y + d.vy * t,
+                        sigma: b.sigma,
+                        beta: b.beta * (d.growth * t).exp(),
+                    })
+                    .collect(),
+            ),
+        }
+    }
+
     /// Number of UAVs, N.
     pub fn n(&self) -> usize {
         self.start.len()
@@ -445,6 +488,26 @@ impl Scenario {
                 "report_smoothing",
                 format!("expected a finite number >= 0 and < 1, got {report_smoothing}"),
             ));
+        }
+        if let Some(d) = file.drift {
+            if !(d.vx.is_finite() && d.vy.is_finite() && d.vx.hypot(d.vy) <= 100.0) {
+                return Err(err(
+                    "drift",
+                    format!(
+                        "expected a finite wind of at most 100 m/s, got ({}, {})",
+                        d.vx, d.vy
+                    ),
+                ));
+            }
+            if !(d.growth.is_finite() && (-1.0..=1.0).contains(&d.growth)) {
+                return Err(err(
+                    "drift.growth",
+                    format!(
+                        "expected a finite relative growth in [-1, 1] per second, got {}",
+                        d.growth
+                    ),
+                ));
+            }
         }
         let belief = file.belief.unwrap_or_default();
         if let Some((field, want)) = belief.invalid() {
@@ -694,6 +757,7 @@ impl Scenario {
             geodetic: file.geodetic,
             field_knowledge: file.field_knowledge.unwrap_or_default(),
             belief,
+            drift: file.drift,
         })
     }
 
@@ -740,6 +804,7 @@ impl Scenario {
             field_knowledge: (self.field_knowledge != FieldKnowledge::Known)
                 .then_some(self.field_knowledge),
             belief: (self.belief != BeliefConfig::default()).then_some(self.belief),
+            drift: self.drift,
         }
     }
 }

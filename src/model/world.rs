@@ -39,6 +39,17 @@ impl World {
         World { scenario, grid }
     }
 
+    /// The world `t` seconds into a run when the scenario's field drifts
+    /// ([`Scenario::field_at`]), `None` when it does not.
+    pub fn drifted(&self, t: f64) -> Option<World> {
+        self.scenario.drift.map(|_| {
+            World::new(Scenario {
+                field: self.scenario.field_at(t),
+                ..self.scenario.clone()
+            })
+        })
+    }
+
     /// The kinematic constants of a period.
     pub fn kinematics(&self) -> Kinematics {
         let s = &self.scenario;
@@ -126,5 +137,60 @@ impl World {
             reward,
             metrics,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::field::{InterestField, Rbf, Vec2};
+    use crate::model::scenario::Drift;
+
+    #[test]
+    fn a_drifting_field_moves_with_its_wind_and_grows() {
+        let mut s = Scenario::embedded_default();
+        s.field = InterestField::new(vec![Rbf {
+            x: 100.0,
+            y: 200.0,
+            sigma: 50.0,
+            beta: 0.8,
+        }]);
+        let still = World::new(s.clone());
+        assert!(still.drifted(10.0).is_none());
+        s.drift = Some(Drift {
+            vx: 1.5,
+            vy: -0.5,
+            growth: 0.01,
+        });
+        let w = World::new(s).drifted(10.0).expect("a drifting field");
+        // After 10 s the centre is 15 m east and 5 m south, the weight 0.8 e^0.1.
+        let b = w.scenario.field.bases()[0];
+        assert_eq!((b.x, b.y, b.sigma), (115.0, 195.0, 50.0));
+        assert!((b.beta - 0.8 * 0.1f64.exp()).abs() < 1e-12);
+        assert!(
+            (w.scenario.field.value(Vec2::new(115.0, 195.0)) - 0.8 * 0.1f64.exp()).abs() < 1e-12
+        );
+        // And the metrics grid is the moved field's.
+        let moved = CoverageGrid::new(&w.scenario.area, w.scenario.cell, &w.scenario.field);
+        assert_eq!(w.grid.density(), moved.density());
+    }
+
+    #[test]
+    fn a_drift_out_of_range_is_refused_naming_it() {
+        let mut file = Scenario::embedded_default().to_file();
+        file.drift = Some(Drift {
+            vx: 200.0,
+            vy: 0.0,
+            growth: 0.0,
+        });
+        let e = Scenario::resolve(file.clone(), "test").unwrap_err();
+        assert_eq!(e.path, "drift");
+        file.drift = Some(Drift {
+            vx: 1.0,
+            vy: 0.0,
+            growth: 2.0,
+        });
+        let e = Scenario::resolve(file, "test").unwrap_err();
+        assert_eq!(e.path, "drift.growth");
     }
 }
