@@ -5,29 +5,20 @@
 //!
 //! Run: `cargo bench --bench belief`. Prints medians over the periods; asserts nothing.
 
+mod common;
+use common::{median, wandering_commands};
 use skycover::model::belief::{FieldBelief, FieldKnowledge};
 use skycover::model::scenario::Scenario;
-use skycover::model::swarm::Command;
 use skycover::model::World;
 use std::hint::black_box;
 use std::time::Instant;
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
 
 fn measure(name: &str, periods: usize) {
     let mut s = Scenario::bundled(name).expect("bundled scenario");
     s.field_knowledge = FieldKnowledge::Sensed;
     let world = World::new(s);
     let s = &world.scenario;
-    let commands: Vec<Command> = (0..s.n())
-        .map(|i| Command {
-            speed: 0.5 * s.v_max,
-            heading: (i as f64 * 2.399963).rem_euclid(std::f64::consts::TAU),
-        })
-        .collect();
+    let commands = wandering_commands(s);
     let mut belief = FieldBelief::new(&s.area, s.belief);
     let mut positions = s.start.clone();
     let (mut update, mut planning, mut iterations) = (Vec::new(), Vec::new(), Vec::new());

@@ -6,8 +6,9 @@
 //!
 //! Run: `cargo bench --bench model`. Prints medians over repeated batches; asserts nothing.
 
+mod common;
+use common::wandering_commands;
 use skycover::model::scenario::Scenario;
-use skycover::model::swarm::Command;
 use skycover::model::World;
 use std::hint::black_box;
 use std::time::Instant;
@@ -20,12 +21,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// Periods per second of a closed loop where every UAV wanders on a fixed pseudo-random heading.
 fn periods_per_second(world: &World, with_metrics: bool, periods: usize, batches: usize) -> f64 {
     let s = &world.scenario;
-    let commands: Vec<Command> = (0..s.n())
-        .map(|i| Command {
-            speed: 0.5 * s.v_max,
-            heading: (i as f64 * 2.399963).rem_euclid(std::f64::consts::TAU),
-        })
-        .collect();
+    let commands = wandering_commands(s);
     let mut rates = Vec::new();
     for _ in 0..batches {
         let mut positions = s.start.clone();
@@ -113,12 +109,7 @@ fn main() {
     for name in ["paper-n20", "large-n200"] {
         let world = World::new(Scenario::bundled(name).unwrap());
         let s = &world.scenario;
-        let commands: Vec<Command> = (0..s.n())
-            .map(|i| Command {
-                speed: 0.5 * s.v_max,
-                heading: (i as f64 * 2.399963).rem_euclid(std::f64::consts::TAU),
-            })
-            .collect();
+        let commands = wandering_commands(s);
         let mut positions = s.start.clone();
         for _ in 0..40 {
             positions = world.step(&positions, &commands, s.sink).positions;

@@ -447,15 +447,21 @@ fn believe(
     let mut belief = memory
         .and_then(|m| m.belief.clone())
         .unwrap_or_else(|| FieldBelief::new(&s.area, s.belief));
+    // Where the memory last had each UAV, by id (one pass each way: N may be a thousand).
+    let last: std::collections::HashMap<&str, Vec2> = memory
+        .map(|m| {
+            m.ids
+                .iter()
+                .map(String::as_str)
+                .zip(m.positions.iter().copied())
+                .collect()
+        })
+        .unwrap_or_default();
     let from: Vec<Vec2> = reported
         .ids
         .iter()
         .zip(&reported.positions)
-        .map(|(id, p)| {
-            memory
-                .and_then(|m| m.ids.iter().position(|k| k == id).map(|k| m.positions[k]))
-                .unwrap_or(*p)
-        })
+        .map(|(id, p)| last.get(id.as_str()).copied().unwrap_or(*p))
         .collect();
     let prior = (s.field_knowledge == FieldKnowledge::Prior).then_some(&s.field);
     belief.observe_period(

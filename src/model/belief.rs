@@ -33,7 +33,7 @@
 //! posterior standard deviation with each weight's variance taken as its conditional one
 //! (`1 / A_jj`): exact where nothing was observed (the prior's), and an underestimate near
 //! data, where the weights are correlated. It serves to tell explored from unexplored ground
-//! ([`FieldBelief::unexplored_share`]) and to drive exploration, not as a calibrated interval.
+//! ([`BeliefMaps::unexplored_share`]) and to drive exploration, not as a calibrated interval.
 //!
 //! **Planning on the belief** ([`FieldBelief::planning_world`]): the planners are written for a
 //! [`World`]; the belief's world has the belief's mean as its field (the lattice Gaussians with
@@ -237,8 +237,10 @@ impl BeliefMaps {
             / n
     }
 
-    /// The error of the mean (plus `prior`, the prior field on the grid, when given) against
-    /// `truth`'s density on the same grid: [`FieldBelief::nrmse`].
+    /// The belief's error against the true field on `truth`'s metrics grid (these maps must be
+    /// on that grid): the root-mean-square difference of the mean (plus `prior`, the prior
+    /// field on the grid, in `prior` mode) from the true density, over the true density's
+    /// largest value (NRMSE). 0 for a field that is 0 everywhere and believed so.
     pub fn nrmse(&self, truth: &World, prior: Option<&[f64]>) -> f64 {
         let t = truth.grid.density();
         let mut sq = 0.0;
@@ -609,13 +611,6 @@ impl FieldBelief {
         }
     }
 
-    /// The share of `world`'s metrics-grid cells where the belief's standard deviation is still
-    /// above half the prior's: ground the swarm has not explored.
-    pub fn unexplored_share(&self, world: &World) -> f64 {
-        let s = &world.scenario;
-        self.maps(&s.area, s.cell).unexplored_share()
-    }
-
     /// The exploration bonus now, in standard deviations: `kappa(t)` of the module docs.
     pub fn explore_bonus(&self) -> f64 {
         self.config.explore_weight * (-(self.periods as f64) / self.config.explore_periods).exp()
@@ -677,15 +672,6 @@ impl FieldBelief {
             grid: CoverageGrid::from_density(&s.area, s.cell, density),
             scenario,
         }
-    }
-
-    /// The belief's error against the true field on `truth`'s metrics grid: the root-mean-
-    /// square difference of the mean (with the prior where there is one) from the true density,
-    /// over the true density's largest value (NRMSE). 0 for a field that is 0 everywhere and
-    /// believed so.
-    pub fn nrmse(&self, truth: &World, prior: Option<&[f64]>) -> f64 {
-        let s = &truth.scenario;
-        self.maps(&s.area, s.cell).nrmse(truth, prior)
     }
 
     /// One control period of a swarm: starts the period ([`FieldBelief::advance_period`]),
