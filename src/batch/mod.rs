@@ -415,7 +415,9 @@ pub fn run_episode(
         // A drifting field: the truth of this period (what clairvoyant planners read).
         let drifted = start_world.drifted(f64::from(period - 1) * s.tau);
         let world = drifted.as_ref().unwrap_or(start_world);
-        let believed = field.as_ref().map(|f| f.planning_world(world));
+        // A blind planner's world is the scenario as given (in `prior` mode its field is the
+        // prior); only the scoring and a clairvoyant planner see the field as it has drifted.
+        let believed = field.as_ref().map(|f| f.planning_world(start_world));
         let t = Instant::now();
         let plan = planner.plan(believed.as_ref().unwrap_or(world), &state)?;
         let plan_ms = t.elapsed().as_secs_f64() * 1e3;
@@ -438,9 +440,15 @@ pub fn run_episode(
         let moved = world.step(&state.positions, &commands, state.sink);
         let a = world.assess(&moved, state.sink, true);
         let m = a.metrics.expect("assess was asked for metrics");
-        let belief = field
-            .as_mut()
-            .map(|f| f.observe(world, &state.positions, &moved.positions, &moved.sensed));
+        let belief = field.as_mut().map(|f| {
+            f.observe(
+                start_world,
+                world,
+                &state.positions,
+                &moved.positions,
+                &moved.sensed,
+            )
+        });
         steps.push(StepRecord {
             period,
             values: Values::new(a.reward, &a.terms, &m),
@@ -480,7 +488,13 @@ impl BlindField {
             prior_density: (s.field_knowledge == FieldKnowledge::Prior)
                 .then(|| world.grid.density().to_vec()),
         };
-        f.observe(world, &start.positions, &start.positions, &start.sensed);
+        f.observe(
+            world,
+            world,
+            &start.positions,
+            &start.positions,
+            &start.sensed,
+        );
         Some(f)
     }
 
@@ -488,13 +502,21 @@ impl BlindField {
         self.belief.planning_world(world, self.knowledge)
     }
 
-    /// Takes in one period's sensed values and says how good the belief now is.
-    fn observe(&mut self, world: &World, from: &[Vec2], to: &[Vec2], sensed: &[f64]) -> StepBelief {
-        let s = &world.scenario;
+    /// Takes in one period's sensed values (with `given`'s field as the prior in `prior` mode)
+    /// and says how good the belief now is of `truth` (the field as it has drifted).
+    fn observe(
+        &mut self,
+        given: &World,
+        truth: &World,
+        from: &[Vec2],
+        to: &[Vec2],
+        sensed: &[f64],
+    ) -> StepBelief {
+        let s = &given.scenario;
         let prior = (self.knowledge == FieldKnowledge::Prior).then_some(&s.field);
         self.belief
             .observe_period(&s.area, from, to, sensed, s.samples_per_period(), prior);
-        StepBelief::of(&self.belief, world, self.prior_density.as_deref())
+        StepBelief::of(&self.belief, truth, self.prior_density.as_deref())
     }
 }
 

@@ -197,7 +197,14 @@ pub fn run_noisy_episode(
             });
         }
         let t = Instant::now();
-        let planned = plan_swarm_tracked(world, planner, &reports, Some(&sink_id), memory.as_ref());
+        // A blind (or prior) swarm plans on the scenario as given; only a clairvoyant planner
+        // reads the field as it has drifted.
+        let given = if s.field_knowledge == crate::model::belief::FieldKnowledge::Known {
+            world
+        } else {
+            start_world
+        };
+        let planned = plan_swarm_tracked(given, planner, &reports, Some(&sink_id), memory.as_ref());
         let plan_ms = t.elapsed().as_secs_f64() * 1e3;
         let mut commands = vec![Command::HOVER; n];
         let (fallback, refused) = match planned {
