@@ -1,7 +1,7 @@
 //! skycover: a coverage planner for UAV swarms monitoring a Gaussian-RBF interest field.
 //!
 //! The crate is layered; each layer imports only the layers below it (`ARCHITECTURE.md`, checked
-//! by `tests/layers.rs`):
+//! by `tests/it/layers.rs`):
 //!
 //! 1. [`model`]: the core model (field, motion and sampling, connectivity, reward, metrics,
 //!    scenarios, the prepared [`model::World`], the validated [`model::SwarmState`], the

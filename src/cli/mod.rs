@@ -2,6 +2,8 @@
 //! top floor with `main.rs`: it may call into [`crate::server`] and [`crate::batch`], which never
 //! call into it (what they share with it is in [`crate::io`]).
 //!
+//! - [`args`]: every subcommand's arguments (clap), parsed by `main.rs`.
+//! - [`commands`]: what each subcommand does with them.
 //! - [`train`]: `skycover train`, the shell around [`crate::learn`]: progress, CSV, plots,
 //!   atomic checkpoints, `--resume`.
 //! - [`land`]: `skycover train-land` and `skycover land-eval`, landing on a moving platform.
@@ -12,6 +14,8 @@
 //! - [`healthcheck`]: `skycover healthcheck`, the container probe.
 //! - [`plan`]: `skycover plan`, one `POST /v1/plan` through the service's code, no socket.
 
+pub mod args;
+pub mod commands;
 pub mod healthcheck;
 pub mod land;
 pub mod plan;

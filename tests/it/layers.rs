@@ -22,7 +22,7 @@ fn allowed(layer: &str) -> &'static [&'static str] {
             "cli", "server", "batch", "io", "api", "planner", "learn", "model",
         ],
         other => panic!(
-            "src/{other} is not a known layer: add it to tests/layers.rs and ARCHITECTURE.md"
+            "src/{other} is not a known layer: add it to tests/it/layers.rs and ARCHITECTURE.md"
         ),
     }
 }
@@ -212,5 +212,32 @@ fn layers_import_only_downward() {
         violations.is_empty(),
         "imports against the layers:\n{}",
         violations.join("\n")
+    );
+}
+
+/// The binary only parses the command line and hands it to `cli`: arguments live in
+/// `cli::args`, what a subcommand does in `cli::commands` (ARCHITECTURE.md).
+#[test]
+fn main_rs_only_parses_and_calls_cli() {
+    let main =
+        fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("src/main.rs")).unwrap();
+    let code = code_only(&main);
+    let mut named = BTreeSet::new();
+    for (i, _) in code.match_indices("skycover::") {
+        let rest = &code[i + "skycover::".len()..];
+        let end = rest
+            .find(|c: char| !(c.is_alphanumeric() || c == '_'))
+            .unwrap_or(rest.len());
+        named.insert(rest[..end].to_string());
+    }
+    assert_eq!(
+        named,
+        BTreeSet::from(["cli".to_string()]),
+        "src/main.rs names more of the library than cli"
+    );
+    let lines = main.lines().count();
+    assert!(
+        lines <= 100,
+        "src/main.rs has {lines} lines; its work belongs in src/cli/"
     );
 }

@@ -2,7 +2,7 @@
 //! file refused when exposed or malformed, the loopback-only default, per-token limits, CORS,
 //! and HTTPS round trips with certificates made here.
 
-mod common;
+use crate::common;
 
 use axum::body::Body;
 use axum::http::{header, Request, StatusCode};

@@ -3,7 +3,7 @@
 //! solver), work that outlived its answer, unbounded memory, unsafe output paths, overflowing
 //! geometry, unbounded error bodies, and the smaller inconsistencies.
 
-mod common;
+use crate::common;
 
 use axum::http::StatusCode;
 use common::{post, post_raw, start_uavs};

@@ -2,7 +2,7 @@
 //! navigators on held-out cities, bit-exact resume of the DQN and RDPG learners and of
 //! `train-nav`, and `POST /v1/navigate`.
 
-mod common;
+use crate::common;
 
 use axum::http::StatusCode;
 use common::{conforms, post};

@@ -1,7 +1,7 @@
 //! Landing on a moving platform: training resumes bit for bit, the bundled policy lands, and
 //! `POST /v1/land` answers as documented, with clear errors.
 
-mod common;
+use crate::common;
 
 use common::{conforms, post, post_raw};
 use serde_json::{json, Value};

@@ -1,5 +1,4 @@
 //! Helpers shared by the integration tests that drive the service's router without a socket.
-#![allow(dead_code)] // each test binary uses its own subset
 
 use axum::body::Body;
 use axum::http::{header, HeaderMap, Request, StatusCode};

@@ -3,7 +3,7 @@
 //! Prometheus output checked by `promtool`, and the OpenAPI document checked against the router
 //! and against real responses.
 
-mod common;
+use crate::common;
 
 use axum::body::Body;
 use axum::http::{header, Request, StatusCode};

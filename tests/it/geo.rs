@@ -180,7 +180,8 @@ fn exported_plans_are_schema_valid_and_fenced() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 
-    let schema: Value = serde_json::from_str(include_str!("../api/qgc-plan.schema.json")).unwrap();
+    let schema: Value =
+        serde_json::from_str(include_str!("../../api/qgc-plan.schema.json")).unwrap();
     let validator = jsonschema::options()
         .with_draft(jsonschema::Draft::Draft202012)
         .build(&schema)

@@ -1,7 +1,7 @@
 //! Training: resume gives the uninterrupted run bit for bit, kills never corrupt a checkpoint or
 //! a policy, policies refuse swarms of another size, and the file is plain safetensors.
 
-mod common;
+use crate::common;
 use common::cli;
 use skycover::api::{SwarmState, UavState};
 use skycover::cli::train::{train, TrainOptions};

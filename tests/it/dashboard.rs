@@ -4,7 +4,7 @@
 //! swarm store keeps the map data bounded, and the `serve --demo` loop records a moving swarm.
 //! (The page itself is checked in a real browser by scripts/dashboard-test.sh.)
 
-mod common;
+use crate::common;
 
 use axum::http::StatusCode;
 use common::{conforms, get, post, start_uavs, Resp};

@@ -1,7 +1,7 @@
 //! The general swarm policy: its training shell (rounds, checkpoints, resume, refusals), the
 //! projection it flies through, and the bundled policy on swarms of sizes it never saw.
 
-mod common;
+use crate::common;
 use common::cli;
 use skycover::learn::env::general::{encode, FEATURES};
 use skycover::model::connectivity::reach;

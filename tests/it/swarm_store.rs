@@ -8,7 +8,7 @@
 //! always runs its own. Without `redis-server` these tests fail, saying so, unless
 //! `SKYCOVER_SKIP_REDIS_TESTS=1`.
 
-mod common;
+use crate::common;
 
 use common::{get, post, start_uavs};
 use serde_json::{json, Value};

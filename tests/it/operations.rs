@@ -2,7 +2,7 @@
 //! documentation page, request logs, the build-info metric, listen addresses, the demo's
 //! start check, and the `plan` and `completions` subcommands.
 
-mod common;
+use crate::common;
 
 use axum::http::{header, HeaderMap, HeaderValue, StatusCode};
 use axum::Router;

@@ -4,7 +4,7 @@
 //! `/v2/evaluate` is behind the same access control, limits and admission as the other
 //! planning routes; the CLI prints either shape.
 
-mod common;
+use crate::common;
 
 use axum::http::{header, StatusCode};
 use axum::Router;
