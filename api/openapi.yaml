@@ -138,7 +138,8 @@ paths:
                       "link_margin_m": 10.0,
                       "warnings": [],
                       "recovering": [],
-                      "missing": []
+                      "missing": [],
+                      "no_fly": []
                     }
         '400': { $ref: '#/components/responses/BadRequest' }
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
@@ -773,7 +774,7 @@ paths:
                         },
                         {
                           "name": "lawnmower",
-                          "description": "lawnmower survey (QGroundControl's survey pattern, the operators' default): one strip per UAV, flown as a boustrophedon loop with lanes at most the sensing diameter apart; ignores the field, connectivity and no-fly zones"
+                          "description": "lawnmower survey (QGroundControl's survey pattern, the operators' default): one strip per UAV, flown as a boustrophedon loop with lanes at most the sensing diameter apart, strips by UAV id; ignores the field and connectivity"
                         },
                         {
                           "name": "lloyd",
@@ -1674,6 +1675,7 @@ components:
               x: { type: number }
               y: { type: number }
               radius: { type: number }
+        no_fly_clearance: { type: number, minimum: 0, description: "Clearance (m) a path turned away from a no-fly zone keeps from its edge (default 1); with a swarm_id widened to adaptive_margin standard deviations of a report's error." }
         reward: { type: object }
         metrics: { type: object }
         seed: { type: integer, minimum: 0 }
@@ -1754,7 +1756,7 @@ components:
     PlanResponse:
       type: object
       additionalProperties: false
-      required: [commands, planner, metrics, elapsed_ms, valid_for_s, link_margin_m, warnings, recovering, missing]
+      required: [commands, planner, metrics, elapsed_ms, valid_for_s, link_margin_m, warnings, recovering, missing, no_fly]
       properties:
         commands:
           type: array
@@ -1778,6 +1780,10 @@ components:
           type: array
           description: UAVs of the swarm's previous call absent from this one (needs swarm_id), planned around where they are assumed to hold.
           items: { $ref: '#/components/schemas/MissingUav' }
+        no_fly:
+          type: array
+          description: UAVs reported inside a no-fly zone, each steered out by the shortest way (a sink that does not move is only reported). Every collision the metrics predict comes with one. No planner's command enters a zone.
+          items: { $ref: '#/components/schemas/NoFlyUav' }
         field:
           type: object
           additionalProperties: false
@@ -1798,6 +1804,16 @@ components:
         field: { type: string, description: "JSON path of the field (uavs[3].x)." }
         reported: { type: number }
         used: { type: number, description: "The value planned with." }
+        message: { type: string }
+    NoFlyUav:
+      type: object
+      additionalProperties: false
+      required: [id, zone, depth_m, inside_after, message]
+      properties:
+        id: { type: string }
+        zone: { type: integer, minimum: 0, description: "Index of the zone it is deepest in (the scenario's no_fly_zones)." }
+        depth_m: { type: number, minimum: 0, description: "How far inside the zone's edge it was reported (m)." }
+        inside_after: { type: boolean, description: "Whether it is still inside after this period (a zone deeper than one period's flight, or a sink that does not move)." }
         message: { type: string }
     RecoveringUav:
       type: object

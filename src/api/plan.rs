@@ -14,6 +14,7 @@ use crate::model::scenario::Scenario;
 use crate::model::shield;
 use crate::model::state::InputWarning;
 use crate::model::swarm::Command;
+use crate::model::zones;
 use crate::model::World;
 use crate::planner::{sanitize, Planner};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
@@ -211,6 +212,49 @@ pub struct PlanResponse {
     /// `sensed` or `prior`); absent when the field is known.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub field: Option<FieldSummary>,
+    /// UAVs reported inside a no-fly zone, each steered out by the shortest way (a fixed sink
+    /// only reported): the warning that comes with every collision the metrics predict.
+    #[serde(default)]
+    pub no_fly: Vec<NoFlyUav>,
+}
+
+/// A UAV reported inside a no-fly zone ([`crate::model::zones`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NoFlyUav {
+    /// The UAV's id.
+    pub id: String,
+    /// Index of the zone it is deepest in (`no_fly_zones[k]` of the scenario).
+    pub zone: usize,
+    /// How far inside the zone's edge it was reported (m).
+    pub depth_m: f64,
+    /// Whether its command leaves it inside after this period (a zone deeper than a period's
+    /// flight, or a sink that does not move).
+    pub inside_after: bool,
+    /// What was done.
+    pub message: String,
+}
+
+impl NoFlyUav {
+    fn new(world: &World, planning: &SwarmState, z: &zones::InsideZone) -> Self {
+        let fixed_sink = z.uav == planning.sink && !world.scenario.sink_moves;
+        let done = if fixed_sink {
+            "the sink does not move, so it stays inside".to_string()
+        } else if z.inside_after {
+            "steered out radially at v_max; still inside after this period".to_string()
+        } else {
+            "steered out radially; outside after this period".to_string()
+        };
+        NoFlyUav {
+            id: planning.ids[z.uav].clone(),
+            zone: z.zone,
+            depth_m: z.depth_m,
+            inside_after: z.inside_after,
+            message: format!(
+                "reported {:.1} m inside no_fly_zones[{}]: {done}",
+                z.depth_m, z.zone
+            ),
+        }
+    }
 }
 
 /// How much of an unknown field a plan had learned ([`crate::model::belief`]).
@@ -257,6 +301,7 @@ impl PlanResponse {
             && self.valid_for_s.is_finite()
             && self.link_margin_m.is_finite()
             && self.recovering.iter().all(|r| r.distance_m.is_finite())
+            && self.no_fly.iter().all(|z| z.depth_m.is_finite())
             && self
                 .missing
                 .iter()
@@ -417,6 +462,39 @@ pub fn adapted_margin(world: &World, innovation_ms: f64) -> f64 {
     s.link_margin.max(want.min(0.5 * s.r_c))
 }
 
+/// A planner's commands (in range, [`sanitize`]d) made safe to fly: out of the no-fly zones,
+/// with a UAV inside one flying out ([`zones::keep_out`]), the UAVs of `hold` hovering (they did
+/// not report), and for a planner that keeps the swarm connected, the connectivity repair run
+/// again after any change (it only slows UAVs along their paths, which keeps them out of the
+/// zones).
+pub fn safe_to_fly(
+    world: &World,
+    planner: &dyn Planner,
+    state: &SwarmState,
+    commands: Vec<Command>,
+    hold: &[usize],
+) -> (Vec<Command>, zones::ZoneReport) {
+    let (mut guarded, report) = zones::keep_out(world, &state.positions, &commands, state.sink);
+    for &k in hold {
+        guarded[k] = Command::HOVER;
+    }
+    if planner.recovers() && guarded != commands {
+        guarded = shield::protect(world, &state.positions, &guarded, state.sink).0;
+    }
+    (guarded, report)
+}
+
+/// The no-fly clearance to plan with (m): the scenario's, or with `adaptive_margin` z > 0, z
+/// standard deviations of one report's error along a line (a link's over the square root of
+/// 2) when that is larger, at most r_c / 2.
+pub fn adapted_clearance(world: &World, innovation_ms: f64) -> f64 {
+    let s = &world.scenario;
+    let sd =
+        SwarmMemory::link_error_sd(innovation_ms, s.report_smoothing) / std::f64::consts::SQRT_2;
+    s.no_fly_clearance
+        .max((s.adaptive_margin * sd).min(0.5 * s.r_c))
+}
+
 /// The swarm's field belief after this call's reports, or `None` when the scenario knows its
 /// field. Each reported UAV's sensed value is taken as sampled along the straight path from
 /// where the swarm's memory last had it to where it reports now (at its report alone when it is
@@ -493,17 +571,21 @@ pub fn plan_swarm_tracked(
     if let (Some(m), true) = (memory, world.scenario.report_smoothing > 0.0) {
         reported.positions = m.smooth(world, &reported.ids, &reported.positions, innovation_ms);
     }
-    // A margin widened to the spread the swarm's reports show, when the scenario asks.
+    // A margin and a no-fly clearance widened to the spread the swarm's reports show, when the
+    // scenario asks.
     let widened;
     let margin = adapted_margin(world, innovation_ms);
-    let world = if margin > world.scenario.link_margin {
-        let mut w = world.clone();
-        w.scenario.link_margin = margin;
-        widened = w;
-        &widened
-    } else {
-        world
-    };
+    let clearance = adapted_clearance(world, innovation_ms);
+    let world =
+        if margin > world.scenario.link_margin || clearance > world.scenario.no_fly_clearance {
+            let mut w = world.clone();
+            w.scenario.link_margin = margin;
+            w.scenario.no_fly_clearance = clearance;
+            widened = w;
+            &widened
+        } else {
+            world
+        };
     // What the planners are told of the field: in `sensed` and `prior` mode they plan on the
     // swarm's belief, updated with this call's sensed values (and so does the scoring of the
     // predicted positions, the service having no other field).
@@ -620,7 +702,7 @@ pub fn plan_swarm_tracked(
     })?;
     let planning_s = t0.elapsed().as_secs_f64();
     let v_max = world.scenario.v_max;
-    let (mut commands, fallback) = if plan.commands.len() == n {
+    let (commands, fallback) = if plan.commands.len() == n {
         let c: Vec<Command> = plan.commands.iter().map(|c| sanitize(*c, v_max)).collect();
         (c, plan.fallback)
     } else {
@@ -634,21 +716,24 @@ pub fn plan_swarm_tracked(
         )
     };
     let mut missing_calls = vec![0u32; n];
-    if !ghosts.is_empty() {
+    let mut hold = Vec::with_capacity(ghosts.len());
+    for g in &ghosts {
         // A UAV that did not report gets no command: it holds position.
-        for g in &ghosts {
-            let k = planning
-                .ids
-                .iter()
-                .position(|id| *id == g.id)
-                .expect("planned");
-            commands[k] = Command::HOVER;
-            missing_calls[k] = g.calls;
-        }
-        if planner.recovers() {
-            commands = shield::protect(world, &planning.positions, &commands, planning.sink).0;
-        }
+        let k = planning
+            .ids
+            .iter()
+            .position(|id| *id == g.id)
+            .expect("planned");
+        hold.push(k);
+        missing_calls[k] = g.calls;
     }
+    let (commands, zone_report) = safe_to_fly(world, planner, &planning, commands, &hold);
+    let no_fly = zone_report
+        .inside
+        .iter()
+        .filter(|z| missing_calls[z.uav] == 0)
+        .map(|z| NoFlyUav::new(world, &planning, z))
+        .collect();
     let out = outcome(world, &planning, &commands);
     let recovering = if planner.recovers() {
         recovery::classify(world, &planning.positions, planning.sink)
@@ -692,6 +777,7 @@ pub fn plan_swarm_tracked(
             })
             .collect(),
         field: field_summary,
+        no_fly,
     };
     let memory = SwarmMemory {
         belief,

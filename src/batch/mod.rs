@@ -437,6 +437,8 @@ pub fn run_episode(
             .iter()
             .map(|c| sanitize(*c, s.v_max))
             .collect();
+        // Flown as the service would answer them: out of the no-fly zones.
+        let (commands, _) = crate::api::safe_to_fly(world, planner, &state, commands, &[]);
         let moved = world.step(&state.positions, &commands, state.sink);
         let a = world.assess(&moved, state.sink, true);
         let m = a.metrics.expect("assess was asked for metrics");

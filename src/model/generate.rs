@@ -141,6 +141,7 @@ pub fn generate(opts: &GenerateOptions) -> ScenarioFile {
         episode_length: Some(200),
         field: Some(field),
         no_fly_zones: Some(zones),
+        no_fly_clearance: None,
         reward: Some(RewardFile {
             mode: Some(RewardMode::Paper),
             w_interest: Some(w.interest),

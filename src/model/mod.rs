@@ -14,6 +14,7 @@
 //! - [`state`]: the validated swarm state planners read ([`SwarmState`]), from per-UAV reports.
 //! - [`shield`]: the connectivity shield that keeps learned (or any) commands from cutting a
 //!   connected UAV off; planners and training both fly through it.
+//! - [`zones`]: no flight into a no-fly zone, whatever was commanded; a UAV inside flies out.
 //! - [`recovery`]: steering UAVs cut off (or only loosely connected) back toward the swarm.
 //! - [`generate`]: seeded random scenarios in the style of the paper scenarios.
 //! - [`geodesy`]: the scenario's optional geodetic origin, and local positions in WGS84.
@@ -40,6 +41,7 @@ pub mod shield;
 pub mod state;
 pub mod swarm;
 pub mod world;
+pub mod zones;
 
 pub use state::SwarmState;
 pub use world::{Assessment, World};

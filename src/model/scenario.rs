@@ -30,6 +30,10 @@ pub const MAX_EPISODE_LENGTH: u32 = 1_000_000;
 /// the default margin), so accurate reports plan exactly as without it.
 pub const DEFAULT_ADAPTIVE_MARGIN: f64 = 4.0;
 
+/// Default `no_fly_clearance` (m): how far outside a no-fly zone's edge a path that had to be
+/// turned away keeps (the convex planner's own margin).
+pub const DEFAULT_NO_FLY_CLEARANCE: f64 = 1.0;
+
 /// Default link margin (m). A single-frequency GNSS receiver of the kind small UAVs carry is
 /// specified at about 1.5-2.5 m CEP horizontally, i.e. a standard deviation of about 1.3-2.1 m
 /// per axis; the error of a link's length is the difference of two such errors (about 1.8-3 m).
@@ -257,6 +261,11 @@ pub struct ScenarioFile {
     /// No-fly zones. Default none.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub no_fly_zones: Option<Vec<NoFlyZone>>,
+    /// Clearance (m) a path turned away from a no-fly zone keeps from its edge; with a
+    /// `swarm_id` widened, as the link margin is, to `adaptive_margin` standard deviations of a
+    /// report's error. Default [`DEFAULT_NO_FLY_CLEARANCE`]; finite, 0 <= clearance <= r_c.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub no_fly_clearance: Option<f64>,
     /// Reward mode and weights.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reward: Option<RewardFile>,
@@ -327,6 +336,8 @@ pub struct Scenario {
     pub field: InterestField,
     /// No-fly zones.
     pub no_fly_zones: Vec<NoFlyZone>,
+    /// Clearance kept from a zone's edge by a path turned away from it (m).
+    pub no_fly_clearance: f64,
     /// Reward mode.
     pub reward_mode: RewardMode,
     /// Reward weights.
@@ -581,6 +592,15 @@ impl Scenario {
             positive(z.radius, "radius", "m")
                 .map_err(|m| err(&format!("no_fly_zones[{k}].radius"), m))?;
         }
+        let no_fly_clearance = file.no_fly_clearance.unwrap_or(DEFAULT_NO_FLY_CLEARANCE);
+        if !(no_fly_clearance.is_finite() && (0.0..=r_c).contains(&no_fly_clearance)) {
+            return Err(err(
+                "no_fly_clearance",
+                format!(
+                    "expected a finite number >= 0 and <= r_c = {r_c} (m), got {no_fly_clearance}"
+                ),
+            ));
+        }
 
         let reward = file.reward.clone().unwrap_or_default();
         let d = RewardWeights::default();
@@ -750,6 +770,7 @@ impl Scenario {
             episode_length,
             field: InterestField::new(bases),
             no_fly_zones: zones,
+            no_fly_clearance,
             reward_mode,
             weights,
             cell,
@@ -786,6 +807,9 @@ impl Scenario {
             episode_length: Some(self.episode_length),
             field: Some(self.field.bases().to_vec()),
             no_fly_zones: Some(self.no_fly_zones.clone()),
+            // Written only when set, so files resolved before it existed read back unchanged.
+            no_fly_clearance: (self.no_fly_clearance != DEFAULT_NO_FLY_CLEARANCE)
+                .then_some(self.no_fly_clearance),
             reward: Some(RewardFile {
                 mode: Some(self.reward_mode),
                 w_interest: Some(self.weights.interest),

@@ -18,7 +18,8 @@
 //! 3. otherwise scale every speed by 1/2, 1/4, ... and finally hover, which changes nothing and
 //!    so loses no UAV.
 //!
-//! [`shield`] first applies [`super::recovery`]: a UAV the reported positions show cut off from
+//! [`shield`] first applies [`super::recovery`] and [`super::zones`] (no path into a no-fly zone;
+//! a UAV inside one flies out): a UAV the reported positions show cut off from
 //! the sink, or connected only over a link longer than r_plan, is steered back toward the
 //! nearest tightly connected UAV; then the repair above protects everyone else, never slowing a
 //! lost UAV (its move cannot cut anyone off) and slowing one flying back inside the margin only
@@ -29,6 +30,7 @@ use crate::model::connectivity::radio_graph;
 use crate::model::field::Vec2;
 use crate::model::recovery;
 use crate::model::swarm::Command;
+use crate::model::zones;
 use crate::model::World;
 use petgraph::visit::EdgeRef;
 
@@ -107,12 +109,18 @@ pub fn shield(
 ) -> (Vec<Command>, ShieldReport) {
     let mut wanted = commands.to_vec();
     let recovering = recovery::apply(world, positions, &mut wanted, sink);
+    // Out of the no-fly zones before the repair, which only ever slows a UAV along its path and
+    // so keeps every path outside.
+    let (wanted, zones) = zones::keep_out(world, positions, &wanted, sink);
     let mut rank = vec![Rank::Free; positions.len()];
     for r in &recovering {
         rank[r.uav] = match r.kind {
             recovery::RecoveryKind::Disconnected => Rank::Held,
             recovery::RecoveryKind::BeyondMargin => Rank::Spared,
         };
+    }
+    for z in &zones.inside {
+        rank[z.uav] = rank[z.uav].max(Rank::Spared);
     }
     let (out, mut report) = protect_ranked(world, positions, &wanted, sink, &rank);
     report.recovering = recovering.len();

@@ -145,6 +145,22 @@ pub fn sensed_tolerance(world: &World) -> f64 {
 }
 
 impl SwarmState {
+    /// The same swarm with its UAVs listed in another order: slot k holds UAV `order[k]` (a
+    /// permutation of the indices). A planner that knows UAVs by slot plans on this and maps its
+    /// commands back, so its answer does not depend on the order of the request's list.
+    pub fn permuted(&self, order: &[usize]) -> SwarmState {
+        debug_assert_eq!(order.len(), self.ids.len());
+        SwarmState {
+            ids: order.iter().map(|&i| self.ids[i].clone()).collect(),
+            positions: order.iter().map(|&i| self.positions[i]).collect(),
+            sensed: order.iter().map(|&i| self.sensed[i]).collect(),
+            sink: order
+                .iter()
+                .position(|&i| i == self.sink)
+                .unwrap_or(self.sink),
+        }
+    }
+
     /// The swarm of `world`'s scenario at `positions`: the default ids, the exact sensed values
     /// there and the scenario's sink. How a simulated episode begins.
     pub fn at_start(world: &World, positions: Vec<Vec2>) -> SwarmState {

@@ -411,7 +411,7 @@ impl Convex {
                     let cz = Vec2::new(z.x, z.y);
                     let d = pi - cz;
                     let dist = d.norm();
-                    let need = z.radius + c.no_fly_margin;
+                    let need = z.radius + c.no_fly_margin.max(s.no_fly_clearance);
                     if dist > trust + need {
                         continue;
                     }

@@ -177,7 +177,11 @@ impl Planner for DdpgPolicy {
                 ),
             });
         }
-        // The policy knows UAVs by index; the sink's slot is the one it was trained with.
+        // The policy knows UAVs by slot: the sink in the slot it was trained with, the others in
+        // natural id order, so the answer does not depend on the order of the request's list.
+        let order = self.slots(world, state);
+        let original = state;
+        let state = &original.permuted(&order);
         let obs = self.norm.encode(&state.positions, &state.sensed);
         let mut scratch = InferenceScratch::default();
         let action = self.actor.forward_one(&obs, &mut scratch);
@@ -193,10 +197,28 @@ impl Planner for DdpgPolicy {
             commands =
                 crate::model::shield::shield(world, &state.positions, &commands, state.sink).0;
         }
+        let mut in_request_order = vec![crate::model::swarm::Command::HOVER; commands.len()];
+        for (slot, &i) in order.iter().enumerate() {
+            in_request_order[i] = commands[slot];
+        }
         Ok(Plan {
-            commands,
+            commands: in_request_order,
             fallback: None,
         })
+    }
+}
+
+impl DdpgPolicy {
+    /// Slot k of the policy's input holds UAV `slots[k]`: the sink at the scenario's sink slot
+    /// (where training put it), every other UAV in natural id order around it.
+    fn slots(&self, world: &World, state: &SwarmState) -> Vec<usize> {
+        let mut others: Vec<usize> = super::id_order(&state.ids)
+            .into_iter()
+            .filter(|&i| i != state.sink)
+            .collect();
+        let at = world.scenario.sink.min(others.len());
+        others.insert(at, state.sink);
+        others
     }
 }
 

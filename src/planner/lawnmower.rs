@@ -101,10 +101,12 @@ impl Route {
 }
 
 impl Lawnmower {
-    /// The UAVs that survey, in strip order (west to east): every index but the sink, unless
-    /// the sink may move.
-    pub fn surveyors(scenario: &Scenario, n: usize, sink: usize) -> Vec<usize> {
-        (0..n)
+    /// The UAVs that survey, in strip order (west to east): every UAV but the sink, unless the
+    /// sink may move, in natural id order ([`super::id_order`]), so a UAV keeps its strip
+    /// whatever the order of the request's list.
+    pub fn surveyors(scenario: &Scenario, ids: &[String], sink: usize) -> Vec<usize> {
+        super::id_order(ids)
+            .into_iter()
             .filter(|&i| scenario.sink_moves || i != sink)
             .collect()
     }
@@ -144,7 +146,7 @@ impl Planner for Lawnmower {
     }
 
     fn description(&self) -> String {
-        "lawnmower survey (QGroundControl's survey pattern, the operators' default): one strip per UAV, flown as a boustrophedon loop with lanes at most the sensing diameter apart; ignores the field, connectivity and no-fly zones".into()
+        "lawnmower survey (QGroundControl's survey pattern, the operators' default): one strip per UAV, flown as a boustrophedon loop with lanes at most the sensing diameter apart, strips by UAV id; ignores the field and connectivity".into()
     }
 
     fn work(&self, scenario: &Scenario, n: usize) -> Option<f64> {
@@ -163,7 +165,7 @@ impl Planner for Lawnmower {
     fn plan(&self, world: &World, state: &SwarmState) -> Result<Plan, PlanError> {
         let s = &world.scenario;
         let n = state.positions.len();
-        let surveyors = Lawnmower::surveyors(s, n, state.sink);
+        let surveyors = Lawnmower::surveyors(s, &state.ids, state.sink);
         let mut commands = vec![Command::HOVER; n];
         for (strip, &i) in surveyors.iter().enumerate() {
             let route = Lawnmower::route(s, strip, surveyors.len());

@@ -157,6 +157,50 @@ pub fn sanitize(c: Command, v_max: f64) -> Command {
     }
 }
 
+/// The indices of `ids` in natural order (`u2` before `u10`: runs of digits compare as numbers,
+/// the rest as text; equal keys by the whole id). Planners that assign UAVs to slots or strips
+/// use it, so reordering a request's list changes no UAV's command.
+pub fn id_order(ids: &[String]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..ids.len()).collect();
+    order.sort_by(|&a, &b| natural_cmp(&ids[a], &ids[b]).then_with(|| ids[a].cmp(&ids[b])));
+    order
+}
+
+/// Natural order of two ids: digit runs by value, other characters as they are.
+fn natural_cmp(a: &str, b: &str) -> std::cmp::Ordering {
+    use std::cmp::Ordering;
+    let (mut a, mut b) = (a.as_bytes(), b.as_bytes());
+    loop {
+        match (a.first(), b.first()) {
+            (None, None) => return Ordering::Equal,
+            (None, Some(_)) => return Ordering::Less,
+            (Some(_), None) => return Ordering::Greater,
+            (Some(x), Some(y)) if x.is_ascii_digit() && y.is_ascii_digit() => {
+                let run = |s: &[u8]| s.iter().take_while(|c| c.is_ascii_digit()).count();
+                let (ra, rb) = (run(a), run(b));
+                let strip = |s: &[u8]| {
+                    let z = s.iter().take_while(|&&c| c == b'0').count();
+                    s[z..].to_vec()
+                };
+                let (da, db) = (strip(&a[..ra]), strip(&b[..rb]));
+                let by_value = da.len().cmp(&db.len()).then_with(|| da.cmp(&db));
+                if by_value != Ordering::Equal {
+                    return by_value;
+                }
+                a = &a[ra..];
+                b = &b[rb..];
+            }
+            (Some(x), Some(y)) => {
+                if x != y {
+                    return x.cmp(y);
+                }
+                a = &a[1..];
+                b = &b[1..];
+            }
+        }
+    }
+}
+
 /// Names of the built-in planners [`by_name`] constructs.
 pub const BUILT_IN: &[&str] = &["hover", "lloyd", "convex", "lawnmower"];
 

@@ -750,3 +750,87 @@ fn lawnmower_keeps_each_uav_in_its_strip() {
         assert!(on_lane, "UAV {i} flew north-south off its lanes");
     }
 }
+
+/// Natural id order, by hand: digit runs compare as numbers, so `u2` comes before `u10`.
+#[test]
+fn ids_are_ordered_naturally() {
+    let ids: Vec<String> = ["u10", "u2", "b", "u02", "a9", "a10", "u1"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let sorted: Vec<&str> = skycover::planner::id_order(&ids)
+        .into_iter()
+        .map(|i| ids[i].as_str())
+        .collect();
+    assert_eq!(sorted, ["a9", "a10", "b", "u1", "u02", "u2", "u10"]);
+}
+
+/// Every planner gives each UAV the same command whatever the order of the request's list:
+/// paper-n20 from a jittered start with names that do not sort as they are listed, the list
+/// shuffled five times (the sink named, so it moves in the list too).
+#[test]
+fn shuffling_the_request_list_changes_no_uavs_command() {
+    use rand::seq::SliceRandom;
+    use rand::{Rng, SeedableRng};
+    use skycover::api::{plan_swarm, UavState};
+    use skycover::planner::ddpg::{DdpgPolicy, BUNDLED_POLICIES};
+    use skycover::planner::general::{GeneralPolicy, BUNDLED_GENERAL};
+    let w = World::new(Scenario::bundled("paper-n20").unwrap());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let uavs: Vec<UavState> = w
+        .scenario
+        .start
+        .iter()
+        .enumerate()
+        .map(|(i, p)| UavState {
+            id: format!("uav-{}", (i * 7) % 20),
+            x: p.x + rng.random_range(-5.0..5.0),
+            y: p.y + rng.random_range(-5.0..5.0),
+            sensed: None,
+        })
+        .collect();
+    let sink = uavs[w.scenario.sink].id.clone();
+    let paper = BUNDLED_POLICIES
+        .iter()
+        .find(|(n, _)| *n == "paper-n20")
+        .unwrap()
+        .1;
+    let paper = DdpgPolicy::from_bytes("ddpg:paper-n20", paper).unwrap();
+    let general = GeneralPolicy::from_bytes(BUNDLED_GENERAL.0, BUNDLED_GENERAL.1).unwrap();
+    let planners: [(&dyn Planner, f64); 6] = [
+        (&Hover, 0.0),
+        (&Lloyd, 1e-9),
+        (&skycover::planner::Lawnmower, 0.0),
+        (&Convex::default(), 1e-4),
+        // Sums over neighbours in another order: equal to a micrometre per second.
+        (&general, 1e-5),
+        (&paper, 0.0),
+    ];
+    for (planner, tol) in planners {
+        let by_id = |list: &[UavState]| {
+            let r = plan_swarm(&w, planner, list, Some(&sink)).unwrap().response;
+            let mut m: Vec<(String, f64, f64)> = r
+                .commands
+                .iter()
+                .map(|c| (c.id.clone(), c.speed, c.heading))
+                .collect();
+            m.sort_by(|a, b| a.0.cmp(&b.0));
+            m
+        };
+        let want = by_id(&uavs);
+        for _ in 0..5 {
+            let mut shuffled = uavs.clone();
+            shuffled.shuffle(&mut rng);
+            for ((id, s, h), (id2, s2, h2)) in want.iter().zip(by_id(&shuffled)) {
+                assert_eq!(*id, id2);
+                // Headings compared on the circle.
+                let dh = (h - h2).rem_euclid(TAU).min((h2 - h).rem_euclid(TAU));
+                assert!(
+                    (s - s2).abs() <= tol && (dh * s.max(s2)) <= tol.max(1e-12) * 20.0,
+                    "{}: {id} got ({s2}, {h2}) after shuffling, ({s}, {h}) before",
+                    planner.name()
+                );
+            }
+        }
+    }
+}

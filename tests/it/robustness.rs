@@ -432,3 +432,125 @@ fn a_fixed_n_policy_with_all_its_uavs_reported_ignores_the_remembered_ones() {
     assert!(renamed.response.missing.is_empty());
     assert_eq!(renamed.response.commands.len(), 20);
 }
+
+/// A UAV 15 m inside a 30 m zone (reported at 615, 500; zone at 600, 500), by hand: the
+/// shortest way out is east, 15 m to the edge plus the 1 m clearance, so 16 m/s for one 1 s
+/// period (v_max is 20). Every planner's command is the same, and the answer names the UAV.
+#[test]
+fn a_uav_reported_inside_a_zone_is_steered_straight_out_and_named() {
+    let mut s = Scenario::embedded_default();
+    s.no_fly_zones = vec![skycover::model::scenario::NoFlyZone {
+        x: 600.0,
+        y: 500.0,
+        radius: 30.0,
+    }];
+    let w = World::new(s);
+    let uavs = vec![
+        uav("u0", 500.0, 500.0),
+        uav("u1", 540.0, 500.0),
+        uav("u2", 615.0, 500.0),
+    ];
+    let general = skycover::planner::general::GeneralPolicy::from_bytes(
+        skycover::planner::general::BUNDLED_GENERAL.0,
+        skycover::planner::general::BUNDLED_GENERAL.1,
+    )
+    .unwrap();
+    let planners: [&dyn Planner; 5] = [
+        &skycover::planner::Hover,
+        &skycover::planner::Lloyd,
+        &skycover::planner::Lawnmower,
+        &Convex::default(),
+        &general,
+    ];
+    for planner in planners {
+        let r = plan_swarm(&w, planner, &uavs, None).unwrap().response;
+        let name = planner.name();
+        assert_eq!(r.no_fly.len(), 1, "{name}: {:?}", r.no_fly);
+        let z = &r.no_fly[0];
+        assert_eq!((z.id.as_str(), z.zone), ("u2", 0), "{name}");
+        assert!((z.depth_m - 15.0).abs() < 1e-9, "{name}: {}", z.depth_m);
+        assert!(!z.inside_after, "{name}");
+        assert!(
+            z.message.contains("no_fly_zones[0]"),
+            "{name}: {}",
+            z.message
+        );
+        let c = r.commands.iter().find(|c| c.id == "u2").unwrap();
+        assert!((c.speed - 16.0).abs() < 1e-9, "{name}: speed {}", c.speed);
+        assert!(c.heading.abs() < 1e-9, "{name}: heading {}", c.heading);
+        assert_eq!(r.metrics.terms.collisions, 0.0, "{name}");
+    }
+}
+
+/// Whether p is strictly inside one of the zones, computed here from the circles.
+fn in_a_zone(zones: &[skycover::model::scenario::NoFlyZone], p: [f64; 2]) -> bool {
+    zones
+        .iter()
+        .any(|z| (p[0] - z.x).powi(2) + (p[1] - z.y).powi(2) < z.radius * z.radius)
+}
+
+/// Whether the straight segment a-b passes strictly inside one of the zones.
+fn crosses_a_zone(
+    zones: &[skycover::model::scenario::NoFlyZone],
+    a: [f64; 2],
+    b: [f64; 2],
+) -> bool {
+    (0..=200).any(|k| {
+        let t = k as f64 / 200.0;
+        in_a_zone(zones, [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t])
+    })
+}
+
+/// Closed loop on the bundled urban field (8 zones) through the service's code, every report
+/// with Gaussian position noise of 0, 1 and 5 m per axis, scored on the true positions: no
+/// planner's UAV ends a period inside a zone or crosses one on the way.
+#[test]
+fn no_planner_flies_into_a_no_fly_zone_with_noisy_reports() {
+    use skycover::batch::{run_noisy, NoiseLevel};
+    use skycover::planner::ddpg::{DdpgPolicy, BUNDLED_POLICIES};
+    let mut s = Scenario::bundled("urban-nofly-n20").unwrap();
+    s.episode_length = 80;
+    let zones = s.no_fly_zones.clone();
+    let w = World::new(s);
+    let paper = BUNDLED_POLICIES
+        .iter()
+        .find(|(n, _)| *n == "paper-n20")
+        .unwrap()
+        .1;
+    let paper = DdpgPolicy::from_bytes("ddpg:paper-n20", paper).unwrap();
+    let general = skycover::planner::general::GeneralPolicy::from_bytes(
+        skycover::planner::general::BUNDLED_GENERAL.0,
+        skycover::planner::general::BUNDLED_GENERAL.1,
+    )
+    .unwrap();
+    let planners: [&dyn Planner; 6] = [
+        &skycover::planner::Hover,
+        &skycover::planner::Lloyd,
+        &skycover::planner::Lawnmower,
+        &Convex::default(),
+        &general,
+        &paper,
+    ];
+    for planner in planners {
+        for sigma in [0.0, 1.0, 5.0] {
+            let level = NoiseLevel {
+                position_m: sigma,
+                sensed_rel: 0.0,
+                telemetry_loss: 0.0,
+            };
+            let (_, trajectory) = run_noisy(&w, planner, 3, level, true).unwrap();
+            let trajectory = trajectory.unwrap();
+            assert_eq!(trajectory.len(), 81);
+            for (t, pair) in trajectory.windows(2).enumerate() {
+                for (i, (a, b)) in pair[0].iter().zip(&pair[1]).enumerate() {
+                    assert!(
+                        !in_a_zone(&zones, *b) && !crosses_a_zone(&zones, *a, *b),
+                        "{} at {sigma} m: UAV {i} in or through a zone in period {}: {a:?} -> {b:?}",
+                        planner.name(),
+                        t + 1
+                    );
+                }
+            }
+        }
+    }
+}
