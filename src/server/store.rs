@@ -471,6 +471,16 @@ impl RedisBackend {
     }
 }
 
+/// The pause before a call that lost its connection is tried again (the reconnection's first
+/// delay is 10 ms).
+const RECONNECT_PAUSE: Duration = Duration::from_millis(20);
+
+/// Whether `e` says the connection went away (so a second try on a new one may answer), not that
+/// Redis refused the command.
+fn connection_lost(e: &redis::RedisError) -> bool {
+    e.is_connection_dropped() || e.is_io_error() || e.is_connection_refusal()
+}
+
 impl RedisStore {
     /// The connection (made on first use; it reconnects by itself after a failure).
     fn connection(&self) -> StoreResult<ConnectionManager> {
@@ -490,21 +500,37 @@ impl RedisStore {
         made.clone().map_err(|e| redis_error(&self.target, e))
     }
 
-    /// Run `f` on the connection within the timeout; the outcome sets [`Self::up`].
+    /// Run `f` on the connection within the timeout; the outcome sets [`Self::up`]. A call that
+    /// finds the connection dropped (Redis restarted, an idle connection closed) is tried once
+    /// more within the same timeout: the connection manager reconnects on the failure, so the
+    /// second try usually answers, and a replica that sat idle through a restart does not
+    /// answer its first read with 503.
     async fn run<T, F, Fut>(&self, f: F) -> StoreResult<T>
     where
-        F: FnOnce(ConnectionManager) -> Fut,
+        F: Fn(ConnectionManager) -> Fut,
         Fut: Future<Output = redis::RedisResult<T>>,
     {
+        let deadline = tokio::time::Instant::now() + self.limits.timeout;
         let out = match self.connection() {
-            Ok(conn) => match tokio::time::timeout(self.limits.timeout, f(conn)).await {
-                Ok(Ok(v)) => Ok(v),
-                Ok(Err(e)) => Err(redis_error(&self.target, e)),
-                Err(_) => Err(redis_error(
-                    &self.target,
-                    format!("no answer within {} ms", self.limits.timeout.as_millis()),
-                )),
-            },
+            Ok(conn) => {
+                let mut retried = false;
+                loop {
+                    match tokio::time::timeout_at(deadline, f(conn.clone())).await {
+                        Ok(Ok(v)) => break Ok(v),
+                        Ok(Err(e)) if !retried && connection_lost(&e) => {
+                            retried = true;
+                            tokio::time::sleep(RECONNECT_PAUSE).await;
+                        }
+                        Ok(Err(e)) => break Err(redis_error(&self.target, e)),
+                        Err(_) => {
+                            break Err(redis_error(
+                                &self.target,
+                                format!("no answer within {} ms", self.limits.timeout.as_millis()),
+                            ))
+                        }
+                    }
+                }
+            }
             Err(e) => Err(e),
         };
         self.up.store(out.is_ok(), Ordering::Relaxed);
@@ -545,6 +571,8 @@ impl RedisStore {
         let limits = self.limits;
         let ttl_ms = self.ttl_ms();
         let (sk, hk) = (swarm_key(&c.swarm_id), history_key(&c.swarm_id));
+        // Borrowed, so the transaction can be sent again on a new connection ([`Self::run`]).
+        let (record, state, memory, sk, hk) = (&record, &state, &memory, &sk, &hk);
         // One transaction, one round trip: push and trim the history, set the last call, count
         // it, refresh both TTLs, mark the swarm used in the index, drop index entries idle past
         // the TTL, and say how many swarms the index holds.
@@ -553,7 +581,7 @@ impl RedisStore {
                 let (held,): (usize,) = redis::pipe()
                     .atomic()
                     .cmd("RPUSH")
-                    .arg(&hk)
+                    .arg(hk)
                     .arg(record)
                     .ignore()
                     .cmd("LTRIM")

@@ -250,3 +250,35 @@ pub fn cli(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
         .output()
         .unwrap()
 }
+
+/// The variable that makes every outside tool a test uses required (`.ci/run` sets it).
+pub const REQUIRE_TOOLS_VAR: &str = "SKYCOVER_REQUIRE_TOOLS";
+
+/// Whether a test may go on with an outside tool (`present` says whether it was found). A missing
+/// tool fails the test, saying how to install it, when `SKYCOVER_REQUIRE_TOOLS=1`; otherwise one
+/// line on the terminal says which check was skipped and how to install the tool, and the caller
+/// returns (so the README's test command passes on a machine with Rust alone, and says what it
+/// did not check). The line is written to the terminal's stderr handle itself, which the test
+/// harness does not capture, so it shows under a passing test.
+pub fn outside_tool(present: bool, tool: &str, install: &str, check: &str) -> bool {
+    use std::io::Write;
+    if present {
+        return true;
+    }
+    if std::env::var(REQUIRE_TOOLS_VAR).as_deref() == Ok("1") {
+        panic!("{tool} is missing ({REQUIRE_TOOLS_VAR}=1 makes it required): {install}");
+    }
+    let _ = writeln!(
+        std::io::stderr(),
+        "skipped {check}: {tool} is missing ({install})"
+    );
+    false
+}
+
+/// Whether `program` runs (`program ARGS` starts and exits 0).
+pub fn runs(program: &str, args: &[&str]) -> bool {
+    std::process::Command::new(program)
+        .args(args)
+        .output()
+        .is_ok_and(|o| o.status.success())
+}

@@ -1316,18 +1316,15 @@ async fn metrics_use_route_templates_and_bounded_swarm_labels() {
 #[tokio::test]
 async fn metrics_pass_promtool() {
     let text = metrics_text(3, 32).await;
-    let promtool = match std::process::Command::new("promtool").arg("--version").output() {
-        Ok(_) => "promtool",
-        Err(_) if std::env::var("SKYCOVER_SKIP_PROMTOOL").as_deref() == Ok("1") => {
-            eprintln!("promtool missing; skipped because SKYCOVER_SKIP_PROMTOOL=1");
-            return;
-        }
-        Err(_) => panic!(
-            "promtool is not installed: `apt-get update && apt-get install -y prometheus` provides it \
-             (or set SKYCOVER_SKIP_PROMTOOL=1 to skip this check)"
-        ),
-    };
-    let mut check = std::process::Command::new(promtool);
+    if !common::outside_tool(
+        common::runs("promtool", &["--version"]),
+        "promtool",
+        "`apt-get update && apt-get install -y --no-install-recommends prometheus`: Debian ships promtool only in that package",
+        "the promtool check of /metrics",
+    ) {
+        return;
+    }
+    let mut check = std::process::Command::new("promtool");
     check.args(["check", "metrics"]);
     let out = common::output_with_stdin(check, text.as_bytes());
     assert!(

@@ -5,8 +5,8 @@
 //! Redis: the server `SKYCOVER_TEST_REDIS` names (`redis://HOST:PORT`, as `.ci/run` starts one),
 //! each test in a database of its own, flushed first; otherwise each test starts a private
 //! `redis-server` (Debian's `redis-server` package) on a free port. The stop-and-start test
-//! always runs its own. Without `redis-server` these tests fail, saying so, unless
-//! `SKYCOVER_SKIP_REDIS_TESTS=1`.
+//! always runs its own. Without `redis-server` (and no `SKYCOVER_TEST_REDIS`) these tests say
+//! so on the terminal and pass, or fail with `SKYCOVER_REQUIRE_TOOLS=1` ([`common::outside_tool`]).
 
 use crate::common;
 
@@ -17,7 +17,19 @@ use skycover::server::{app, load_catalog, AppState, Catalog, ServerConfig};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
-const SKIP_VAR: &str = "SKYCOVER_SKIP_REDIS_TESTS";
+/// How to get `redis-server`, for the line a skipped test prints.
+const REDIS_INSTALL: &str =
+    "`apt-get update && apt-get install -y --no-install-recommends redis-server`, or name a running server in SKYCOVER_TEST_REDIS=redis://HOST:PORT";
+
+/// Whether a private `redis-server` can be started here (see [`common::outside_tool`]).
+fn redis_server_here(check: &str) -> bool {
+    common::outside_tool(
+        common::runs("redis-server", &["--version"]),
+        "redis-server",
+        REDIS_INSTALL,
+        check,
+    )
+}
 
 fn catalog() -> Catalog {
     load_catalog(None, None).expect("bundled catalog")
@@ -37,12 +49,7 @@ impl PrivateRedis {
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()
-            .unwrap_or_else(|e| {
-                panic!(
-                    "cannot start redis-server ({e}): install Debian's redis-server package \
-                     (apt-get install redis-server), or set {SKIP_VAR}=1 to skip the Redis tests"
-                )
-            });
+            .unwrap_or_else(|e| panic!("cannot start redis-server ({e}): {REDIS_INSTALL}"));
         let r = PrivateRedis {
             child: Some(child),
             port,
@@ -95,10 +102,6 @@ struct TestRedis {
 
 /// Database `db` of the shared server (flushed), or a private server; None when skipped.
 fn redis_db(db: u32) -> Option<TestRedis> {
-    if std::env::var(SKIP_VAR).is_ok_and(|v| v == "1") {
-        eprintln!("skipped: {SKIP_VAR}=1");
-        return None;
-    }
     match std::env::var("SKYCOVER_TEST_REDIS") {
         Ok(base) if !base.is_empty() => {
             let url = format!("{}/{db}", base.trim_end_matches('/'));
@@ -111,6 +114,7 @@ fn redis_db(db: u32) -> Option<TestRedis> {
                 _private: None,
             })
         }
+        _ if !redis_server_here("a Redis swarm-store test") => None,
         _ => {
             let p = PrivateRedis::start();
             Some(TestRedis {
@@ -333,8 +337,7 @@ async fn abandoned_swarms_expire_after_the_ttl() {
 
 #[tokio::test]
 async fn with_redis_stopped_plans_answer_and_the_store_says_so_until_it_is_back() {
-    if std::env::var(SKIP_VAR).is_ok_and(|v| v == "1") {
-        eprintln!("skipped: {SKIP_VAR}=1");
+    if !redis_server_here("the Redis stop-and-start test") {
         return;
     }
     let mut redis = PrivateRedis::start();
@@ -397,6 +400,31 @@ async fn with_redis_stopped_plans_answer_and_the_store_says_so_until_it_is_back(
     let metrics = get(&app, "/metrics").await.text;
     assert_eq!(metric(&metrics, "skycover_swarm_store_up"), Some(1.0));
     assert_eq!(metric(&metrics, "skycover_swarms_tracked"), Some(1.0));
+}
+
+/// A replica idle while Redis restarts answers its first read (its dead connection is noticed
+/// and the read tried again on a new one), not 503.
+#[tokio::test]
+async fn an_idle_replica_answers_its_first_read_after_redis_restarts() {
+    if !redis_server_here("the Redis restart test") {
+        return;
+    }
+    let mut redis = PrivateRedis::start();
+    let url = redis.url(0);
+    let (writer, idle) = (instance(redis_config(&url)), instance(redis_config(&url)));
+    let uavs = start_uavs("paper-n20");
+    plan(&writer, "s", "hover", &uavs).await;
+    assert_eq!(get(&idle, "/v1/swarms/s/metrics").await.status, 200);
+
+    redis.stop();
+    let _redis = PrivateRedis::start_on(redis.port);
+    // The writer's first call after the restart records again (Redis came back empty).
+    plan(&writer, "s", "hover", &uavs).await;
+    let r = get(&writer, "/v1/swarms/s/metrics").await;
+    assert_eq!(r.status, 200, "writer: {}", r.text);
+    let r = get(&idle, "/v1/swarms/s/metrics").await;
+    assert_eq!(r.status, 200, "the idle replica's first read: {}", r.text);
+    assert_eq!(r.json()["calls"], 1);
 }
 
 #[test]

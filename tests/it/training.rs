@@ -226,20 +226,13 @@ fn a_killed_training_run_leaves_a_loadable_checkpoint_and_policy() {
 #[test]
 fn python_reads_the_policy_file() {
     // Python's `safetensors` (pip install safetensors numpy) must load the policy as plain arrays.
-    let probe = std::process::Command::new("python3")
-        .args(["-c", "import safetensors, numpy"])
-        .output();
-    if !matches!(probe, Ok(ref o) if o.status.success()) {
-        // A missing tool fails the test (an "ok" would claim a check that did not run), unless
-        // the skip is asked for by name, as the README's test section says.
-        if std::env::var("SKYCOVER_SKIP_SAFETENSORS").as_deref() == Ok("1") {
-            eprintln!("python3 with safetensors and numpy missing; skipped because SKYCOVER_SKIP_SAFETENSORS=1");
-            return;
-        }
-        panic!(
-            "python3 with safetensors and numpy is not installed: `python3 -m pip install safetensors numpy` \
-             provides them (or set SKYCOVER_SKIP_SAFETENSORS=1 to skip this check)"
-        );
+    if !common::outside_tool(
+        common::runs("python3", &["-c", "import safetensors, numpy"]),
+        "python3 with safetensors and numpy",
+        "`python3 -m pip install safetensors numpy`",
+        "reading a policy file from Python",
+    ) {
+        return;
     }
     let d = tmp("python");
     train(small(), &opts(&d, 1, false)).unwrap();
