@@ -677,24 +677,71 @@ pub fn checkpoint_options(path: &Path) -> Result<CheckpointOptions> {
     })
 }
 
+/// The files a training run writes in its run directory ([`RunFiles`]).
+const RUN_FILES: [&str; 4] = [
+    "checkpoint.safetensors",
+    "episodes.csv",
+    "reward.svg",
+    "summary.json",
+];
+
+/// Whether two paths name the same file: the same after `.` and `..` are resolved against the
+/// working directory and every symbolic link in their existing ancestors is followed (neither
+/// file need exist).
+fn same_path(a: &Path, b: &Path) -> bool {
+    fn resolved(p: &Path) -> Option<PathBuf> {
+        let abs = std::path::absolute(p).ok()?;
+        let mut out = PathBuf::new();
+        for c in abs.components() {
+            match c {
+                std::path::Component::ParentDir => {
+                    out.pop();
+                }
+                std::path::Component::CurDir => {}
+                other => out.push(other),
+            }
+        }
+        // Follow links in the longest prefix that exists.
+        let mut tail = Vec::new();
+        let mut head = out.clone();
+        while !head.exists() {
+            tail.push(head.file_name()?.to_owned());
+            if !head.pop() {
+                return Some(out);
+            }
+        }
+        let mut real = std::fs::canonicalize(&head).ok()?;
+        real.extend(tail.iter().rev());
+        Some(real)
+    }
+    match (resolved(a), resolved(b)) {
+        (Some(x), Some(y)) => x == y,
+        _ => a == b,
+    }
+}
+
 /// Refuse to overwrite what a user has: an existing policy at `out`, or training logs in
 /// `run_dir`, unless `force` (or `resume` with a checkpoint to continue). With `force`, a
 /// fresh run's old checkpoint is removed so the new run can start.
 pub fn check_outputs(out: &Path, run_dir: &Path, resume: bool, force: bool) -> Result<()> {
+    // The policy written over the run's own checkpoint (or a log) would wreck the run: refused
+    // even with --force, however the path is spelled.
+    if let Some(f) = RUN_FILES.iter().find(|f| same_path(out, &run_dir.join(f))) {
+        bail!(
+            "--out {} is the run's own {f} in {}: the policy would overwrite it (and --resume would then fail); pass another --out, or another --run-dir",
+            out.display(),
+            run_dir.display()
+        );
+    }
     let ckpt = run_dir.join("checkpoint.safetensors");
     if resume && ckpt.exists() {
         return Ok(());
     }
-    let logs: Vec<PathBuf> = [
-        "checkpoint.safetensors",
-        "episodes.csv",
-        "reward.svg",
-        "summary.json",
-    ]
-    .iter()
-    .map(|f| run_dir.join(f))
-    .filter(|p| p.exists())
-    .collect();
+    let logs: Vec<PathBuf> = RUN_FILES
+        .iter()
+        .map(|f| run_dir.join(f))
+        .filter(|p| p.exists())
+        .collect();
     if force {
         if ckpt.exists() {
             std::fs::remove_file(&ckpt)

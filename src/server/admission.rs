@@ -19,7 +19,11 @@
 //!    rest at once (503 `overloaded`), so a saturated solver never fills the in-flight limit.
 //! 4. Every job runs under a [`CancelFlag`] (a child of the service's shutdown flag) that is set
 //!    when the request's deadline passes or its client is gone, and that the planning loops poll
-//!    ([`crate::model::cancel`]): a timed-out request frees its thread in bounded time.
+//!    ([`crate::model::cancel`]): a timed-out request frees its thread in bounded time. A job
+//!    on a lane also watches its client's socket ([`with_client_socket`]): a connection closed
+//!    (FIN) or reset (RST) while the job computes cancels it, as nginx treats a client that
+//!    closes before its answer (hyper itself notices nothing while the answer is pending, since
+//!    the service keeps serving half-closed clients whose answers are quick).
 //!
 //! [`ServerConfig::body_limit`]: super::ServerConfig::body_limit
 //! [`ServerConfig::body_read_timeout`]: super::ServerConfig::body_read_timeout
@@ -38,6 +42,74 @@ use http_body_util::BodyExt;
 use std::sync::Arc;
 
 pub use crate::api::cost::Lane;
+
+tokio::task_local! {
+    /// The socket of the connection the current request came on (see [`with_client_socket`]).
+    static CLIENT_SOCKET: std::os::fd::RawFd;
+}
+
+/// Serve one request's future with its connection's socket known to [`run_job`], which watches
+/// it for the client going away. The connection's task owns the socket for as long as any of its
+/// request futures lives, so the descriptor stays valid while the watch runs.
+pub async fn with_client_socket<F: std::future::Future>(fd: std::os::fd::RawFd, f: F) -> F::Output {
+    CLIENT_SOCKET.scope(fd, f).await
+}
+
+/// How often a job on a lane checks whether its client is still there.
+const CLIENT_POLL: std::time::Duration = std::time::Duration::from_millis(20);
+
+/// Resolves once the current request's client has closed its connection (a read of the socket
+/// would end: FIN) or reset it (RST, or any error other than "no data yet"); never for a request
+/// served without a socket (the router called directly, as the tests do). The check peeks, so
+/// bytes a client has already sent (a pipelined request) stay for hyper to read.
+async fn client_gone() {
+    let Ok(fd) = CLIENT_SOCKET.try_with(|fd| *fd) else {
+        return std::future::pending().await;
+    };
+    loop {
+        tokio::time::sleep(CLIENT_POLL).await;
+        let mut byte = 0u8;
+        // SAFETY: `fd` is the open socket of this request's connection (see
+        // `with_client_socket`); a one-byte MSG_PEEK | MSG_DONTWAIT receive into a local neither
+        // blocks nor consumes anything.
+        let n = unsafe {
+            libc::recv(
+                fd,
+                (&mut byte as *mut u8).cast(),
+                1,
+                libc::MSG_PEEK | libc::MSG_DONTWAIT,
+            )
+        };
+        if n == 0 {
+            return;
+        }
+        if n < 0 {
+            let e = std::io::Error::last_os_error().raw_os_error();
+            if !matches!(e, Some(libc::EAGAIN) | Some(libc::EINTR)) {
+                return;
+            }
+        }
+    }
+}
+
+/// `job` to its end, cancelling it through `flag` when the client goes away first (it still
+/// runs until it next polls the flag, so its thread and slots are given back only when it has
+/// stopped). The second value says whether the client went away.
+async fn unless_client_leaves<T>(
+    flag: &CancelFlag,
+    job: impl std::future::Future<Output = T>,
+) -> (T, bool) {
+    tokio::pin!(job);
+    let gone = client_gone();
+    tokio::pin!(gone);
+    tokio::select! {
+        r = &mut job => (r, false),
+        _ = &mut gone => {
+            flag.cancel();
+            (job.await, true)
+        }
+    }
+}
 
 /// Sets its flag when dropped: a request future dropped by the timeout (or by a client that went
 /// away) cancels its job.
@@ -78,14 +150,17 @@ pub async fn run_job<T: Send + 'static>(
                 .acquire_owned()
                 .await
                 .map_err(|_| ApiError::internal("the planning pool is closed"))?;
-            tokio::task::spawn_blocking(move || {
+            let job = tokio::task::spawn_blocking(move || {
                 let _held = permit;
                 std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                     cancel::scope(&job_flag, f)
                 }))
-            })
-            .await
-            .map_err(|_| ApiError::internal("a planning task was lost"))?
+            });
+            let (joined, left) = unless_client_leaves(&flag, job).await;
+            if left {
+                return Err(ApiError::client_closed());
+            }
+            joined.map_err(|_| ApiError::internal("a planning task was lost"))?
         }
         Lane::Costly => {
             let (tx, rx) = tokio::sync::oneshot::channel();
@@ -100,8 +175,11 @@ pub async fn run_job<T: Send + 'static>(
                 drop(held);
                 let _ = tx.send(r);
             }))?;
-            rx.await
-                .map_err(|_| ApiError::internal("a planning task was lost"))?
+            let (joined, left) = unless_client_leaves(&flag, rx).await;
+            if left {
+                return Err(ApiError::client_closed());
+            }
+            joined.map_err(|_| ApiError::internal("a planning task was lost"))?
         }
     };
     match joined {

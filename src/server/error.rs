@@ -78,6 +78,17 @@ impl ApiError {
         )
     }
 
+    /// What a job stopped because its client closed or reset the connection ends with: 499
+    /// (nginx's "client closed request"), seen only in the request log and metrics, since no
+    /// one is left to read it.
+    pub fn client_closed() -> Self {
+        Self::new(
+            StatusCode::from_u16(499).expect("499 is a valid status code"),
+            "client_closed",
+            "the client closed the connection before the answer was ready; the work was stopped",
+        )
+    }
+
     /// The 503 of a job stopped because the service is shutting down.
     pub fn shutting_down() -> Self {
         Self::new(

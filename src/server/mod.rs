@@ -250,7 +250,14 @@ async fn serve_connections(
                     }
                 };
                 let _ = stream.set_nodelay(true);
-                let svc = TowerToHyperService::new(router.clone());
+                // Each request's future knows its socket, so a job can notice its client leave.
+                let fd = std::os::fd::AsRawFd::as_raw_fd(&stream);
+                let svc = TowerToHyperService::new(
+                    tower::ServiceExt::<axum::http::Request<hyper::body::Incoming>>::map_future(
+                        router.clone(),
+                        move |f| admission::with_client_socket(fd, f),
+                    ),
+                );
                 let watcher = graceful.watcher();
                 let http = Arc::clone(&http);
                 let tls = tls.clone();

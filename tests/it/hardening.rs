@@ -190,6 +190,80 @@ async fn a_timed_out_request_stops_computing_and_frees_its_thread() {
     assert_eq!(r.status, StatusCode::OK, "the thread was freed: {}", r.text);
 }
 
+/// A client that sends a costly request and goes away after `after`, by closing (FIN) or, with
+/// `reset`, by aborting its connection (RST: SO_LINGER 0, then close).
+fn send_and_leave(addr: SocketAddr, request: &[u8], after: Duration, reset: bool) {
+    use std::os::fd::AsRawFd;
+    let mut s = std::net::TcpStream::connect(addr).unwrap();
+    s.write_all(request).unwrap();
+    std::thread::sleep(after);
+    if reset {
+        let linger = libc::linger {
+            l_onoff: 1,
+            l_linger: 0,
+        };
+        // SAFETY: a valid socket and a correctly sized SO_LINGER value.
+        let rc = unsafe {
+            libc::setsockopt(
+                s.as_raw_fd(),
+                libc::SOL_SOCKET,
+                libc::SO_LINGER,
+                (&linger as *const libc::linger).cast(),
+                std::mem::size_of::<libc::linger>() as libc::socklen_t,
+            )
+        };
+        assert_eq!(rc, 0, "SO_LINGER");
+    }
+    drop(s);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_client_that_leaves_stops_its_job_and_frees_the_thread() {
+    // One costly thread, a 20 s deadline, the budget raised so the 1e11-evaluation request is
+    // admitted: uncancelled it would hold the thread until its deadline.
+    let (addr, stop) = serve(ServerConfig {
+        request_timeout: Duration::from_secs(20),
+        planning_threads: 1,
+        max_request_work: 1e13,
+        ..Default::default()
+    })
+    .await;
+    let heavy = post_request("/v1/plan", &maximal_body().to_string());
+    let inline = json!({"scenario": {"uav_count": 2, "field": [{"x": 500, "y": 500, "sigma": 50, "beta": 1}]},
+        "planner": "hover", "uavs": [{"id": "a", "x": 500, "y": 500}, {"id": "b", "x": 510, "y": 500}]})
+    .to_string();
+    for reset in [false, true] {
+        let started = Instant::now();
+        let h = heavy.clone();
+        tokio::task::spawn_blocking(move || {
+            send_and_leave(addr, &h, Duration::from_millis(500), reset)
+        })
+        .await
+        .unwrap();
+        // An inline scenario needs the costly thread: it gets it at once only if the abandoned
+        // job stopped when its client left (else it waits for that job's 20 s deadline).
+        let body = inline.clone();
+        let r = tokio::task::spawn_blocking(move || {
+            raw(
+                addr,
+                &post_request("/v1/plan", &body),
+                false,
+                Duration::from_secs(30),
+            )
+        })
+        .await
+        .unwrap();
+        assert_eq!(status_of(&r), 200, "reset {reset}: {r}");
+        // Not a timing target: 10 s is half the deadline the abandoned job would have run to.
+        assert!(
+            started.elapsed() < Duration::from_secs(10),
+            "reset {reset}: the thread came free only after {:?}",
+            started.elapsed()
+        );
+    }
+    let _ = stop.send(());
+}
+
 #[test]
 fn sigterm_exits_within_the_drain_grace() {
     let mut child = Proc::new(BIN)
@@ -496,6 +570,45 @@ fn tiny_train(dir: &Path, extra: &[&str]) -> std::process::Output {
         .args(extra)
         .output()
         .unwrap()
+}
+
+#[test]
+fn train_out_may_not_be_a_file_of_its_own_run() {
+    let d = tmp("train-out-run-file");
+    std::fs::create_dir_all(d.join("run")).unwrap();
+    // However spelled, and even with --force: the policy would overwrite the checkpoint.
+    for (out, file) in [
+        ("run/checkpoint.safetensors", "checkpoint.safetensors"),
+        (
+            "./run/../run/checkpoint.safetensors",
+            "checkpoint.safetensors",
+        ),
+        ("run/summary.json", "summary.json"),
+    ] {
+        let o = tiny_train(&d, &["--out", out, "--run-dir", "run", "--force"]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && err.contains(&format!("the run's own {file}")),
+            "{out}: {err}"
+        );
+        assert!(!d.join("run").join(file).exists(), "{out} was written");
+    }
+    // Through a symbolic link to the run directory too.
+    std::os::unix::fs::symlink(d.join("run"), d.join("alias")).unwrap();
+    let o = tiny_train(
+        &d,
+        &["--out", "alias/checkpoint.safetensors", "--run-dir", "run"],
+    );
+    assert!(
+        !o.status.success(),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // A policy beside the run is fine.
+    let o = tiny_train(&d, &["--out", "run/policy.safetensors", "--run-dir", "run"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(d.join("run/policy.safetensors").is_file());
+    assert!(d.join("run/checkpoint.safetensors").is_file());
 }
 
 #[test]
