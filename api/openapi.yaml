@@ -139,7 +139,15 @@ paths:
                       "warnings": [],
                       "recovering": [],
                       "missing": [],
-                      "no_fly": []
+                      "no_fly": [],
+                      "track": {
+                        "measurement_sd_m": 3.0,
+                        "uavs": [
+                          {"id": "u0", "x": 500.0, "y": 500.0, "sd_m": 3.0, "report": "started"},
+                          {"id": "u1", "x": 510.0, "y": 500.0, "sd_m": 3.0, "report": "started"},
+                          {"id": "u2", "x": 495.0, "y": 508.66, "sd_m": 3.0, "report": "started"}
+                        ]
+                      }
                     }
         '400': { $ref: '#/components/responses/BadRequest' }
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
@@ -1623,6 +1631,7 @@ components:
         x: { type: number, description: "East (m), inside the area [0, width]; up to tau v_max outside is clamped with a warning, farther is 422." }
         y: { type: number, description: "North (m), inside the area [0, height]; up to tau v_max outside is clamped with a warning, farther is 422." }
         sensed: { type: number, description: "phi over the last period (Eq. 7), >= 0; a hover's when absent. Down to -0.1 M delta_max is read as 0 with a warning, lower is 422." }
+        accuracy_m: { type: number, exclusiveMinimum: 0, maximum: 1000, description: "The receiver's horizontal accuracy (m, one standard deviation per axis): the position track weighs this report by it. Absent: the track estimates it from how the swarm's reports scatter around their predictions." }
     UavCommand:
       type: object
       additionalProperties: false
@@ -1652,6 +1661,8 @@ components:
         r_c: { type: number }
         link_margin: { type: number, description: "Planners keep links within r_c - link_margin (m); default 10, or r_c / 4 if smaller." }
         report_smoothing: { type: number, minimum: 0, exclusiveMaximum: 1, description: "With a swarm_id, weight of the position predicted from the last command when a reported one is blended with it; default 0 (off)." }
+        position_filter: { type: string, enum: [track, smoothing, raw], description: "With a swarm_id, how reports become the positions planned with: track (a Kalman filter per UAV, the default), smoothing (the fixed blend of report_smoothing; the default when report_smoothing is above 0) or raw." }
+        track_process_sd: { type: number, minimum: 0.01, maximum: 100, description: "The position track's process noise (m per axis per period): how far a UAV may stray from its commanded step. Default 1." }
         adaptive_margin: { type: number, minimum: 0, maximum: 10, description: "With a swarm_id, plan links within r_c minus the larger of link_margin and this many standard deviations of a link's error, as the scatter of the reports around their predictions implies it (at most r_c / 2); default 4, 0 = off." }
         e0: { type: number }
         tau: { type: number }
@@ -1784,6 +1795,26 @@ components:
           type: array
           description: UAVs reported inside a no-fly zone, each steered out by the shortest way (a sink that does not move is only reported). Every collision the metrics predict comes with one. No planner's command enters a zone.
           items: { $ref: '#/components/schemas/NoFlyUav' }
+        track:
+          type: object
+          additionalProperties: false
+          description: With a swarm_id and position_filter track (the default) - each reported UAV's estimated position (the one planned with) and its uncertainty.
+          required: [measurement_sd_m, uavs]
+          properties:
+            measurement_sd_m: { type: number, minimum: 0, description: "The report error (m, per axis) assumed for reports without accuracy_m, estimated from the innovations." }
+            uavs:
+              type: array
+              items:
+                type: object
+                additionalProperties: false
+                required: [id, x, y, sd_m, report]
+                properties:
+                  id: { type: string }
+                  x: { type: number }
+                  y: { type: number }
+                  sd_m: { type: number, minimum: 0, description: "Standard deviation of the estimate per axis (m)." }
+                  report: { type: string, enum: [started, fused, restarted, rejected], description: "started - first report; fused - weighed with the prediction; restarted - the UAV did not fly as commanded, the track restarts at the report; rejected - a jump no UAV can fly in a period, the prediction kept (a second such report in a row is followed)." }
+        memory_note: { type: string, description: "Present when the call carried no swarm_id - nothing is remembered between calls, so the reports were planned as they are." }
         field:
           type: object
           additionalProperties: false

@@ -2,7 +2,8 @@
 //! coverage metrics) at N = 20 (paper-n20) and N = 200 (large-n200), and the cost of scoring a
 //! configuration in one pass over the grid against the composition it replaced (a covered-cell
 //! mask for the coverage shares, a second mask for the connected coverage, then the Lloyd-cost
-//! search), interleaved in one run.
+//! search), interleaved in one run; and the position track's cost per period (predict and
+//! fuse every UAV's report, `SwarmMemory::track`) at N = 20 and 200.
 //!
 //! Run: `cargo bench --bench model`. Prints medians over repeated batches; asserts nothing.
 
@@ -124,4 +125,59 @@ fn main() {
             old / one
         );
     }
+    println!();
+    println!("position track: one period's reports fused (median of 7 batches of 200 periods)");
+    println!("{:<12} {:>5} {:>14}", "scenario", "N", "per period");
+    for name in ["paper-n20", "large-n200"] {
+        let world = World::new(Scenario::bundled(name).unwrap());
+        println!(
+            "{:<12} {:>5} {:>11.1} us",
+            name,
+            world.scenario.n(),
+            track_time(&world) * 1e6
+        );
+    }
+}
+
+/// Seconds per period of the position track on a wandering swarm with 5 m report noise.
+fn track_time(world: &World) -> f64 {
+    use skycover::api::plan_swarm_tracked;
+    use skycover::planner::Hover;
+    let s = &world.scenario;
+    let ids = s.default_ids();
+    let reports = |positions: &[skycover::model::field::Vec2], k: usize| {
+        positions
+            .iter()
+            .enumerate()
+            .map(|(i, p)| skycover::api::UavState {
+                id: ids[i].clone(),
+                // A fixed pseudo-random 5 m error per UAV and period (no RNG in the loop).
+                x: (p.x + 5.0 * ((i * 7919 + k * 104729) as f64).sin()).clamp(0.0, s.area.width),
+                y: (p.y + 5.0 * ((i * 6271 + k * 15485863) as f64).cos()).clamp(0.0, s.area.height),
+                sensed: None,
+                accuracy_m: None,
+            })
+            .collect::<Vec<_>>()
+    };
+    let first = plan_swarm_tracked(world, &Hover, &reports(&s.start, 0), None, None).unwrap();
+    let memory = first.memory;
+    // The reports are made before the clock starts: only the track is timed.
+    let periods: Vec<Vec<skycover::model::field::Vec2>> = (0..200)
+        .map(|k| {
+            reports(&s.start, k)
+                .iter()
+                .map(|u| skycover::model::field::Vec2::new(u.x, u.y))
+                .collect()
+        })
+        .collect();
+    let acc = vec![None; s.n()];
+    let mut times = Vec::new();
+    for _ in 0..7 {
+        let t = Instant::now();
+        for pos in &periods {
+            black_box(memory.track(world, &memory.ids, pos, &acc));
+        }
+        times.push(t.elapsed().as_secs_f64() / periods.len() as f64);
+    }
+    median(times)
 }

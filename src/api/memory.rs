@@ -16,6 +16,7 @@
 use crate::model::belief::FieldBelief;
 use crate::model::field::Vec2;
 use crate::model::swarm::Command;
+use crate::model::track::{self, TrackUpdate};
 use crate::model::World;
 use serde::{Deserialize, Serialize};
 
@@ -44,6 +45,52 @@ pub struct SwarmMemory {
     /// What the swarm has learned of the field, when its scenario does not know it
     /// ([`crate::model::belief`]).
     pub belief: Option<FieldBelief>,
+    /// Each UAV's position track variance (m^2 per axis, [`crate::model::track`]), in planning
+    /// order; empty when the swarm is not tracked (another filter, or a memory from before).
+    pub variances: Vec<f64>,
+    /// Whether each UAV's last report was rejected as a jump no UAV can fly (planning order;
+    /// empty with `variances`).
+    pub rejected: Vec<bool>,
+}
+
+/// One UAV's track as the answer reports it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrackedUav {
+    /// The UAV's id.
+    pub id: String,
+    /// Estimated east (m): the position planned with.
+    pub x: f64,
+    /// Estimated north (m).
+    pub y: f64,
+    /// The estimate's standard deviation per axis (m).
+    pub sd_m: f64,
+    /// What became of the report.
+    pub report: TrackUpdate,
+}
+
+/// What the position track did with a call's reports.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrackReport {
+    /// The measurement standard deviation per axis the reports were weighed with when they
+    /// gave no `accuracy_m` (m): estimated from the innovations.
+    pub measurement_sd_m: f64,
+    /// Each reported UAV, in request order.
+    pub uavs: Vec<TrackedUav>,
+}
+
+/// The positions a swarm's reports are planned at under its track, and what became of them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tracked {
+    /// Estimated positions, in request order.
+    pub positions: Vec<Vec2>,
+    /// Their variances (m^2 per axis), in request order.
+    pub variances: Vec<f64>,
+    /// Whether each report was rejected, in request order.
+    pub rejected: Vec<bool>,
+    /// The swarm's innovation estimate after these reports (the fused ones).
+    pub innovation_ms: f64,
+    /// The answer's summary.
+    pub report: TrackReport,
 }
 
 /// Weight of the newest call in [`SwarmMemory::innovation_ms`]: 0.1 (about the last 10 calls).
@@ -145,6 +192,110 @@ impl SwarmMemory {
                 _ => z,
             })
             .collect()
+    }
+
+    /// The reports `ids`/`reported` (request order; `accuracy_m` per report) run through each
+    /// UAV's position track ([`crate::model::track`]). A UAV not remembered (or remembered
+    /// without a track) starts one at its report.
+    ///
+    /// The report error assumed for reports without `accuracy_m` comes from the swarm's running
+    /// mean of squared innovations ([`SwarmMemory::innovation_ms`]) over **fused** reports only:
+    /// a report the gate turned away is a UAV that did not fly as commanded, not noise, and
+    /// counting it would widen the gate until no report is ever turned away. Before any
+    /// innovation is known the track assumes [`track::PRIOR_REPORT_SD`].
+    pub fn track(
+        &self,
+        world: &World,
+        ids: &[String],
+        reported: &[Vec2],
+        accuracy_m: &[Option<f64>],
+    ) -> Tracked {
+        let s = &world.scenario;
+        let q2 = s.track_process_sd * s.track_process_sd;
+        let same = self.scenario == s.name
+            && self.variances.len() == self.ids.len()
+            && self.rejected.len() == self.ids.len();
+        let at: std::collections::HashMap<&str, usize> = if same {
+            self.ids
+                .iter()
+                .enumerate()
+                .map(|(k, id)| (id.as_str(), k))
+                .collect()
+        } else {
+            Default::default()
+        };
+        let known = same && self.innovation_ms > 0.0;
+        // The measurement variance: all of the innovations' variance. An innovation's variance
+        // is the report's plus the prediction's error, and the latter is not known (the tracks'
+        // own variance overstates it when the UAVs fly closer to their commands than the
+        // process noise allows, which left a 1 m report error read as 0.5 m and zones too
+        // close); taking it all as report error errs toward wider margins and a smoother track.
+        let r_est = if known {
+            track::measurement_variance(self.innovation_ms)
+        } else {
+            track::PRIOR_REPORT_SD * track::PRIOR_REPORT_SD
+        };
+        let reach = s.tau * s.v_max;
+        let mut fused_ms = Vec::new();
+        let mut out = Tracked {
+            positions: Vec::with_capacity(ids.len()),
+            variances: Vec::with_capacity(ids.len()),
+            rejected: Vec::with_capacity(ids.len()),
+            innovation_ms: self.innovation_ms,
+            report: TrackReport {
+                measurement_sd_m: r_est.sqrt(),
+                uavs: Vec::with_capacity(ids.len()),
+            },
+        };
+        for (i, (id, &z)) in ids.iter().zip(reported).enumerate() {
+            let r = accuracy_m[i].map_or(r_est, |a| a * a);
+            let step = match at.get(id.as_str()) {
+                Some(&k) => {
+                    let last = self.positions[k];
+                    let predicted = self.after_command(world, k);
+                    let p = self.variances[k] + q2;
+                    let mut t = track::update(predicted, p, z, r, last, reach, self.rejected[k]);
+                    if t.update == TrackUpdate::Fused {
+                        fused_ms.push((z - predicted).norm_squared() / 2.0);
+                    }
+                    t.position = s.area.clamp(t.position);
+                    t
+                }
+                None => track::TrackStep {
+                    position: z,
+                    variance: r.max(track::MIN_MEASUREMENT_SD.powi(2)),
+                    update: TrackUpdate::Started,
+                },
+            };
+            out.positions.push(step.position);
+            out.variances.push(step.variance);
+            out.rejected.push(step.update == TrackUpdate::Rejected);
+            out.report.uavs.push(TrackedUav {
+                id: id.clone(),
+                x: step.position.x,
+                y: step.position.y,
+                sd_m: step.variance.sqrt(),
+                report: step.update,
+            });
+        }
+        if !fused_ms.is_empty() {
+            let now = fused_ms.iter().sum::<f64>() / fused_ms.len() as f64;
+            // The first innovations replace the prior outright (exact reports then plan
+            // exactly from the second comparison on).
+            out.innovation_ms = if known {
+                (1.0 - INNOVATION_WEIGHT) * self.innovation_ms + INNOVATION_WEIGHT * now
+            } else {
+                now.max(f64::MIN_POSITIVE)
+            };
+        }
+        out
+    }
+
+    /// The variance (m^2 per axis) a missing UAV's track has after the memory's: grown by one
+    /// period's process noise; `None` when the memory keeps no tracks.
+    pub fn ghost_variance(&self, world: &World, order: usize) -> Option<f64> {
+        let sd = world.scenario.track_process_sd;
+        self.variances.get(order).map(|v| v + sd * sd)
     }
 
     /// The UAVs of this memory that `present` lacks and that are still worth planning around,

@@ -3,7 +3,7 @@
 //! range, judge the predicted positions with [`super::outcome`].
 
 #![warn(missing_docs)]
-use super::memory::{MissingUav, SwarmMemory};
+use super::memory::{MissingUav, SwarmMemory, TrackReport};
 use super::{outcome, EvaluateRequest, RequestError, SwarmState, UavCommand, UavState};
 use crate::model::belief::{FieldBelief, FieldKnowledge};
 use crate::model::field::Vec2;
@@ -14,6 +14,7 @@ use crate::model::scenario::Scenario;
 use crate::model::shield;
 use crate::model::state::InputWarning;
 use crate::model::swarm::Command;
+use crate::model::track::PositionFilter;
 use crate::model::zones;
 use crate::model::World;
 use crate::planner::{sanitize, Planner};
@@ -216,6 +217,15 @@ pub struct PlanResponse {
     /// only reported): the warning that comes with every collision the metrics predict.
     #[serde(default)]
     pub no_fly: Vec<NoFlyUav>,
+    /// The position track (scenario `position_filter` `track`, the default): each reported
+    /// UAV's estimated position, the position planned with, and its uncertainty; absent under
+    /// another filter.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub track: Option<TrackReport>,
+    /// Set when the call carried no `swarm_id`: nothing is remembered between such calls, so
+    /// the reports were planned as they are (no track, no adaptive margin, no missing UAVs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub memory_note: Option<String>,
 }
 
 /// A UAV reported inside a no-fly zone ([`crate::model::zones`]).
@@ -310,6 +320,12 @@ impl PlanResponse {
                 .warnings
                 .iter()
                 .all(|w| w.reported.is_finite() && w.used.is_finite())
+            && self.track.as_ref().is_none_or(|t| {
+                t.measurement_sd_m.is_finite()
+                    && t.uavs
+                        .iter()
+                        .all(|u| u.x.is_finite() && u.y.is_finite() && u.sd_m.is_finite())
+            })
     }
 }
 
@@ -453,12 +469,13 @@ pub fn plan_swarm(
     plan_swarm_tracked(world, planner, uavs, sink, None)
 }
 
-/// The link margin to plan with (m): the scenario's, or with `adaptive_margin` z > 0,
-/// `z` link-error standard deviations as the swarm's innovations imply them
-/// ([`SwarmMemory::link_error_sd`]) when that is larger, at most r_c / 2.
-pub fn adapted_margin(world: &World, innovation_ms: f64) -> f64 {
+/// The link margin to plan with (m): the scenario's, or with `adaptive_margin` z > 0, `z`
+/// standard deviations of a link's length error (`link_error_sd`, m: from the position tracks'
+/// variances, or under another filter from the swarm's innovations,
+/// [`SwarmMemory::link_error_sd`]) when that is larger, at most r_c / 2.
+pub fn adapted_margin(world: &World, link_error_sd: f64) -> f64 {
     let s = &world.scenario;
-    let want = s.adaptive_margin * SwarmMemory::link_error_sd(innovation_ms, s.report_smoothing);
+    let want = s.adaptive_margin * link_error_sd;
     s.link_margin.max(want.min(0.5 * s.r_c))
 }
 
@@ -485,12 +502,10 @@ pub fn safe_to_fly(
 }
 
 /// The no-fly clearance to plan with (m): the scenario's, or with `adaptive_margin` z > 0, z
-/// standard deviations of one report's error along a line (a link's over the square root of
-/// 2) when that is larger, at most r_c / 2.
-pub fn adapted_clearance(world: &World, innovation_ms: f64) -> f64 {
+/// standard deviations `sd` of a position's error along a line (m) when that is larger, at
+/// most r_c / 2.
+pub fn adapted_clearance(world: &World, sd: f64) -> f64 {
     let s = &world.scenario;
-    let sd =
-        SwarmMemory::link_error_sd(innovation_ms, s.report_smoothing) / std::f64::consts::SQRT_2;
     s.no_fly_clearance
         .max((s.adaptive_margin * sd).min(0.5 * s.r_c))
 }
@@ -565,17 +580,56 @@ pub fn plan_swarm_tracked(
     let start = Instant::now();
     let validated = SwarmState::validate_reports(world, uavs, sink)?;
     let mut reported = validated.state;
-    let innovation_ms = memory
+    // The swarm's innovation estimate (the position track keeps its own, below).
+    let mut innovation_ms = memory
         .map(|m| m.observe(world, &reported.ids, &reported.positions))
         .unwrap_or(0.0);
-    if let (Some(m), true) = (memory, world.scenario.report_smoothing > 0.0) {
-        reported.positions = m.smooth(world, &reported.ids, &reported.positions, innovation_ms);
-    }
+    // The positions planned with, and the standard deviation of a link's length error they
+    // imply (m).
+    let mut tracked = None;
+    let mut clearance_sd = None;
+    let link_error_sd = match world.scenario.position_filter {
+        PositionFilter::Track => {
+            let fresh = SwarmMemory::default();
+            let t = memory.unwrap_or(&fresh).track(
+                world,
+                &reported.ids,
+                &reported.positions,
+                &validated.accuracy_m,
+            );
+            innovation_ms = t.innovation_ms;
+            reported.positions.clone_from(&t.positions);
+            // A link's length error is the difference of its two ends' errors along it.
+            let mean_var = t.variances.iter().sum::<f64>() / t.variances.len().max(1) as f64;
+            // A zone is a hard limit: its clearance is sized from what one report may be off
+            // by, not from the tighter track. Nothing is widened before the swarm has a
+            // memory: its first call's tracks hold the prior alone.
+            let sd = if memory.is_some() {
+                clearance_sd = Some(t.report.measurement_sd_m);
+                (2.0 * mean_var).sqrt()
+            } else {
+                0.0
+            };
+            tracked = Some(t);
+            sd
+        }
+        PositionFilter::Smoothing => {
+            if let Some(m) = memory {
+                reported.positions =
+                    m.smooth(world, &reported.ids, &reported.positions, innovation_ms);
+            }
+            SwarmMemory::link_error_sd(innovation_ms, world.scenario.report_smoothing)
+        }
+        PositionFilter::Raw => SwarmMemory::link_error_sd(innovation_ms, 0.0),
+    };
     // A margin and a no-fly clearance widened to the spread the swarm's reports show, when the
     // scenario asks.
     let widened;
-    let margin = adapted_margin(world, innovation_ms);
-    let clearance = adapted_clearance(world, innovation_ms);
+    let margin = adapted_margin(world, link_error_sd);
+    let clearance = adapted_clearance(
+        world,
+        clearance_sd.unwrap_or(link_error_sd / std::f64::consts::SQRT_2),
+    );
     let world =
         if margin > world.scenario.link_margin || clearance > world.scenario.no_fly_clearance {
             let mut w = world.clone();
@@ -778,8 +832,31 @@ pub fn plan_swarm_tracked(
             .collect(),
         field: field_summary,
         no_fly,
+        track: tracked.as_ref().map(|t| t.report.clone()),
+        memory_note: None,
+    };
+    // The tracks in planning order: a missing UAV's grown by a period of process noise.
+    let (variances, rejected) = match &tracked {
+        Some(t) => {
+            let q2 = world.scenario.track_process_sd.powi(2);
+            let mut variances = vec![q2; n];
+            let mut rejected = vec![false; n];
+            for (i, &k) in index.iter().enumerate() {
+                variances[k] = t.variances[i];
+                rejected[k] = t.rejected[i];
+            }
+            if let Some(m) = memory {
+                for (g, &k) in ghosts.iter().zip(&hold) {
+                    variances[k] = m.ghost_variance(world, g.order).unwrap_or(q2);
+                }
+            }
+            (variances, rejected)
+        }
+        None => (Vec::new(), Vec::new()),
     };
     let memory = SwarmMemory {
+        variances,
+        rejected,
         belief,
         scenario: world.scenario.name.clone(),
         sink: planning.ids[planning.sink].clone(),

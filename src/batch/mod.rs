@@ -31,7 +31,7 @@ pub mod navigate;
 pub mod noise;
 pub mod plot;
 
-pub use noise::{NoiseLevel, RunRobustness, StepRobustness};
+pub use noise::{run_robustness, NoiseLevel, RunRobustness, StepRobustness};
 
 use crate::io::files::{load_scenario, write_atomic};
 use crate::io::plural;

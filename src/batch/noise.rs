@@ -146,6 +146,21 @@ pub struct StepRobustness {
     pub missing: u32,
     /// Whether the plan call was refused (everyone held position).
     pub refused: bool,
+    /// Root-mean-square error per axis of the reported positions against the truth (m).
+    #[serde(default)]
+    pub report_error_m: f64,
+    /// Root-mean-square error per axis of the positions planned with (after the position
+    /// filter) against the truth (m); equal to `report_error_m` for a refused call.
+    #[serde(default)]
+    pub estimate_error_m: f64,
+}
+
+/// Root-mean-square per-axis distance between paired positions (0 for none).
+fn rms_error(a: impl Iterator<Item = (Vec2, Vec2)>) -> f64 {
+    let (sum, n) = a.fold((0.0, 0usize), |(s, n), (p, q)| {
+        (s + (p - q).norm_squared(), n + 1)
+    });
+    (sum / (2 * n.max(1)) as f64).sqrt()
 }
 
 /// One noisy closed-loop episode from `start` (module docs).
@@ -194,6 +209,7 @@ pub fn run_noisy_episode(
                 x: (p.x + noise.position_m * ex).clamp(-tol, s.area.width + tol),
                 y: (p.y + noise.position_m * ey).clamp(-tol, s.area.height + tol),
                 sensed: Some((sensed[i] * (1.0 + noise.sensed_rel * es)).max(0.0)),
+                accuracy_m: None,
             });
         }
         let t = Instant::now();
@@ -207,6 +223,22 @@ pub fn run_noisy_episode(
         let planned = plan_swarm_tracked(given, planner, &reports, Some(&sink_id), memory.as_ref());
         let plan_ms = t.elapsed().as_secs_f64() * 1e3;
         let mut commands = vec![Command::HOVER; n];
+        let index_of = |id: &str| ids.iter().position(|i| i == id).expect("known id");
+        let report_error_m = rms_error(
+            reports
+                .iter()
+                .map(|r| (Vec2::new(r.x, r.y), truth[index_of(&r.id)])),
+        );
+        let estimate_error_m = match &planned {
+            Ok(p) => rms_error(
+                p.state
+                    .ids
+                    .iter()
+                    .zip(&p.state.positions)
+                    .map(|(id, q)| (*q, truth[index_of(id)])),
+            ),
+            Err(_) => report_error_m,
+        };
         let (fallback, refused) = match planned {
             Ok(p) => {
                 for c in &p.response.commands {
@@ -254,6 +286,8 @@ pub fn run_noisy_episode(
                 present_connected_fraction: reporting_connected as f64 / reporting.max(1) as f64,
                 missing: (n - reporting) as u32,
                 refused,
+                report_error_m,
+                estimate_error_m,
             }),
             belief: memory
                 .as_ref()
@@ -280,6 +314,12 @@ pub struct RunRobustness {
     pub present_connected_fraction: f64,
     /// Periods whose plan call was refused.
     pub refused: u32,
+    /// Root-mean-square error per axis of the reports over the run (m).
+    #[serde(default)]
+    pub report_error_m: f64,
+    /// Root-mean-square error per axis of the positions planned with over the run (m).
+    #[serde(default)]
+    pub estimate_error_m: f64,
 }
 
 /// The robustness figures of a run's periods; `None` for a noise-free run.
@@ -298,5 +338,13 @@ pub fn run_robustness(steps: &[StepRecord]) -> Option<RunRobustness> {
         present_connected_fraction: rs.iter().map(|r| r.present_connected_fraction).sum::<f64>()
             / rs.len() as f64,
         refused: rs.iter().filter(|r| r.refused).count() as u32,
+        report_error_m: mean_square_root(rs.iter().map(|r| r.report_error_m)),
+        estimate_error_m: mean_square_root(rs.iter().map(|r| r.estimate_error_m)),
     })
+}
+
+/// The root of the mean of the squares (the run's RMSE from its periods' RMSEs).
+fn mean_square_root(v: impl Iterator<Item = f64>) -> f64 {
+    let (sum, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x * x, n + 1));
+    (sum / n.max(1) as f64).sqrt()
 }

@@ -40,6 +40,7 @@ pub mod scenario;
 pub mod shield;
 pub mod state;
 pub mod swarm;
+pub mod track;
 pub mod world;
 pub mod zones;
 

@@ -9,6 +9,7 @@ use crate::model::belief::{BeliefConfig, FieldKnowledge};
 use crate::model::field::{InterestField, Rbf, Vec2};
 use crate::model::geodesy::Geodetic;
 use crate::model::reward::{RewardMode, RewardWeights};
+use crate::model::track::{PositionFilter, DEFAULT_TRACK_PROCESS_SD};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 use std::fmt;
@@ -234,6 +235,16 @@ pub struct ScenarioFile {
     /// Default 0 (reports used as they are).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub report_smoothing: Option<f64>,
+    /// How reports become the positions planned with, for a swarm with a `swarm_id`:
+    /// `track` (a Kalman filter per UAV, [`crate::model::track`]), `smoothing` (the fixed
+    /// blend of `report_smoothing`) or `raw`. Default `smoothing` when `report_smoothing` is
+    /// above 0, else `track`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position_filter: Option<PositionFilter>,
+    /// The track's process noise (m per axis per period): how far a UAV may stray from its
+    /// commanded step. Default [`DEFAULT_TRACK_PROCESS_SD`]; finite, 0.01 to 100.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub track_process_sd: Option<f64>,
     /// Adaptive margin z >= 0: with a `swarm_id`, links are planned within r_c minus the larger
     /// of `link_margin` and z standard deviations of a link's error as the spread of the
     /// swarm's reports around their predictions implies it (at most r_c / 2). Default
@@ -320,6 +331,10 @@ pub struct Scenario {
     pub link_margin: f64,
     /// Report smoothing in [0, 1) (the file field's docs); 0 = off.
     pub report_smoothing: f64,
+    /// How reports become planning positions (the file field's docs).
+    pub position_filter: PositionFilter,
+    /// The track's process noise (m per axis per period).
+    pub track_process_sd: f64,
     /// Adaptive margin z, link-error standard deviations (the file field's docs); 0 = off.
     pub adaptive_margin: f64,
     /// Energy per metre (J/m).
@@ -498,6 +513,33 @@ impl Scenario {
             return Err(err(
                 "report_smoothing",
                 format!("expected a finite number >= 0 and < 1, got {report_smoothing}"),
+            ));
+        }
+        let position_filter = match (file.position_filter, report_smoothing > 0.0) {
+            (None, true) => PositionFilter::Smoothing,
+            (None, false) => PositionFilter::Track,
+            (Some(PositionFilter::Smoothing), false) => {
+                return Err(err(
+                    "position_filter",
+                    "smoothing blends with the weight report_smoothing sets: set report_smoothing above 0 (0.7 is a common choice), or choose track or raw".to_string(),
+                ))
+            }
+            (Some(f), true) if f != PositionFilter::Smoothing => {
+                return Err(err(
+                    "report_smoothing",
+                    format!(
+                        "report_smoothing {report_smoothing} applies only to position_filter smoothing, not {}: drop one of the two",
+                        f.name()
+                    ),
+                ))
+            }
+            (Some(f), _) => f,
+        };
+        let track_process_sd = file.track_process_sd.unwrap_or(DEFAULT_TRACK_PROCESS_SD);
+        if !(track_process_sd.is_finite() && (0.01..=100.0).contains(&track_process_sd)) {
+            return Err(err(
+                "track_process_sd",
+                format!("expected a finite number in [0.01, 100] (m per period), got {track_process_sd}"),
             ));
         }
         if let Some(d) = file.drift {
@@ -762,6 +804,8 @@ impl Scenario {
             r_c,
             link_margin,
             report_smoothing,
+            position_filter,
+            track_process_sd,
             adaptive_margin,
             e0,
             tau,
@@ -799,6 +843,12 @@ impl Scenario {
             r_c: Some(self.r_c),
             link_margin: Some(self.link_margin),
             report_smoothing: Some(self.report_smoothing),
+            // Written only where they differ from what the other fields imply, so files
+            // resolved before the track existed read back unchanged.
+            position_filter: (self.position_filter == PositionFilter::Raw)
+                .then_some(PositionFilter::Raw),
+            track_process_sd: (self.track_process_sd != DEFAULT_TRACK_PROCESS_SD)
+                .then_some(self.track_process_sd),
             adaptive_margin: Some(self.adaptive_margin),
             e0: Some(self.e0),
             tau: Some(self.tau),

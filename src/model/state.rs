@@ -28,6 +28,11 @@ pub struct UavState {
     /// phi, the interest sensed over the last period (Eq. 7); computed as a hover when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sensed: Option<f64>,
+    /// The receiver's horizontal accuracy (m, one standard deviation per axis), as GNSS
+    /// receivers report it: the position track weighs this report by it. Absent: the track
+    /// estimates the accuracy from how the swarm's reports scatter around their predictions.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accuracy_m: Option<f64>,
 }
 
 impl UavState {
@@ -42,6 +47,7 @@ impl UavState {
                 x: p.x,
                 y: p.y,
                 sensed: None,
+                accuracy_m: None,
             })
             .collect()
     }
@@ -130,7 +136,12 @@ pub struct Validated {
     pub state: SwarmState,
     /// One per clamped value, in report order.
     pub warnings: Vec<InputWarning>,
+    /// Each report's `accuracy_m`, in report order.
+    pub accuracy_m: Vec<Option<f64>>,
 }
+
+/// Largest `accuracy_m` accepted (m): 1000. A receiver that claims worse has no fix.
+pub const MAX_ACCURACY_M: f64 = 1000.0;
 
 /// The tolerance of a reported position outside the area (m): [`POSITION_TOLERANCE_PERIODS`]
 /// periods of flight.
@@ -295,6 +306,18 @@ impl SwarmState {
                     0.0
                 }
             };
+            if let Some(a) = u.accuracy_m {
+                if !(a.is_finite() && a > 0.0 && a <= MAX_ACCURACY_M) {
+                    return Err(RequestError::at(
+                        "invalid_value",
+                        format!("uavs[{i}].accuracy_m"),
+                        format!(
+                            "UAV {:?}: accuracy_m must be a finite number above 0 and at most {MAX_ACCURACY_M} (m, one standard deviation per axis), got {a}",
+                            u.id
+                        ),
+                    ));
+                }
+            }
             positions.push(p);
             sensed.push(phi);
         }
@@ -323,6 +346,7 @@ impl SwarmState {
                 sink,
             },
             warnings,
+            accuracy_m: uavs.iter().map(|u| u.accuracy_m).collect(),
         })
     }
 

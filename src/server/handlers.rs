@@ -187,6 +187,9 @@ pub async fn plan(State(st): Shared, ApiJson(req): ApiJson<PlanRequest>) -> Resp
     facts.attach(plan_request(&st, req).await.map(Json).into_response())
 }
 
+/// The answer's `memory_note` for a call without a `swarm_id`.
+const NO_MEMORY_NOTE: &str = "no swarm_id: nothing is remembered between calls, so the reports were planned as they are (no position track, no margin adapted to their noise, no missing UAVs planned around); send the same swarm_id every period";
+
 /// The body of `POST /v1/plan` (also what `serve --demo` calls each period): validate, plan on
 /// a blocking thread, record the call under its `swarm_id`.
 pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanResponse, ApiError> {
@@ -270,7 +273,12 @@ pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanRe
     })
     .await?
     .map_err(ApiError::from)?;
-    let resp = planned.response;
+    let mut resp = planned.response;
+    if !record_view {
+        resp.memory_note = Some(NO_MEMORY_NOTE.to_string());
+        // A track of one report says nothing.
+        resp.track = None;
+    }
     telemetry::record_plan(&planner_name, planned.planning_s, resp.fallback.is_some());
     telemetry::record_reports(&resp);
     if let (Some(id), Some(view)) = (swarm_id, view) {

@@ -310,6 +310,12 @@ struct StoredMemory {
     /// and in memories written before beliefs existed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     belief: Option<FieldBelief>,
+    /// The position tracks' variances and rejected flags (absent when untracked, and in
+    /// memories written before tracks existed).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    variances: Vec<f64>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    rejected: Vec<bool>,
 }
 
 impl From<&SwarmMemory> for StoredMemory {
@@ -323,6 +329,8 @@ impl From<&SwarmMemory> for StoredMemory {
             sink: m.sink.clone(),
             innovation_ms: m.innovation_ms,
             belief: m.belief.clone(),
+            variances: m.variances.clone(),
+            rejected: m.rejected.clone(),
         }
     }
 }
@@ -338,6 +346,8 @@ impl From<StoredMemory> for SwarmMemory {
             sink: m.sink,
             innovation_ms: m.innovation_ms,
             belief: m.belief,
+            variances: m.variances,
+            rejected: m.rejected,
         }
     }
 }

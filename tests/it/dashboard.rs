@@ -101,15 +101,23 @@ async fn swarm_state_has_positions_connectivity_and_links() {
     assert_eq!(v["links_truncated"], false);
     assert_eq!(v["last"]["planner"], "hover");
 
-    // UAV 7 far away: disconnected, in no link; the state follows the last call.
+    // UAV 7 reported far away: a jump no UAV can fly in a period, so the position track keeps
+    // it where it was and flags the report; reported there again, the track follows it, and
+    // the state shows it disconnected, in no link.
     let mut uavs = start_uavs("paper-n20");
     uavs[7]["x"] = json!(990.0);
     uavs[7]["y"] = json!(10.0);
     let body =
         json!({"swarm_id": "ring", "scenario": "paper-n20", "planner": "hover", "uavs": uavs});
-    assert_eq!(post(&app, "/v1/plan", &body).await.status, StatusCode::OK);
+    let first = post(&app, "/v1/plan", &body).await;
+    assert_eq!(first.status, StatusCode::OK);
+    let track = &first.json()["track"]["uavs"][7];
+    assert_eq!(track["report"], "rejected", "{track}");
+    assert_ne!(track["x"], 990.0);
+    let second = post(&app, "/v1/plan", &body).await;
+    assert_eq!(second.json()["track"]["uavs"][7]["report"], "restarted");
     let v = get(&app, "/v1/swarms/ring/state").await.json();
-    assert_eq!(v["calls"], 2);
+    assert_eq!(v["calls"], 3);
     let connected: Vec<bool> = v["connected"]
         .as_array()
         .unwrap()

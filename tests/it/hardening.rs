@@ -417,6 +417,7 @@ fn big_swarm(k: usize, n: usize) -> (String, Vec<UavState>, Vec<UavCommand>) {
             x: i as f64,
             y: 0.0,
             sensed: None,
+            accuracy_m: None,
         })
         .collect();
     let cmds = (0..n)

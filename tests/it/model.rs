@@ -145,18 +145,21 @@ fn three_uav_reward_worked_by_hand() {
                 x: 500.0,
                 y: 500.0,
                 sensed: None,
+                accuracy_m: None,
             },
             UavState {
                 id: "u1".into(),
                 x: 600.0,
                 y: 500.0,
                 sensed: None,
+                accuracy_m: None,
             },
             UavState {
                 id: "u2".into(),
                 x: 500.0,
                 y: 700.0,
                 sensed: None,
+                accuracy_m: None,
             },
         ],
         commands: Some(vec![
@@ -240,12 +243,14 @@ fn moves_are_clamped_to_the_area_and_sampled_inside_it() {
                 x: 500.0,
                 y: 500.0,
                 sensed: None,
+                accuracy_m: None,
             },
             UavState {
                 id: "e".into(),
                 x: 990.0,
                 y: 500.0,
                 sensed: None,
+                accuracy_m: None,
             },
         ],
         commands: Some(vec![
@@ -639,12 +644,14 @@ fn evaluate_rejects_bad_requests_with_the_field_named() {
                 x: 500.0,
                 y: 500.0,
                 sensed: None,
+                accuracy_m: None,
             },
             UavState {
                 id: "b".into(),
                 x: 510.0,
                 y: 500.0,
                 sensed: Some(1.0),
+                accuracy_m: None,
             },
         ],
         commands: Some(vec![
@@ -750,6 +757,7 @@ fn evaluate_rejects_bad_requests_with_the_field_named() {
                         x: 1.0,
                         y: 1.0,
                         sensed: None,
+                        accuracy_m: None,
                     })
                     .collect()
             }),

@@ -787,6 +787,7 @@ fn shuffling_the_request_list_changes_no_uavs_command() {
             x: p.x + rng.random_range(-5.0..5.0),
             y: p.y + rng.random_range(-5.0..5.0),
             sensed: None,
+            accuracy_m: None,
         })
         .collect();
     let sink = uavs[w.scenario.sink].id.clone();

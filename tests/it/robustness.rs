@@ -24,6 +24,7 @@ fn uav(id: &str, x: f64, y: f64) -> UavState {
         x,
         y,
         sensed: None,
+        accuracy_m: None,
     }
 }
 
@@ -36,6 +37,7 @@ fn three(x: f64, y: f64, sensed: Option<f64>) -> Vec<UavState> {
             x,
             y,
             sensed,
+            accuracy_m: None,
         },
     ]
 }
@@ -553,4 +555,77 @@ fn no_planner_flies_into_a_no_fly_zone_with_noisy_reports() {
             }
         }
     }
+}
+
+/// Closed loop on paper-n20 with 5 m of Gaussian report noise per axis: the positions planned
+/// with (the position track's) are off by at most half the reports' error, and by no more than
+/// the filter's steady state worked out by hand for the true report error (process noise 1 m,
+/// measurement 5 m: predicted variance (1 + sqrt(101)) / 2 = 5.52, posterior 5.52 x 25 / 30.52
+/// = 4.52 m^2, 2.13 m), which bounds it here: the UAVs fly exactly as commanded and the track
+/// takes the report error at least as large as it is. With `position_filter` raw they are the
+/// reports.
+#[test]
+fn the_position_track_halves_the_error_of_5_m_reports() {
+    use skycover::batch::{run_noisy, run_robustness, NoiseLevel};
+    use skycover::model::track::PositionFilter;
+    let mut s = Scenario::bundled("paper-n20").unwrap();
+    s.episode_length = 120;
+    let level = NoiseLevel {
+        position_m: 5.0,
+        sensed_rel: 0.0,
+        telemetry_loss: 0.0,
+    };
+    let tracked = World::new(s.clone());
+    let (steps, _) = run_noisy(&tracked, &Convex::default(), 7, level, false).unwrap();
+    let r = run_robustness(&steps).unwrap();
+    assert!((r.report_error_m - 5.0).abs() < 0.3, "{r:?}");
+    assert!(r.estimate_error_m <= 0.5 * r.report_error_m, "{r:?}");
+    assert!(r.estimate_error_m <= 2.13, "{r:?}");
+    s.position_filter = PositionFilter::Raw;
+    let raw = World::new(s);
+    let (steps, _) = run_noisy(&raw, &Convex::default(), 7, level, false).unwrap();
+    let r = run_robustness(&steps).unwrap();
+    assert!(
+        (r.estimate_error_m - r.report_error_m).abs() < 1e-9,
+        "{r:?}"
+    );
+}
+
+/// A report's `accuracy_m` sets its weight (by hand: both tracks start at the first report
+/// with the prior report variance 3^2 = 9 and hover, so the prediction is the first report with
+/// variance 9 + 1 = 10; a 3 m jump of accuracy 0.05 m, floored at 0.1 m, moves the track by
+/// 3 x 10 / 10.01 = 2.997 m, one of accuracy 10 m by 3 x 10 / 110 = 0.273 m); a bad accuracy is
+/// refused with its field.
+#[test]
+fn a_reported_accuracy_weighs_the_report() {
+    let w = world();
+    let first = vec![
+        uav("u0", 500.0, 500.0),
+        uav("u1", 510.0, 500.0),
+        uav("u2", 520.0, 500.0),
+    ];
+    let hover = skycover::planner::Hover;
+    let p1 = plan_swarm_tracked(&w, &hover, &first, None, None).unwrap();
+    let mut second = first.clone();
+    second[1].x += 3.0;
+    second[1].accuracy_m = Some(0.05);
+    second[2].x += 3.0;
+    second[2].accuracy_m = Some(10.0);
+    let p2 = plan_swarm_tracked(&w, &hover, &second, None, Some(&p1.memory)).unwrap();
+    let track = p2.response.track.expect("tracked by default");
+    assert!(
+        (track.uavs[1].x - (510.0 + 2.997)).abs() < 1e-3,
+        "{:?}",
+        track.uavs[1]
+    );
+    assert!(
+        (track.uavs[2].x - (520.0 + 0.2727)).abs() < 1e-3,
+        "{:?}",
+        track.uavs[2]
+    );
+    assert_eq!(p2.state.positions[2].x, track.uavs[2].x);
+    let mut bad = second.clone();
+    bad[2].accuracy_m = Some(-1.0);
+    let e = plan_swarm_tracked(&w, &hover, &bad, None, Some(&p1.memory)).unwrap_err();
+    assert_eq!(e.field.as_deref(), Some("uavs[2].accuracy_m"), "{e:?}");
 }

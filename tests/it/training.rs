@@ -136,6 +136,7 @@ fn a_policy_refuses_a_swarm_of_another_size_and_plans_in_bounds() {
                 x: 10.0 + 30.0 * i as f64,
                 y: 200.0,
                 sensed: None,
+                accuracy_m: None,
             })
             .collect()
     };
