@@ -215,6 +215,67 @@ impl CoverageGrid {
         self.share_of_mass(mass)
     }
 
+    /// The gradient, at each UAV, of a smoothed interest share: the share of the mass within
+    /// r_s of some UAV with each disc's rim a logistic of scale `edge` (m), cell g covered by
+    /// UAV i with weight `s_ig = 1 / (1 + exp((|g - p_i| - r_s) / edge))` and by the swarm with
+    /// `1 - prod_i (1 - s_ig)`. Its derivative in p_i is `P_g s_ig / edge` along the unit vector
+    /// from p_i to g, with `P_g = prod_j (1 - s_jg)` the chance the cell is missed (the `1 - s_ig`
+    /// of the chain rule cancels against the product over the others). Cells beyond `r_s + 8
+    /// edge` of a UAV are left out (`s < 3.4e-4` there). Unlike the hard share, this is
+    /// differentiable, so a planner can see which way a disc gains mass. Zero for a field of no
+    /// mass; a UAV exactly on a cell centre takes no gradient from that cell.
+    pub fn smoothed_share_gradient(&self, positions: &[Vec2], r_s: f64, edge: f64) -> Vec<Vec2> {
+        let mut grad = vec![Vec2::zeros(); positions.len()];
+        if self.total_mass <= 0.0 || !(edge > 0.0) {
+            return grad;
+        }
+        let reach = r_s + 8.0 * edge;
+        let reach2 = reach * reach;
+        let logistic = |z: f64| 1.0 / (1.0 + z.exp());
+        // P_g, the product of the misses of the UAVs that reach g.
+        let mut missed = vec![1.0; self.nx * self.ny];
+        self.for_each_reached(positions, reach, reach2, |_, cell, d| {
+            missed[cell] *= logistic((r_s - d) / edge);
+        });
+        self.for_each_reached(positions, reach, reach2, |i, cell, d| {
+            if d > 0.0 {
+                let s = logistic((d - r_s) / edge);
+                let g = self.centre(cell % self.nx, cell / self.nx);
+                grad[i] +=
+                    (g - positions[i]) * (self.density[cell] * missed[cell] * s / (edge * d));
+            }
+        });
+        for g in &mut grad {
+            *g /= self.total_mass;
+        }
+        grad
+    }
+
+    /// Every (UAV, cell) pair with the cell's centre within `reach` of the UAV, with their
+    /// distance: `visit(uav, cell index, distance)`.
+    fn for_each_reached(
+        &self,
+        positions: &[Vec2],
+        reach: f64,
+        reach2: f64,
+        mut visit: impl FnMut(usize, usize, f64),
+    ) {
+        for (i, p) in positions.iter().enumerate() {
+            let (x0, x1) = self.index_range(p.x - reach, p.x + reach, self.cell_w, self.nx);
+            let (y0, y1) = self.index_range(p.y - reach, p.y + reach, self.cell_h, self.ny);
+            for iy in y0..y1 {
+                let dy = (iy as f64 + 0.5) * self.cell_h - p.y;
+                for ix in x0..x1 {
+                    let dx = (ix as f64 + 0.5) * self.cell_w - p.x;
+                    let d2 = dx * dx + dy * dy;
+                    if d2 <= reach2 {
+                        visit(i, iy * self.nx + ix, d2.sqrt());
+                    }
+                }
+            }
+        }
+    }
+
     /// The Voronoi owner (nearest UAV) of every cell, row-major. Ties between equidistant UAVs
     /// go to one of them, deterministically.
     pub fn voronoi_owners(&self, positions: &[Vec2]) -> Vec<usize> {
@@ -481,4 +542,96 @@ struct Run {
 
 fn centre(ix: usize, iy: usize, w: f64, h: f64) -> Vec2 {
     Vec2::new((ix as f64 + 0.5) * w, (iy as f64 + 0.5) * h)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::field::Rbf;
+
+    /// The smoothed share written out over every cell, no cut-off: the reference the gradient is
+    /// checked against by central differences.
+    fn smoothed_share(grid: &CoverageGrid, positions: &[Vec2], r_s: f64, edge: f64) -> f64 {
+        let (nx, ny) = grid.dims();
+        let mut mass = 0.0;
+        for iy in 0..ny {
+            for ix in 0..nx {
+                let g = grid.centre(ix, iy);
+                let missed: f64 = positions
+                    .iter()
+                    .map(|p| 1.0 - 1.0 / (1.0 + (((g - p).norm() - r_s) / edge).exp()))
+                    .product();
+                mass += grid.density()[iy * nx + ix] * (1.0 - missed);
+            }
+        }
+        mass / grid.total_mass()
+    }
+
+    fn field() -> InterestField {
+        InterestField::new(vec![
+            Rbf {
+                x: 300.0,
+                y: 400.0,
+                sigma: 60.0,
+                beta: 1.0,
+            },
+            Rbf {
+                x: 650.0,
+                y: 620.0,
+                sigma: 110.0,
+                beta: 0.6,
+            },
+        ])
+    }
+
+    #[test]
+    fn smoothed_share_gradient_matches_central_differences() {
+        let area = Area {
+            width: 1000.0,
+            height: 1000.0,
+        };
+        let grid = CoverageGrid::new(&area, 10.0, &field());
+        // Overlapping discs, one alone on a slope, one far from any mass.
+        let ps = vec![
+            Vec2::new(330.0, 420.0),
+            Vec2::new(380.0, 450.0),
+            Vec2::new(600.0, 560.0),
+            Vec2::new(950.0, 60.0),
+        ];
+        let (r_s, edge) = (80.0, 2.5);
+        let grad = grid.smoothed_share_gradient(&ps, r_s, edge);
+        let h = 1e-3;
+        for i in 0..ps.len() {
+            for axis in 0..2 {
+                let mut up = ps.clone();
+                let mut down = ps.clone();
+                up[i][axis] += h;
+                down[i][axis] -= h;
+                let fd = (smoothed_share(&grid, &up, r_s, edge)
+                    - smoothed_share(&grid, &down, r_s, edge))
+                    / (2.0 * h);
+                let tol = 1e-3 * fd.abs() + 1e-9;
+                assert!(
+                    (grad[i][axis] - fd).abs() <= tol,
+                    "UAV {i} axis {axis}: gradient {} against central difference {fd}",
+                    grad[i][axis]
+                );
+            }
+        }
+        // By hand: the UAV at (600, 560) sits south-west of the wide Gaussian's centre and west
+        // of nothing else, so its disc gains mass moving north-east; the far one gains nothing.
+        assert!(grad[2].x > 0.0 && grad[2].y > 0.0, "{:?}", grad[2]);
+        assert!(grad[3].norm() < 1e-4 * grad[2].norm(), "{:?}", grad[3]);
+    }
+
+    #[test]
+    fn smoothed_share_gradient_is_zero_without_mass() {
+        let area = Area {
+            width: 200.0,
+            height: 200.0,
+        };
+        let grid = CoverageGrid::from_density(&area, 10.0, vec![0.0; 400]);
+        let grad = grid.smoothed_share_gradient(&[Vec2::new(50.0, 50.0)], 80.0, 2.5);
+        assert_eq!(grad, vec![Vec2::zeros()]);
+    }
 }

@@ -112,6 +112,21 @@ pub struct ConvexConfig {
     /// cell holds the average mass). Default 0.001: 100 m from its centroid a UAV is pulled with
     /// 0.2 per metre, well above the 0.008 a metre costs in energy. 0 turns it off.
     pub w_coverage: f64,
+    /// w_D: weight of the linearised disc-coverage gain, `w_D N grad S_i . u_i` with S the
+    /// interest share within r_s of the swarm, each disc's rim smoothed over `disc_edge`
+    /// ([`crate::model::metrics::CoverageGrid::smoothed_share_gradient`]); scaled by N so a
+    /// weight means the same at every swarm size (a UAV's average share is 1/N). It aims the
+    /// plan at the coverage metric itself: the Lloyd term pulls each UAV to its cell's
+    /// centroid, which is not where its disc holds the most mass. 0 turns it off.
+    pub w_disc: f64,
+    /// The logistic scale of a disc's rim in the disc-coverage term (m): the rim's 12%-88% band
+    /// is 4 times this wide. Default 2.5 (a 10 m band).
+    pub disc_edge: f64,
+    /// The step (m) the disc-coverage term alone would take a period: its gain is damped by
+    /// `w_D N |grad S_i| / (2 disc_step) |u_i|^2`, so the UAVs step toward more covered mass
+    /// instead of flying at full speed on a linear gain that turns with every period (which
+    /// costs energy for little coverage). 0: undamped. Default 0.
+    pub disc_step: f64,
     /// w_R: pull of a disconnected UAV toward its nearest connected UAV (per metre). Default 1,
     /// larger than any interest slope, so it flies back at full speed.
     pub w_rejoin: f64,
@@ -186,6 +201,9 @@ impl Default for ConvexConfig {
             w_energy: 0.001,
             w_spread: 0.02,
             w_coverage: 0.001,
+            w_disc: 0.0,
+            disc_edge: 2.5,
+            disc_step: 0.0,
             w_rejoin: 1.0,
             curvature: 1.0,
             r_c_shrink: 1e-5,
@@ -261,6 +279,27 @@ impl Convex {
                 ..d
             },
             name: "convex-cvt",
+        }
+    }
+
+    /// `convex-disc`: convex led by the disc-coverage term (`w_disc` 3000 on discs with a
+    /// 2.5 m rim, damped to a 20 m step, the Lloyd-cost majoriser at 30 times its weight, no
+    /// spreading term), the setting chosen on the tuning fields for coverage above Lloyd's at
+    /// the least energy (docs/planners.md, "A connected expert against Lloyd").
+    pub fn disc_led() -> Self {
+        let d = ConvexConfig::default();
+        Convex {
+            config: ConvexConfig {
+                w_coverage: d.w_coverage * 30.0,
+                w_spread: 0.0,
+                w_disc: 3000.0,
+                disc_edge: 2.5,
+                disc_step: 20.0,
+                belief_coverage_scale: 1.0,
+                belief_spread_scale: 1.0,
+                ..d
+            },
+            name: "convex-disc",
         }
     }
 
@@ -358,6 +397,20 @@ impl Convex {
                         p_diag[3 * i] += 2.0 * w;
                         p_diag[3 * i + 1] += 2.0 * w;
                     }
+                }
+            }
+        }
+        // Disc coverage: the smoothed share's gradient, linearised at the current positions.
+        if c.w_disc > 0.0 {
+            let grad = world.grid.smoothed_share_gradient(p, s.r_s, c.disc_edge);
+            for (i, g) in grad.iter().enumerate() {
+                let w = c.w_disc * n as f64;
+                q[3 * i] -= w * g.x;
+                q[3 * i + 1] -= w * g.y;
+                if c.disc_step > 0.0 {
+                    let h = w * g.norm() / c.disc_step;
+                    p_diag[3 * i] += h;
+                    p_diag[3 * i + 1] += h;
                 }
             }
         }

@@ -214,6 +214,8 @@ pub fn by_name(name: &str) -> Option<Box<dyn Planner>> {
         "convex" => Some(Box::new(Convex::default())),
         // Not in BUILT_IN (the service's list): the clairvoyant reference of a blind convex.
         "convex-cvt" => Some(Box::new(Convex::coverage_led())),
+        // Not in BUILT_IN either: the disc-coverage expert, measured against Lloyd.
+        "convex-disc" => Some(Box::new(Convex::disc_led())),
         "lawnmower" => Some(Box::new(Lawnmower)),
         _ => None,
     }
