@@ -629,3 +629,35 @@ fn a_reported_accuracy_weighs_the_report() {
     let e = plan_swarm_tracked(&w, &hover, &bad, None, Some(&p1.memory)).unwrap_err();
     assert_eq!(e.field.as_deref(), Some("uavs[2].accuracy_m"), "{e:?}");
 }
+
+/// The position filter's settings are checked with the field named: smoothing without a
+/// weight, a weight with another filter, and a process noise out of range are refused.
+#[test]
+fn position_filter_settings_that_contradict_each_other_are_refused() {
+    use skycover::model::scenario::ScenarioFile;
+    let resolve = |extra: serde_json::Value| {
+        let mut v = serde_json::to_value(Scenario::embedded_default().to_file()).unwrap();
+        for (k, x) in extra.as_object().unwrap() {
+            v[k] = x.clone();
+        }
+        let file: ScenarioFile = serde_json::from_value(v).unwrap();
+        Scenario::resolve(file, "t")
+    };
+    let e = resolve(serde_json::json!({"position_filter": "smoothing", "report_smoothing": 0.0}))
+        .unwrap_err();
+    assert_eq!(e.path, "position_filter", "{e}");
+    let e = resolve(serde_json::json!({"position_filter": "track", "report_smoothing": 0.7}))
+        .unwrap_err();
+    assert_eq!(e.path, "report_smoothing", "{e}");
+    let e = resolve(serde_json::json!({"track_process_sd": 0.0})).unwrap_err();
+    assert_eq!(e.path, "track_process_sd", "{e}");
+    use skycover::model::track::PositionFilter;
+    let s = resolve(serde_json::json!({"report_smoothing": 0.7})).unwrap();
+    assert_eq!(s.position_filter, PositionFilter::Smoothing);
+    let s = resolve(serde_json::json!({"position_filter": "raw"})).unwrap();
+    assert_eq!(s.position_filter, PositionFilter::Raw);
+    assert_eq!(
+        Scenario::embedded_default().position_filter,
+        PositionFilter::Track
+    );
+}
