@@ -759,6 +759,10 @@ paths:
                           "description": "receding-horizon second-order cone program (clarabel): interest, coverage and spreading against energy, connectivity kept by cones on a spanning tree; hovers when a solve fails"
                         },
                         {
+                          "name": "convex-disc",
+                          "description": "convex led by the coverage metric itself (a smoothed disc-coverage gain and the Lloyd cost): at or above Lloyd's coverage on most fields with every UAV connected, at more energy than convex"
+                        },
+                        {
                           "name": "ddpg",
                           "description": "the general policy ddpg:general for any N and any scenario; fixed-N policies by name: ddpg:paper-n15 (N = 15), ddpg:paper-n20 (N = 20)"
                         },
@@ -1586,7 +1590,7 @@ components:
               value: {
                   "error": {
                     "code": "unknown_planner",
-                    "message": "unknown planner \"nope\"; loaded planners: convex, ddpg, ddpg:general, ddpg:paper-n15, ddpg:paper-n20, hover, lawnmower, lloyd",
+                    "message": "unknown planner \"nope\"; loaded planners: convex, convex-disc, ddpg, ddpg:general, ddpg:paper-n15, ddpg:paper-n20, hover, lawnmower, lloyd",
                     "field": "planner"
                   }
                 }

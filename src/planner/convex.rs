@@ -654,6 +654,9 @@ impl Planner for Convex {
     }
 
     fn description(&self) -> String {
+        if self.config.w_disc > 0.0 {
+            return "convex led by the coverage metric itself (a smoothed disc-coverage gain and the Lloyd cost): at or above Lloyd's coverage on most fields with every UAV connected, at more energy than convex".into();
+        }
         "receding-horizon second-order cone program (clarabel): interest, coverage and spreading against energy, connectivity kept by cones on a spanning tree; hovers when a solve fails".into()
     }
 
@@ -667,8 +670,20 @@ impl Planner for Convex {
         let (nx, ny) = crate::model::metrics::grid_dims(&s.area, s.cell);
         let (nf, b) = (n as f64, s.field.bases().len() as f64);
         let z = s.no_fly_zones.len() as f64;
+        // The disc term visits each UAV's window of r_s + 8 rim scales.
+        let disc = if self.config.w_disc > 0.0 {
+            let r = s.r_s + 8.0 * self.config.disc_edge;
+            nf * std::f64::consts::PI * r * r / (s.cell * s.cell)
+        } else {
+            0.0
+        };
         Some(
-            2.0 * nf * b + nf * nf + (2 * nx * ny + ny * n) as f64 + nf * z + 4000.0 * nf.powf(1.2),
+            2.0 * nf * b
+                + nf * nf
+                + (2 * nx * ny + ny * n) as f64
+                + nf * z
+                + 4000.0 * nf.powf(1.2)
+                + disc,
         )
     }
 

@@ -50,6 +50,9 @@ impl PlannerRegistry {
             r.add(Arc::from(planner))
                 .expect("builtin names are distinct");
         }
+        // The disc-coverage expert: served, but not one of the library's default planners.
+        r.add(Arc::new(crate::planner::Convex::disc_led()))
+            .expect("builtin names are distinct");
         r
     }
 

@@ -334,6 +334,7 @@ async fn planners_are_listed_with_fixed_n() {
         names,
         [
             "convex",
+            "convex-disc",
             "ddpg",
             "ddpg:general",
             "ddpg:paper-n15",
