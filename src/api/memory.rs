@@ -85,8 +85,6 @@ pub struct Tracked {
     pub positions: Vec<Vec2>,
     /// Their variances (m^2 per axis), in request order.
     pub variances: Vec<f64>,
-    /// Whether each report was rejected, in request order.
-    pub rejected: Vec<bool>,
     /// The swarm's innovation estimate after these reports (the fused ones).
     pub innovation_ms: f64,
     /// The answer's summary.
@@ -240,7 +238,6 @@ impl SwarmMemory {
         let mut out = Tracked {
             positions: Vec::with_capacity(ids.len()),
             variances: Vec::with_capacity(ids.len()),
-            rejected: Vec::with_capacity(ids.len()),
             innovation_ms: self.innovation_ms,
             report: TrackReport {
                 measurement_sd_m: r_est.sqrt(),
@@ -269,7 +266,6 @@ impl SwarmMemory {
             };
             out.positions.push(step.position);
             out.variances.push(step.variance);
-            out.rejected.push(step.update == TrackUpdate::Rejected);
             out.report.uavs.push(TrackedUav {
                 id: id.clone(),
                 x: step.position.x,

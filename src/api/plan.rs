@@ -14,7 +14,7 @@ use crate::model::scenario::Scenario;
 use crate::model::shield;
 use crate::model::state::InputWarning;
 use crate::model::swarm::Command;
-use crate::model::track::PositionFilter;
+use crate::model::track::{PositionFilter, TrackUpdate};
 use crate::model::zones;
 use crate::model::World;
 use crate::planner::{sanitize, Planner};
@@ -580,15 +580,11 @@ pub fn plan_swarm_tracked(
     let start = Instant::now();
     let validated = SwarmState::validate_reports(world, uavs, sink)?;
     let mut reported = validated.state;
-    // The swarm's innovation estimate (the position track keeps its own, below).
-    let mut innovation_ms = memory
-        .map(|m| m.observe(world, &reported.ids, &reported.positions))
-        .unwrap_or(0.0);
-    // The positions planned with, and the standard deviation of a link's length error they
-    // imply (m).
+    // The positions planned with; the standard deviation of a link's length error they imply
+    // (m); that of one position along a line, for the no-fly clearance, when it is not the
+    // link's over sqrt 2; and the swarm's innovation estimate to remember.
     let mut tracked = None;
-    let mut clearance_sd = None;
-    let link_error_sd = match world.scenario.position_filter {
+    let (link_error_sd, clearance_sd, innovation_ms) = match world.scenario.position_filter {
         PositionFilter::Track => {
             let fresh = SwarmMemory::default();
             let t = memory.unwrap_or(&fresh).track(
@@ -597,30 +593,36 @@ pub fn plan_swarm_tracked(
                 &reported.positions,
                 &validated.accuracy_m,
             );
-            innovation_ms = t.innovation_ms;
             reported.positions.clone_from(&t.positions);
-            // A link's length error is the difference of its two ends' errors along it.
+            // A link's length error is the difference of its two ends' errors along it. A zone
+            // is a hard limit: its clearance is sized from what one report may be off by, not
+            // from the tighter track. Nothing is widened before the swarm has a memory: its
+            // first call's tracks hold the prior alone.
             let mean_var = t.variances.iter().sum::<f64>() / t.variances.len().max(1) as f64;
-            // A zone is a hard limit: its clearance is sized from what one report may be off
-            // by, not from the tighter track. Nothing is widened before the swarm has a
-            // memory: its first call's tracks hold the prior alone.
-            let sd = if memory.is_some() {
-                clearance_sd = Some(t.report.measurement_sd_m);
-                (2.0 * mean_var).sqrt()
+            let (link_sd, clearance_sd) = if memory.is_some() {
+                ((2.0 * mean_var).sqrt(), Some(t.report.measurement_sd_m))
+            } else {
+                (0.0, None)
+            };
+            let ms = t.innovation_ms;
+            tracked = Some(t);
+            (link_sd, clearance_sd, ms)
+        }
+        filter => {
+            // The swarm's innovation estimate: how far reports land from their predictions.
+            let ms = memory
+                .map(|m| m.observe(world, &reported.ids, &reported.positions))
+                .unwrap_or(0.0);
+            let smoothing = if filter == PositionFilter::Smoothing {
+                if let Some(m) = memory {
+                    reported.positions = m.smooth(world, &reported.ids, &reported.positions, ms);
+                }
+                world.scenario.report_smoothing
             } else {
                 0.0
             };
-            tracked = Some(t);
-            sd
+            (SwarmMemory::link_error_sd(ms, smoothing), None, ms)
         }
-        PositionFilter::Smoothing => {
-            if let Some(m) = memory {
-                reported.positions =
-                    m.smooth(world, &reported.ids, &reported.positions, innovation_ms);
-            }
-            SwarmMemory::link_error_sd(innovation_ms, world.scenario.report_smoothing)
-        }
-        PositionFilter::Raw => SwarmMemory::link_error_sd(innovation_ms, 0.0),
     };
     // A margin and a no-fly clearance widened to the spread the swarm's reports show, when the
     // scenario asks.
@@ -843,7 +845,7 @@ pub fn plan_swarm_tracked(
             let mut rejected = vec![false; n];
             for (i, &k) in index.iter().enumerate() {
                 variances[k] = t.variances[i];
-                rejected[k] = t.rejected[i];
+                rejected[k] = t.report.uavs[i].report == TrackUpdate::Rejected;
             }
             if let Some(m) = memory {
                 for (g, &k) in ghosts.iter().zip(&hold) {

@@ -176,6 +176,12 @@ pub fn run_noisy_episode(
     let n = start.len();
     let ids = s.default_ids();
     let sink_id = ids[s.sink].clone();
+    // Each UAV's index by id (N may be a thousand: no scan per report).
+    let index_of: std::collections::HashMap<&str, usize> = ids
+        .iter()
+        .enumerate()
+        .map(|(i, id)| (id.as_str(), i))
+        .collect();
     let tol = position_tolerance_m(world);
     let mut rng = ChaCha8Rng::seed_from_u64(noise.seed(seed));
     let mut truth = start;
@@ -223,11 +229,10 @@ pub fn run_noisy_episode(
         let planned = plan_swarm_tracked(given, planner, &reports, Some(&sink_id), memory.as_ref());
         let plan_ms = t.elapsed().as_secs_f64() * 1e3;
         let mut commands = vec![Command::HOVER; n];
-        let index_of = |id: &str| ids.iter().position(|i| i == id).expect("known id");
         let report_error_m = rms_error(
             reports
                 .iter()
-                .map(|r| (Vec2::new(r.x, r.y), truth[index_of(&r.id)])),
+                .map(|r| (Vec2::new(r.x, r.y), truth[index_of[r.id.as_str()]])),
         );
         let estimate_error_m = match &planned {
             Ok(p) => rms_error(
@@ -235,14 +240,14 @@ pub fn run_noisy_episode(
                     .ids
                     .iter()
                     .zip(&p.state.positions)
-                    .map(|(id, q)| (*q, truth[index_of(id)])),
+                    .map(|(id, q)| (*q, truth[index_of[id.as_str()]])),
             ),
             Err(_) => report_error_m,
         };
         let (fallback, refused) = match planned {
             Ok(p) => {
                 for c in &p.response.commands {
-                    let i = ids.iter().position(|id| *id == c.id).expect("known id");
+                    let i = index_of[c.id.as_str()];
                     commands[i] = sanitize(
                         Command {
                             speed: c.speed,
