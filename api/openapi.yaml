@@ -1636,6 +1636,7 @@ components:
         y: { type: number, description: "North (m), inside the area [0, height]; up to tau v_max outside is clamped with a warning, farther is 422." }
         sensed: { type: number, description: "phi over the last period (Eq. 7), >= 0; a hover's when absent. Down to -0.1 M delta_max is read as 0 with a warning, lower is 422." }
         accuracy_m: { type: number, exclusiveMinimum: 0, maximum: 1000, description: "The receiver's horizontal accuracy (m, one standard deviation per axis): the position track weighs this report by it. Absent: the track estimates it from how the swarm's reports scatter around their predictions." }
+        holds: { type: boolean, default: false, description: "This UAV will not follow a command this period (its autopilot is in a mode that takes none, or a pilot has it): it is planned hovering where it is, like a UAV that did not report, and the rest of the plan is repaired around it (its command in the answer is hover)." }
     UavCommand:
       type: object
       additionalProperties: false

@@ -156,6 +156,7 @@ fn track_time(world: &World) -> f64 {
                 y: (p.y + 5.0 * ((i * 6271 + k * 15485863) as f64).cos()).clamp(0.0, s.area.height),
                 sensed: None,
                 accuracy_m: None,
+                holds: false,
             })
             .collect::<Vec<_>>()
     };

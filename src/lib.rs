@@ -14,8 +14,9 @@
 //!
 //! Shells (they do I/O), on one shared floor: [`io`] (bounded file reading and atomic writing,
 //! charts, progress bars) is what every shell may use; [`server`] (`skycover serve`, the HTTP
-//! service) and [`batch`] (`skycover run` and `skycover merge`: batch runs, reports, sharding)
-//! import it and the library, never each other; [`cli`] (`skycover train`, the container
+//! service), [`batch`] (`skycover run` and `skycover merge`: batch runs, reports, sharding)
+//! and [`bridge`] (`skycover mavlink`: real autopilots over MAVLink) import it and the library,
+//! never each other; [`cli`] (`skycover train`, the container
 //! healthcheck, `skycover plan`) and the binary (`src/main.rs`) are the top, which parses the
 //! command line and calls into all of them.
 
@@ -27,5 +28,6 @@ pub mod planner;
 pub mod io;
 
 pub mod batch;
+pub mod bridge;
 pub mod cli;
 pub mod server;

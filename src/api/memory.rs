@@ -287,6 +287,29 @@ impl SwarmMemory {
         out
     }
 
+    /// Forget UAV `id` at once, as if it had been missing for longer than
+    /// [`MAX_MISSING_CALLS`]: the next plan neither predicts it nor counts on it as a relay. For
+    /// a caller that knows the UAV is gone (a vehicle whose telemetry link is lost, whose radio
+    /// may be too), rather than one report lost. The sink is never forgotten.
+    pub fn forget(&mut self, id: &str) {
+        let Some(k) = self.ids.iter().position(|i| i == id) else {
+            return;
+        };
+        if self.sink == id {
+            return;
+        }
+        self.ids.remove(k);
+        self.positions.remove(k);
+        self.commands.remove(k);
+        self.missing_calls.remove(k);
+        if k < self.variances.len() {
+            self.variances.remove(k);
+        }
+        if k < self.rejected.len() {
+            self.rejected.remove(k);
+        }
+    }
+
     /// The variance (m^2 per axis) a missing UAV's track has after the memory's: grown by one
     /// period's process noise; `None` when the memory keeps no tracks.
     pub fn ghost_variance(&self, world: &World, order: usize) -> Option<f64> {

@@ -17,6 +17,7 @@ pub use crate::model::state::{
 };
 
 pub mod cost;
+pub mod fleet;
 pub mod land;
 pub mod memory;
 pub mod navigate;

@@ -783,6 +783,13 @@ pub fn plan_swarm_tracked(
         hold.push(k);
         missing_calls[k] = g.calls;
     }
+    // A reported UAV that `holds` gets hover too (its index in the planning swarm).
+    hold.extend(
+        uavs.iter()
+            .enumerate()
+            .filter(|(_, u)| u.holds)
+            .map(|(i, _)| index[i]),
+    );
     let (commands, zone_report) = safe_to_fly(world, planner, &planning, commands, &hold);
     let no_fly = zone_report
         .inside
@@ -900,6 +907,54 @@ mod tests {
             u.sensed = Some(world.sensed_at(*p));
         }
         uavs
+    }
+
+    #[test]
+    fn a_uav_that_holds_is_sent_hover_and_the_rest_still_fly() {
+        let world = World::new(Scenario::embedded_default());
+        let mut uavs = UavState::numbered(&world.scenario.start);
+        let free = plan_swarm(&world, &Lloyd, &uavs, None).unwrap().response;
+        assert!(
+            free.commands[3].speed > 0.0,
+            "Lloyd moves u3 from the start"
+        );
+        uavs[3].holds = true;
+        let held = plan_swarm(&world, &Lloyd, &uavs, None).unwrap().response;
+        assert_eq!(held.commands[3].speed, 0.0);
+        assert!(held.commands.iter().filter(|c| c.speed > 0.0).count() >= 15);
+        // It is a field of the body: a client sends it as JSON.
+        let body: UavState =
+            serde_json::from_str(r#"{"id": "a", "x": 1, "y": 2, "holds": true}"#).unwrap();
+        assert!(body.holds);
+    }
+
+    #[test]
+    fn a_forgotten_uav_is_neither_predicted_nor_a_relay() {
+        let world = World::new(Scenario::embedded_default());
+        let uavs = UavState::numbered(&world.scenario.start);
+        let first = plan_swarm(&world, &Lloyd, &uavs, None).unwrap();
+        // u4 stops reporting: the memory plans around it at its predicted position.
+        let without: Vec<UavState> = uavs.iter().filter(|u| u.id != "u4").cloned().collect();
+        let ghosted =
+            plan_swarm_tracked(&world, &Lloyd, &without, None, Some(&first.memory)).unwrap();
+        assert_eq!(ghosted.memory.ids.len(), uavs.len());
+        assert!(ghosted.memory.ids.iter().any(|i| i == "u4"));
+        // Forgotten, it is gone from the next plan at once (not after MAX_MISSING_CALLS), and
+        // the memory's parallel lists stay the same length.
+        let mut memory = first.memory.clone();
+        memory.forget("u4");
+        assert_eq!(memory.ids.len(), uavs.len() - 1);
+        assert_eq!(memory.positions.len(), memory.ids.len());
+        assert_eq!(memory.commands.len(), memory.ids.len());
+        assert_eq!(memory.missing_calls.len(), memory.ids.len());
+        let after = plan_swarm_tracked(&world, &Lloyd, &without, None, Some(&memory)).unwrap();
+        assert!(after.memory.ids.iter().all(|i| i != "u4"));
+        assert!(after.response.missing.is_empty());
+        // The sink is never forgotten; an unknown id is no error.
+        let sink = memory.sink.clone();
+        memory.forget(&sink);
+        memory.forget("no-such-uav");
+        assert_eq!(memory.ids.len(), uavs.len() - 1);
     }
 
     #[test]

@@ -216,6 +216,7 @@ pub fn run_noisy_episode(
                 y: (p.y + noise.position_m * ey).clamp(-tol, s.area.height + tol),
                 sensed: Some((sensed[i] * (1.0 + noise.sensed_rel * es)).max(0.0)),
                 accuracy_m: None,
+                holds: false,
             });
         }
         let t = Instant::now();

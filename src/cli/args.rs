@@ -76,6 +76,10 @@ pub enum Command {
     Completions(CompletionsArgs),
     /// Exit 0 when an http:// URL answers 2xx (the container HEALTHCHECK; needs no curl).
     Healthcheck(HealthcheckArgs),
+    /// Fly PX4 / ArduPilot vehicles over MAVLink: read their positions and sensor readings,
+    /// plan every period, stream velocity set-points to those in offboard / guided mode
+    /// (docs/mavlink.md).
+    Mavlink(MavlinkArgs),
 }
 
 /// The arguments of `skycover evaluate`.
@@ -468,4 +472,72 @@ pub struct HealthcheckArgs {
     /// Timeout (s).
     #[arg(long, default_value_t = 3.0)]
     pub timeout: f64,
+}
+
+/// The arguments of `skycover mavlink`.
+#[derive(Args)]
+pub struct MavlinkArgs {
+    /// Scenario: a bundled name or a path (default: the embedded paper-n20).
+    pub scenario: Option<String>,
+    /// A MAVLink endpoint, repeatable: `udpin:0.0.0.0:14550` (listen), `udpout:HOST:PORT`
+    /// (send first, as to a PX4 SITL instance), `tcpout:HOST:PORT`, `serial:/dev/ttyUSB0:57600`.
+    #[arg(long = "connect", value_name = "URL", required = true)]
+    pub connect: Vec<String>,
+    /// The planner (`skycover scenario --list` names the scenarios; planners as in /v1/planners).
+    #[arg(long, default_value = "convex")]
+    pub planner: String,
+    /// The WGS84 origin of the scenario's frame (its south-west corner on the ground), as
+    /// LAT,LON[,ALT]; default: the scenario's `geodetic`.
+    #[arg(long, value_name = "LAT,LON[,ALT]")]
+    pub origin: Option<String>,
+    /// Wall-clock length of a control period (s) [default: the scenario's tau].
+    #[arg(long)]
+    pub period_s: Option<f64>,
+    /// How often each vehicle's set-point is sent (Hz, 2-100).
+    #[arg(long, default_value_t = 10.0)]
+    pub setpoint_hz: f64,
+    /// Stop after this many periods [default: until Ctrl-C or SIGTERM].
+    #[arg(long)]
+    pub periods: Option<u64>,
+    /// Plan and log, but send no set-point or command.
+    #[arg(long)]
+    pub dry_run: bool,
+    /// Name a vehicle: SYSID=UAV_ID (repeatable) [default: v<system id>].
+    #[arg(long = "vehicle", value_name = "SYSID=ID")]
+    pub vehicles: Vec<String>,
+    /// The UAV id of the vehicle that is the sink [default: the ground station, at the
+    /// scenario's sink start position, id "sink"].
+    #[arg(long)]
+    pub sink_vehicle: Option<String>,
+    /// The NAMED_VALUE_FLOAT name under which vehicles send their interest readings.
+    #[arg(long, default_value = "sensed")]
+    pub sensor_name: String,
+    /// A vehicle silent for this many periods is planned around as missing and reported.
+    #[arg(long, default_value_t = 1.0)]
+    pub lost_after_periods: f64,
+    /// Write one JSON line per period here (refused if the file exists, unless --force).
+    #[arg(long)]
+    pub log: Option<PathBuf>,
+    /// Overwrite an existing --log file.
+    #[arg(long)]
+    pub force: bool,
+    /// What to send when stopping.
+    #[arg(long, value_enum, default_value_t = crate::bridge::Finish::Hold)]
+    pub finish: crate::bridge::Finish,
+    /// The bridge's MAVLink system id.
+    #[arg(long, default_value_t = 245)]
+    pub system_id: u8,
+    /// Wait this long for vehicles before the first period (s).
+    #[arg(long, default_value_t = 2.0)]
+    pub wait_s: f64,
+    /// Plan through a running service's `POST /v1/plan` (http://HOST:PORT) instead of in this
+    /// process: the fleet is then one of its swarms, on its metrics and dashboard.
+    #[arg(long, value_name = "URL")]
+    pub service: Option<String>,
+    /// The fleet's swarm_id at the service.
+    #[arg(long, default_value = "mavlink", requires = "service")]
+    pub swarm_id: String,
+    /// A bearer token for the service.
+    #[arg(long, env = "SKYCOVER_TOKEN", hide_env_values = true)]
+    pub token: Option<String>,
 }

@@ -37,6 +37,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Plan(args) => plan_once(args),
         Command::Completions(args) => completions(args),
         Command::Healthcheck(args) => probe(args),
+        Command::Mavlink(args) => crate::cli::mavlink::fly(args),
     }
 }
 

@@ -13,11 +13,14 @@
 //!   convex (behaviour cloning, DAgger rounds).
 //! - [`healthcheck`]: `skycover healthcheck`, the container probe.
 //! - [`plan`]: `skycover plan`, one `POST /v1/plan` through the service's code, no socket.
+//! - [`mavlink`]: `skycover mavlink`, its arguments checked and turned into a
+//!   [`crate::bridge::BridgeConfig`].
 
 pub mod args;
 pub mod commands;
 pub mod healthcheck;
 pub mod land;
+pub mod mavlink;
 pub mod plan;
 pub mod train;
 pub mod train_general;

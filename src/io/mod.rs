@@ -5,10 +5,12 @@
 //!
 //! - [`files`]: finding scenarios by bundled name or path, bounded reads of regular files,
 //!   policy listings, atomic writes.
+//! - [`http`]: a small HTTP/1.1 client (GET a status, POST JSON) over plain TCP.
 //! - [`plot`]: line colours and the SVG line chart.
 //! - [`progress`]: progress bars for long jobs.
 
 pub mod files;
+pub mod http;
 pub mod plot;
 pub mod progress;
 

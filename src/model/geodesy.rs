@@ -123,6 +123,22 @@ impl Geodetic {
     pub fn to_wgs84(&self, p: Vec2) -> LatLonAlt {
         self.to_wgs84_at(p, self.flight_altitude)
     }
+
+    /// The inverse of [`Geodetic::to_wgs84_at`]: the local point (x east, y north, m) of a
+    /// WGS84 position, and its height above the origin's tangent plane (m). Exact, through
+    /// ECEF: the point's offset from the origin projected on the east, north and up axes.
+    pub fn to_local(&self, at: LatLonAlt) -> (Vec2, f64) {
+        let (lat0, lon0) = (self.lat.to_radians(), self.lon.to_radians());
+        let o = ecef(lat0, lon0, self.alt);
+        let q = ecef(at.lat.to_radians(), at.lon.to_radians(), at.alt);
+        let d = [q[0] - o[0], q[1] - o[1], q[2] - o[2]];
+        let (sl, cl) = lat0.sin_cos();
+        let (so, co) = lon0.sin_cos();
+        let east = -so * d[0] + co * d[1];
+        let north = -sl * co * d[0] - sl * so * d[1] + cl * d[2];
+        let up = cl * co * d[0] + cl * so * d[1] + sl * d[2];
+        (Vec2::new(east, north), up)
+    }
 }
 
 fn e2() -> f64 {
@@ -168,4 +184,56 @@ fn geodetic(x: f64, y: f64, z: f64) -> (f64, f64, f64) {
         }
     }
     (lat, lon, h)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn at(lat: f64, lon: f64, alt: f64) -> LatLonAlt {
+        LatLonAlt { lat, lon, alt }
+    }
+
+    #[test]
+    fn to_local_at_the_equator_matches_the_chord_by_hand() {
+        // Origin (0, 0, 0): ECEF (a, 0, 0). A point 0.001 degrees east on the equator is at
+        // ECEF (a cos d, a sin d, 0): east = a sin d = 111.3195 m, up = a cos d - a.
+        let g = Geodetic {
+            lat: 0.0,
+            lon: 0.0,
+            alt: 0.0,
+            flight_altitude: 50.0,
+        };
+        let d = 0.001f64.to_radians();
+        let (p, up) = g.to_local(at(0.0, 0.001, 0.0));
+        assert!((p.x - WGS84_A * d.sin()).abs() < 1e-6, "{p:?}");
+        assert!((p.x - 111.3195).abs() < 1e-4, "{p:?}");
+        assert!(p.y.abs() < 1e-6, "{p:?}");
+        assert!((up - WGS84_A * (d.cos() - 1.0)).abs() < 1e-6, "{up}");
+        // Straight up: 100 m above the origin is up = 100.
+        let (p, up) = g.to_local(at(0.0, 0.0, 100.0));
+        assert!(p.x.abs() < 1e-9 && p.y.abs() < 1e-9 && (up - 100.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn to_local_inverts_to_wgs84() {
+        let g = Geodetic {
+            lat: 47.3977,
+            lon: 8.5456,
+            alt: 488.0,
+            flight_altitude: 50.0,
+        };
+        for (x, y, h) in [
+            (0.0, 0.0, 50.0),
+            (1000.0, 1000.0, 50.0),
+            (-250.5, 3200.0, 120.0),
+        ] {
+            let (p, up) = g.to_local(g.to_wgs84_at(Vec2::new(x, y), h));
+            assert!(
+                (p.x - x).abs() < 1e-6 && (p.y - y).abs() < 1e-6,
+                "{p:?} for {x}, {y}"
+            );
+            assert!((up - h).abs() < 1e-6, "{up} for {h}");
+        }
+    }
 }

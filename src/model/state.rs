@@ -33,6 +33,11 @@ pub struct UavState {
     /// estimates the accuracy from how the swarm's reports scatter around their predictions.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub accuracy_m: Option<f64>,
+    /// This UAV will not follow a command this period (its autopilot is in a mode that takes
+    /// none, a pilot has it): it is planned hovering where it is, as a UAV that did not report,
+    /// and the rest of the plan is repaired around it. Default false.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub holds: bool,
 }
 
 impl UavState {
@@ -48,6 +53,7 @@ impl UavState {
                 y: p.y,
                 sensed: None,
                 accuracy_m: None,
+                holds: false,
             })
             .collect()
     }

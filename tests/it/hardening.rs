@@ -418,6 +418,7 @@ fn big_swarm(k: usize, n: usize) -> (String, Vec<UavState>, Vec<UavCommand>) {
             y: 0.0,
             sensed: None,
             accuracy_m: None,
+            holds: false,
         })
         .collect();
     let cmds = (0..n)

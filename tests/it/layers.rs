@@ -17,9 +17,11 @@ fn allowed(layer: &str) -> &'static [&'static str] {
         // The service and the batch runner: the library and the shared floor, never each other.
         "server" => &["server", "io", "api", "planner", "learn", "model"],
         "batch" => &["batch", "io", "api", "planner", "learn", "model"],
+        // The MAVLink bridge: a shell beside them.
+        "bridge" => &["bridge", "io", "api", "planner", "learn", "model"],
         // The top (with main.rs): everything.
         "cli" => &[
-            "cli", "server", "batch", "io", "api", "planner", "learn", "model",
+            "cli", "server", "batch", "bridge", "io", "api", "planner", "learn", "model",
         ],
         other => panic!(
             "src/{other} is not a known layer: add it to tests/it/layers.rs and ARCHITECTURE.md"

@@ -12,6 +12,7 @@ mod geo;
 mod hardening;
 mod landing;
 mod layers;
+mod mavlink;
 mod model;
 mod navigation;
 mod operations;

@@ -146,6 +146,7 @@ fn three_uav_reward_worked_by_hand() {
                 y: 500.0,
                 sensed: None,
                 accuracy_m: None,
+                holds: false,
             },
             UavState {
                 id: "u1".into(),
@@ -153,6 +154,7 @@ fn three_uav_reward_worked_by_hand() {
                 y: 500.0,
                 sensed: None,
                 accuracy_m: None,
+                holds: false,
             },
             UavState {
                 id: "u2".into(),
@@ -160,6 +162,7 @@ fn three_uav_reward_worked_by_hand() {
                 y: 700.0,
                 sensed: None,
                 accuracy_m: None,
+                holds: false,
             },
         ],
         commands: Some(vec![
@@ -244,6 +247,7 @@ fn moves_are_clamped_to_the_area_and_sampled_inside_it() {
                 y: 500.0,
                 sensed: None,
                 accuracy_m: None,
+                holds: false,
             },
             UavState {
                 id: "e".into(),
@@ -251,6 +255,7 @@ fn moves_are_clamped_to_the_area_and_sampled_inside_it() {
                 y: 500.0,
                 sensed: None,
                 accuracy_m: None,
+                holds: false,
             },
         ],
         commands: Some(vec![
@@ -645,6 +650,7 @@ fn evaluate_rejects_bad_requests_with_the_field_named() {
                 y: 500.0,
                 sensed: None,
                 accuracy_m: None,
+                holds: false,
             },
             UavState {
                 id: "b".into(),
@@ -652,6 +658,7 @@ fn evaluate_rejects_bad_requests_with_the_field_named() {
                 y: 500.0,
                 sensed: Some(1.0),
                 accuracy_m: None,
+                holds: false,
             },
         ],
         commands: Some(vec![
@@ -758,6 +765,7 @@ fn evaluate_rejects_bad_requests_with_the_field_named() {
                         y: 1.0,
                         sensed: None,
                         accuracy_m: None,
+                        holds: false,
                     })
                     .collect()
             }),

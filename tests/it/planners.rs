@@ -788,6 +788,7 @@ fn shuffling_the_request_list_changes_no_uavs_command() {
             y: p.y + rng.random_range(-5.0..5.0),
             sensed: None,
             accuracy_m: None,
+            holds: false,
         })
         .collect();
     let sink = uavs[w.scenario.sink].id.clone();

@@ -25,6 +25,7 @@ fn uav(id: &str, x: f64, y: f64) -> UavState {
         y,
         sensed: None,
         accuracy_m: None,
+        holds: false,
     }
 }
 
@@ -38,6 +39,7 @@ fn three(x: f64, y: f64, sensed: Option<f64>) -> Vec<UavState> {
             y,
             sensed,
             accuracy_m: None,
+            holds: false,
         },
     ]
 }

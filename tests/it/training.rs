@@ -137,6 +137,7 @@ fn a_policy_refuses_a_swarm_of_another_size_and_plans_in_bounds() {
                 y: 200.0,
                 sensed: None,
                 accuracy_m: None,
+                holds: false,
             })
             .collect()
     };
