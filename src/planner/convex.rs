@@ -177,6 +177,19 @@ pub struct ConvexConfig {
     /// On a belief, `w_spread` is multiplied by this. Default 0: the Voronoi term spreads the
     /// swarm already, and the repulsion held UAVs off the peaks they had found.
     pub belief_spread_scale: f64,
+    /// A UAV whose Voronoi cell holds less than this share of the average cell's mass is idle:
+    /// the Lloyd term pulls it, as if its cell held the average mass, toward the centroid of
+    /// the nearest cell that holds more than the average. A Lloyd step leaves such a UAV where
+    /// it is (no mass, no pull): in a swarm packed at its start most UAVs own no cell of the
+    /// grid, and on explored empty ground they stay idle while the swarm's outer UAVs alone
+    /// hold the ground beyond. 0 turns it off. Default 0.
+    pub idle_mass: f64,
+    /// `idle_mass` on a belief. Default 0.5: on the tuning fields it took blind convex from
+    /// 0.78x to 0.94x of clairvoyant convex at N = 100 and from 0.49x to 0.88x at N = 200 (2.2
+    /// and 3.2 km squares), and from 1.00x to 1.02x at N = 20 (docs/blindness.md); 0.1 and 1
+    /// did worse everywhere. A threshold of 2 average masses for the full cells, so that a
+    /// swarm near its Lloyd optimum would see no pulls, did worse at N = 20.
+    pub belief_idle_mass: f64,
 }
 
 impl ConvexConfig {
@@ -189,6 +202,7 @@ impl ConvexConfig {
         ConvexConfig {
             w_coverage: self.w_coverage * self.belief_coverage_scale,
             w_spread: self.w_spread * self.belief_spread_scale,
+            idle_mass: self.belief_idle_mass,
             ..self.clone()
         }
     }
@@ -218,8 +232,41 @@ impl Default for ConvexConfig {
             iterative_refinement: false,
             belief_coverage_scale: 30.0,
             belief_spread_scale: 0.0,
+            idle_mass: 0.0,
+            belief_idle_mass: 0.5,
         }
     }
+}
+
+/// The idle UAVs of a Voronoi partition and where they are sent ([`ConvexConfig::idle_mass`]):
+/// each UAV whose cell holds less than `idle` (mass), with the centroid of the cell nearest to
+/// it (by its owner's position, not itself) among those holding more than `full`. None when no
+/// cell holds more than `full`.
+pub fn idle_targets(
+    positions: &[Vec2],
+    cells: &[(Option<Vec2>, f64)],
+    idle: f64,
+    full: f64,
+) -> Vec<(usize, Vec2)> {
+    let full_cells: Vec<(Vec2, Vec2)> = cells
+        .iter()
+        .zip(positions)
+        .filter_map(|((c, m), p)| c.filter(|_| *m > full).map(|c| (*p, c)))
+        .collect();
+    let mut out = Vec::new();
+    for (i, (p, (_, m))) in positions.iter().zip(cells).enumerate() {
+        if *m >= idle {
+            continue;
+        }
+        let nearest = full_cells
+            .iter()
+            .map(|(q, c)| ((q - p).norm_squared(), *c))
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        if let Some((_, c)) = nearest {
+            out.push((i, c));
+        }
+    }
+    out
 }
 
 /// The convex receding-horizon planner (`convex`, and `convex-cvt` with
@@ -267,13 +314,15 @@ impl Convex {
     /// `convex-cvt`: convex with the weights `convex` plans a belief with on every field
     /// (the Lloyd-cost majoriser at `belief_coverage_scale` times its weight, spreading at
     /// `belief_spread_scale`), so a blind `convex` can be compared with the same planner
-    /// knowing the field.
+    /// knowing the field; without the idle pull (`idle_mass` 0 on every field), so its
+    /// measured figures (docs/planners.md) stand and its blind runs are blind convex without it.
     pub fn coverage_led() -> Self {
         let d = ConvexConfig::default();
         Convex {
             config: ConvexConfig {
                 w_coverage: d.w_coverage * d.belief_coverage_scale,
                 w_spread: d.w_spread * d.belief_spread_scale,
+                belief_idle_mass: 0.0,
                 belief_coverage_scale: 1.0,
                 belief_spread_scale: 1.0,
                 ..d
@@ -297,6 +346,7 @@ impl Convex {
                 disc_step: 20.0,
                 belief_coverage_scale: 1.0,
                 belief_spread_scale: 1.0,
+                belief_idle_mass: 0.0,
                 ..d
             },
             name: "convex-disc",
@@ -396,6 +446,18 @@ impl Convex {
                         q[3 * i + 1] -= 2.0 * w * d.y;
                         p_diag[3 * i] += 2.0 * w;
                         p_diag[3 * i + 1] += 2.0 * w;
+                    }
+                }
+                if c.idle_mass > 0.0 {
+                    for (i, target) in idle_targets(p, &centroids, c.idle_mass * mean, mean) {
+                        if !movable(i) {
+                            continue;
+                        }
+                        let d = target - p[i];
+                        q[3 * i] -= 2.0 * c.w_coverage * d.x;
+                        q[3 * i + 1] -= 2.0 * c.w_coverage * d.y;
+                        p_diag[3 * i] += 2.0 * c.w_coverage;
+                        p_diag[3 * i + 1] += 2.0 * c.w_coverage;
                     }
                 }
             }
@@ -748,4 +810,94 @@ pub fn curvature_bound(field: &InterestField, p: Vec2, reach: f64) -> f64 {
             b.beta.abs() / (b.sigma * b.sigma) * hessian_envelope(x)
         })
         .sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn idle_uavs_are_sent_to_the_nearest_full_cell() {
+        let p = [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(5.0, 0.0),
+            Vec2::new(-50.0, 0.0),
+            Vec2::new(6.0, 0.0),
+            Vec2::new(-60.0, 0.0),
+        ];
+        let cells = [
+            (None, 0.0),
+            (Some(Vec2::new(100.0, 0.0)), 10.0),
+            (Some(Vec2::new(-200.0, 0.0)), 10.0),
+            (Some(Vec2::new(6.0, 1.0)), 1.0),
+            (Some(Vec2::new(-61.0, 0.0)), 3.0),
+        ];
+        // Idle below 2, full above 5: UAVs 0 and 3 are idle, both nearest to UAV 1 (5 m and
+        // 1 m) of the full ones; UAV 4 (3) is neither.
+        let got = idle_targets(&p, &cells, 2.0, 5.0);
+        assert_eq!(
+            got,
+            vec![(0, Vec2::new(100.0, 0.0)), (3, Vec2::new(100.0, 0.0))]
+        );
+        // No cell full: nobody is sent anywhere.
+        assert!(idle_targets(&p, &cells, 2.0, 20.0).is_empty());
+    }
+
+    /// A 400 m square whose only interest lies near its east edge, with the sink in the middle,
+    /// one UAV east of it (its Voronoi cell holds it all) and one west (an empty cell).
+    fn east_patch(knowledge: crate::model::belief::FieldKnowledge) -> (World, SwarmState) {
+        let text = r#"{
+            "area": {"width": 400, "height": 400},
+            "start": {"positions": [{"x": 200, "y": 200}, {"x": 260, "y": 200}, {"x": 150, "y": 200}]},
+            "field": [{"x": 380, "y": 200, "sigma": 30, "beta": 1}]
+        }"#;
+        let mut s = crate::model::scenario::Scenario::from_json(text, "east").expect("valid");
+        s.field_knowledge = knowledge;
+        let mut world = World::new(s.clone());
+        // Interest only on the east patch (the true field's tails cleared).
+        let density: Vec<f64> = (0..world.grid.density().len())
+            .map(|i| {
+                let (gx, _) = world.grid.dims();
+                let c = world.grid.centre(i % gx, i / gx);
+                if c.x > 340.0 && (c.y - 200.0).abs() < 40.0 {
+                    1.0
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        world.grid = crate::model::metrics::CoverageGrid::from_density(&s.area, s.cell, density);
+        let state = SwarmState::at_start(&world, s.start.clone());
+        (world, state)
+    }
+
+    #[test]
+    fn on_a_belief_an_idle_uav_heads_for_the_full_cell() {
+        use crate::model::belief::FieldKnowledge;
+        let (world, state) = east_patch(FieldKnowledge::Sensed);
+        let plan = |cfg: ConvexConfig| {
+            let r = Convex::new(cfg).solve(&world, &state);
+            assert!(r.plan.fallback.is_none(), "{:?}", r.plan.fallback);
+            r.displacements
+        };
+        let on = plan(ConvexConfig::default());
+        let off = plan(ConvexConfig {
+            belief_idle_mass: 0.0,
+            ..ConvexConfig::default()
+        });
+        // UAV 2 (west, empty cell) flies east with the pull, and stays put without it.
+        assert!(on[2].x > 5.0, "{:?}", on[2]);
+        assert!(off[2].norm() < 1.0, "{:?}", off[2]);
+        // Knowing the field, `idle_mass` (0 by default) applies, not `belief_idle_mass`.
+        let (known, state) = east_patch(FieldKnowledge::Known);
+        let with = Convex::default().solve(&known, &state).displacements;
+        let without = Convex::new(ConvexConfig {
+            belief_idle_mass: 0.0,
+            ..ConvexConfig::default()
+        })
+        .solve(&known, &state)
+        .displacements;
+        assert_eq!(with, without);
+        assert!(with[2].x < 1.0, "{:?}", with[2]);
+    }
 }
