@@ -1696,7 +1696,7 @@ components:
         metrics: { type: object }
         seed: { type: integer, minimum: 0 }
         field_knowledge: { type: string, enum: [known, sensed, prior], description: "What planners are told of field: known (they read it; default), sensed (nothing: they plan on a belief fitted to the reports' sensed values, which every report must then carry), prior (field is a prior the sensed values correct)." }
-        belief: { type: object, description: "Settings of the field belief in sensed and prior mode (docs/blindness.md): length_scale_m, weight_std, noise_floor, noise_rel, forgetting, explore_weight, explore_periods." }
+        belief: { type: object, description: "Settings of the field belief in sensed and prior mode (docs/blindness.md): length_scale_m, weight_std, noise_floor, noise_rel, forgetting, explore_weight, explore_periods, explore_share_weight, explore_share_floor, explore_frontier_m." }
         drift: { type: object, description: "How the field drifts in closed-loop runs (vx, vy in m/s, growth per second); the service plans with field as given." }
     BeliefGrid:
       type: object

@@ -38,9 +38,11 @@
 //! **Planning on the belief** ([`FieldBelief::planning_world`]): the planners are written for a
 //! [`World`]; the belief's world has the belief's mean as its field (the lattice Gaussians with
 //! their signed weights, plus the prior), and as its metrics-grid density the mean clipped at 0
-//! plus an optional exploration bonus `kappa(t) std`, `kappa(t) = explore_weight exp(-t /
-//! explore_periods)` (off by default: measured, it parked UAVs on empty ground; the mean alone,
-//! whose Gaussians reach 2.5 l past the samples, drew the swarm out faster).
+//! plus an exploration bonus `(kappa(t) + kappa_u(u)) std`. `kappa(t) = explore_weight exp(-t /
+//! explore_periods)` is off by default (measured, it parked UAVs on empty ground on a 1 km
+//! square). `kappa_u(u) = explore_share_weight max(0, (u - u_0) / (1 - u_0))` grows with the
+//! share u of the area still unexplored: on a small area the swarm soon sees half of it and
+//! the bonus is gone; on a large one it keeps drawing the swarm out until it has.
 
 use crate::model::field::{InterestField, Rbf, Vec2};
 use crate::model::metrics::CoverageGrid;
@@ -118,6 +120,23 @@ pub struct BeliefConfig {
     pub explore_weight: f64,
     /// T: periods over which the exploration bonus decays by e, > 0. Default 30.
     pub explore_periods: f64,
+    /// kappa_u: exploration bonus, in standard deviations, that grows with the share u of the
+    /// area still unexplored ([`BeliefMaps::unexplored_share`]): `kappa_u max(0, (u - u_0) /
+    /// (1 - u_0))` ([`FieldBelief::share_bonus`]), >= 0. Default 0.05. Unlike the bonus that
+    /// decays with time, it is gone once the swarm has seen half the area (u_0), so it pulls a
+    /// swarm out over a large area and leaves it to the peaks it found on a small one. With
+    /// convex's idle pull ([`crate::planner::ConvexConfig::belief_idle_mass`]) it took blind
+    /// convex from 0.78x to 1.02x of clairvoyant convex at N = 100 (2.2 km) and from 0.49x to
+    /// 1.13x at N = 200 (3.2 km), and held 1.00x at N = 20 (1 km); 0.03 and 0.07 did about
+    /// as well, 0.1 cost 1% at N = 20 (docs/blindness.md).
+    pub explore_share_weight: f64,
+    /// u_0: the unexplored share at or below which the share bonus is 0, in [0, 1). Default
+    /// 0.5 (0.7 lost 8% at N = 100; 0.3 lost 2% at N = 20).
+    pub explore_share_floor: f64,
+    /// The share bonus is left off unexplored cells farther than this (m) from explored ones,
+    /// so it lies on explored ground and a frontier band beyond, >= 0; 0 (the default) puts it
+    /// on every cell. Measured, the band did worse on large areas than the bonus everywhere.
+    pub explore_frontier_m: f64,
 }
 
 impl Default for BeliefConfig {
@@ -130,6 +149,9 @@ impl Default for BeliefConfig {
             forgetting: 1.0,
             explore_weight: 0.0,
             explore_periods: 30.0,
+            explore_share_weight: 0.05,
+            explore_share_floor: 0.5,
+            explore_frontier_m: 0.0,
         }
     }
 }
@@ -159,6 +181,15 @@ impl BeliefConfig {
         }
         if !pos(self.explore_periods) {
             return Some(("explore_periods", "a finite number of periods > 0"));
+        }
+        if !nonneg(self.explore_share_weight) {
+            return Some(("explore_share_weight", "a finite number >= 0"));
+        }
+        if !(self.explore_share_floor >= 0.0 && self.explore_share_floor < 1.0) {
+            return Some(("explore_share_floor", "a number in [0, 1)"));
+        }
+        if !nonneg(self.explore_frontier_m) {
+            return Some(("explore_frontier_m", "a finite number of metres >= 0"));
         }
         None
     }
@@ -224,6 +255,58 @@ pub struct BeliefMaps {
     pub prior_std: Vec<f64>,
 }
 
+/// The distance from each cell's centre to the nearest cell of `mask` (row-major, y outer,
+/// `gx` by `gy` cells of `cw` by `ch` m), along steps between the eight neighbouring cells
+/// (a chamfer distance: exact along rows, columns and diagonals, up to 8% long in between).
+/// Infinite everywhere when no cell is in `mask`.
+pub fn distance_to(mask: &[bool], gx: usize, gy: usize, cw: f64, ch: f64) -> Vec<f64> {
+    let diag = cw.hypot(ch);
+    let mut d: Vec<f64> = mask
+        .iter()
+        .map(|m| if *m { 0.0 } else { f64::INFINITY })
+        .collect();
+    // Forward pass from the neighbours before a cell (left, below), then back from those after.
+    for iy in 0..gy {
+        for ix in 0..gx {
+            let i = iy * gx + ix;
+            let mut v = d[i];
+            if ix > 0 {
+                v = v.min(d[i - 1] + cw);
+            }
+            if iy > 0 {
+                v = v.min(d[i - gx] + ch);
+                if ix > 0 {
+                    v = v.min(d[i - gx - 1] + diag);
+                }
+                if ix + 1 < gx {
+                    v = v.min(d[i - gx + 1] + diag);
+                }
+            }
+            d[i] = v;
+        }
+    }
+    for iy in (0..gy).rev() {
+        for ix in (0..gx).rev() {
+            let i = iy * gx + ix;
+            let mut v = d[i];
+            if ix + 1 < gx {
+                v = v.min(d[i + 1] + cw);
+            }
+            if iy + 1 < gy {
+                v = v.min(d[i + gx] + ch);
+                if ix + 1 < gx {
+                    v = v.min(d[i + gx + 1] + diag);
+                }
+                if ix > 0 {
+                    v = v.min(d[i + gx - 1] + diag);
+                }
+            }
+            d[i] = v;
+        }
+    }
+    d
+}
+
 impl BeliefMaps {
     /// The share of cells where the standard deviation is still above half the prior's:
     /// ground the swarm has not explored.
@@ -235,6 +318,32 @@ impl BeliefMaps {
             .filter(|(a, b)| **a > 0.5 * **b)
             .count() as f64
             / n
+    }
+
+    /// Whether each cell is unexplored ([`BeliefMaps::unexplored_share`]).
+    pub fn unexplored(&self) -> Vec<bool> {
+        self.std
+            .iter()
+            .zip(&self.prior_std)
+            .map(|(a, b)| *a > 0.5 * *b)
+            .collect()
+    }
+
+    /// The cells within `width` metres of explored ground, on the grid of `area` at `cell`
+    /// (the metrics grid these maps were made on): the explored cells and the unexplored ones
+    /// whose centre lies within `width` of an explored cell's centre, by [`distance_to`].
+    /// No cell while nothing is explored.
+    pub fn within_reach(&self, area: &Area, cell: f64, width: f64) -> Vec<bool> {
+        let (gx, gy) = crate::model::metrics::grid_dims(area, cell);
+        let explored: Vec<bool> = self.unexplored().iter().map(|u| !u).collect();
+        let d = distance_to(
+            &explored,
+            gx,
+            gy,
+            area.width / gx as f64,
+            area.height / gy as f64,
+        );
+        d.into_iter().map(|d| d <= width).collect()
     }
 
     /// The belief's error against the true field on `truth`'s metrics grid (these maps must be
@@ -616,6 +725,14 @@ impl FieldBelief {
         self.config.explore_weight * (-(self.periods as f64) / self.config.explore_periods).exp()
     }
 
+    /// The share bonus in standard deviations when a share `unexplored` of the area is still
+    /// unexplored: `kappa_u max(0, (u - u_0) / (1 - u_0))` ([`BeliefConfig::explore_share_weight`]).
+    pub fn share_bonus(&self, unexplored: f64) -> f64 {
+        let c = &self.config;
+        c.explore_share_weight
+            * ((unexplored - c.explore_share_floor) / (1.0 - c.explore_share_floor)).max(0.0)
+    }
+
     /// The belief's mean as a field: the lattice's Gaussians with their signed weights
     /// (weights below 1e-9 in magnitude left out), after the prior's bases when `prior` is
     /// given. (Unlike the belief itself, these Gaussians are not cut off: their values differ
@@ -661,10 +778,19 @@ impl FieldBelief {
             }
         }
         let kappa = self.explore_bonus();
+        let kappa_u = self.share_bonus(maps.unexplored_share());
+        // Where the share bonus lies: every cell, or up to the frontier band.
+        let c = &self.config;
+        let band = (kappa_u > 0.0 && c.explore_frontier_m > 0.0)
+            .then(|| maps.within_reach(&s.area, s.cell, c.explore_frontier_m));
         let density: Vec<f64> = mean
             .iter()
             .zip(std)
-            .map(|(m, sd)| m.max(0.0) + kappa * sd)
+            .enumerate()
+            .map(|(i, (m, sd))| {
+                let on = band.as_ref().is_none_or(|b| b[i]);
+                m.max(0.0) + (kappa + if on { kappa_u } else { 0.0 }) * sd
+            })
             .collect();
         let mut scenario = s.clone();
         scenario.field = self.mean_field(with_prior.then_some(&s.field));
@@ -895,7 +1021,12 @@ mod tests {
         s.area = a;
         s.field_knowledge = FieldKnowledge::Sensed;
         let world = World::new(s);
-        let mut belief = FieldBelief::new(&a, BeliefConfig::default());
+        // Without the exploration bonus (the next test has it).
+        let cfg = BeliefConfig {
+            explore_share_weight: 0.0,
+            ..BeliefConfig::default()
+        };
+        let mut belief = FieldBelief::new(&a, cfg);
         belief.observe(&[Vec2::new(100.0, 100.0); 4], 4.0, 0.0);
         belief.observe(&[Vec2::new(400.0, 400.0); 4], 0.0, 0.0);
         belief.solve();
@@ -910,5 +1041,183 @@ mod tests {
         assert!((planning.scenario.field.value(c) - mean).abs() < 0.05 * mean.abs().max(0.1));
         // The truth's field is not what the planners get.
         assert_ne!(planning.scenario.field, world.scenario.field);
+    }
+
+    #[test]
+    fn new_settings_out_of_range_are_named() {
+        let bad = |c: BeliefConfig| c.invalid().map(|(f, _)| f);
+        let d = BeliefConfig::default();
+        assert_eq!(bad(d), None);
+        for (cfg, field) in [
+            (
+                BeliefConfig {
+                    explore_share_weight: -0.1,
+                    ..d
+                },
+                "explore_share_weight",
+            ),
+            (
+                BeliefConfig {
+                    explore_share_weight: f64::NAN,
+                    ..d
+                },
+                "explore_share_weight",
+            ),
+            (
+                BeliefConfig {
+                    explore_share_floor: 1.0,
+                    ..d
+                },
+                "explore_share_floor",
+            ),
+            (
+                BeliefConfig {
+                    explore_share_floor: -0.01,
+                    ..d
+                },
+                "explore_share_floor",
+            ),
+            (
+                BeliefConfig {
+                    explore_frontier_m: f64::INFINITY,
+                    ..d
+                },
+                "explore_frontier_m",
+            ),
+        ] {
+            assert_eq!(bad(cfg), Some(field));
+        }
+        // The edges of the ranges are valid.
+        let edge = BeliefConfig {
+            explore_share_weight: 0.0,
+            explore_share_floor: 0.0,
+            explore_frontier_m: 0.0,
+            ..d
+        };
+        assert_eq!(bad(edge), None);
+    }
+
+    #[test]
+    fn the_share_bonus_ramps_from_the_floor_to_the_weight() {
+        let cfg = BeliefConfig {
+            explore_share_weight: 0.1,
+            explore_share_floor: 0.6,
+            ..BeliefConfig::default()
+        };
+        let b = FieldBelief::new(&area(100.0, 100.0), cfg);
+        // 0.1 (u - 0.6) / 0.4, and 0 at or below 0.6.
+        for (u, want) in [
+            (1.0, 0.1),
+            (0.8, 0.05),
+            (0.7, 0.025),
+            (0.6, 0.0),
+            (0.2, 0.0),
+        ] {
+            assert!((b.share_bonus(u) - want).abs() < 1e-12, "u {u}");
+        }
+    }
+
+    #[test]
+    fn chamfer_distances_follow_rows_columns_and_diagonals() {
+        // 4 x 3 cells of 10 m x 20 m, the mask at the lower-left cell.
+        let mut mask = vec![false; 12];
+        mask[0] = true;
+        let d = distance_to(&mask, 4, 3, 10.0, 20.0);
+        let diag = (10.0f64 * 10.0 + 20.0 * 20.0).sqrt();
+        let want = [
+            0.0,
+            10.0,
+            20.0,
+            30.0,
+            20.0,
+            diag,
+            diag + 10.0,
+            diag + 20.0,
+            40.0,
+            diag + 20.0,
+            2.0 * diag,
+            2.0 * diag + 10.0,
+        ];
+        for (i, (got, want)) in d.iter().zip(want).enumerate() {
+            assert!((got - want).abs() < 1e-9, "cell {i}: {got} vs {want}");
+        }
+        // A cell of the mask in the upper-right corner too: the nearer one counts.
+        mask[11] = true;
+        let d = distance_to(&mask, 4, 3, 10.0, 20.0);
+        assert!((d[7] - 20.0).abs() < 1e-9 && (d[3] - 30.0).abs() < 1e-9);
+        assert!(distance_to(&[false; 6], 3, 2, 1.0, 1.0)
+            .iter()
+            .all(|v| v.is_infinite()));
+    }
+
+    #[test]
+    fn within_reach_takes_explored_cells_and_a_band_beyond() {
+        // 6 x 1 cells of 10 m over 60 m x 10 m: cell 1 explored (std 0.4 of the prior's), the
+        // rest not (0.9 of it).
+        let prior = vec![1.0; 6];
+        let mut std = vec![0.9; 6];
+        std[1] = 0.4;
+        let maps = BeliefMaps {
+            mean: vec![0.0; 6],
+            std,
+            prior_std: prior,
+        };
+        assert!((maps.unexplored_share() - 5.0 / 6.0).abs() < 1e-12);
+        // Centres 10 m apart: within 15 m of cell 1 are cells 0 and 2; within 20 m, 3 too.
+        let got = maps.within_reach(&area(60.0, 10.0), 10.0, 15.0);
+        assert_eq!(got, vec![true, true, true, false, false, false]);
+        let got = maps.within_reach(&area(60.0, 10.0), 10.0, 20.0);
+        assert_eq!(got, vec![true, true, true, true, false, false]);
+    }
+
+    #[test]
+    fn the_share_bonus_lies_on_the_planning_grid_until_half_is_explored() {
+        let a = area(500.0, 500.0);
+        let mut s = crate::model::scenario::Scenario::embedded_default();
+        s.area = a;
+        s.field_knowledge = FieldKnowledge::Sensed;
+        let world = World::new(s);
+        let cfg = BeliefConfig {
+            explore_share_weight: 0.2,
+            explore_share_floor: 0.5,
+            ..BeliefConfig::default()
+        };
+        let belief = FieldBelief::new(&a, cfg);
+        // Nothing observed: all unexplored, the bonus is the full 0.2 prior standard deviations,
+        // s_w sqrt(sum_j phi_j(c)^2) written out over the lattice.
+        let planning = belief.planning_world(&world, FieldKnowledge::Sensed);
+        let (gx, _) = planning.grid.dims();
+        for (ix, iy) in [(3, 4), (25, 25), (49, 0)] {
+            let c = planning.grid.centre(ix, iy);
+            let mut sum = 0.0;
+            for jy in 0..=10 {
+                for jx in 0..=10 {
+                    let z = Vec2::new(50.0 * jx as f64, 50.0 * jy as f64);
+                    sum += feature(&cfg, z, c).powi(2);
+                }
+            }
+            let want = 0.2 * cfg.weight_std * sum.sqrt();
+            let got = planning.grid.density()[iy * gx + ix];
+            assert!((got - want).abs() < 1e-9, "({ix}, {iy}): {got} vs {want}");
+        }
+        // The same belief after sensing zero over most of the area: no bonus is left.
+        let mut seen = belief.clone();
+        for iy in 0..25 {
+            for ix in 0..25 {
+                let p = Vec2::new(10.0 + 20.0 * ix as f64, 10.0 + 20.0 * iy as f64);
+                seen.observe(&[p; 4], 0.0, 0.0);
+            }
+        }
+        seen.solve();
+        let maps = seen.maps(&a, world.scenario.cell);
+        assert!(
+            maps.unexplored_share() <= 0.5,
+            "{}",
+            maps.unexplored_share()
+        );
+        let planning = seen.planning_world(&world, FieldKnowledge::Sensed);
+        for (d, m) in planning.grid.density().iter().zip(&maps.mean) {
+            assert!((d - m.max(0.0)).abs() < 1e-12);
+        }
     }
 }

@@ -186,9 +186,11 @@ pub struct ConvexConfig {
     pub idle_mass: f64,
     /// `idle_mass` on a belief. Default 0.5: on the tuning fields it took blind convex from
     /// 0.78x to 0.94x of clairvoyant convex at N = 100 and from 0.49x to 0.88x at N = 200 (2.2
-    /// and 3.2 km squares), and from 1.00x to 1.02x at N = 20 (docs/blindness.md); 0.1 and 1
-    /// did worse everywhere. A threshold of 2 average masses for the full cells, so that a
-    /// swarm near its Lloyd optimum would see no pulls, did worse at N = 20.
+    /// and 3.2 km squares), and from 1.00x to 1.02x at N = 20; with the belief's share bonus
+    /// ([`crate::model::belief::BeliefConfig::explore_share_weight`]) to 1.02x at N = 100 and
+    /// 1.13x at N = 200, 1.00x at N = 20 (docs/blindness.md). 0.1 and 1 did worse everywhere.
+    /// A threshold of 2 average masses for the full cells, so that a swarm near its Lloyd
+    /// optimum would see no pulls, did worse at N = 20.
     pub belief_idle_mass: f64,
 }
 
