@@ -6,7 +6,7 @@
 # square, with sensed noise 0 and 10%.
 # Machine load is printed first (the figures are coverage, not timing). Every run is scored on the true field and positions.
 #
-# Usage: scripts/blindness-report.sh [OUT_DIR]
+# Usage: [PLANNERS=a,b] scripts/blindness-report.sh [OUT_DIR]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT="${1:-target/blindness}"
@@ -17,7 +17,8 @@ cargo build --release --locked --quiet
 # all on 2 cores (N = 20: 4, N = 50: 5, N = 100: 4, N = 200: about 15).
 cp target/release/skycover "$OUT/skycover"
 BIN="$OUT/skycover"
-PLANNERS=convex,convex-cvt,lloyd,lawnmower,ddpg
+# PLANNERS=convex,lloyd scripts/blindness-report.sh runs only those.
+PLANNERS="${PLANNERS:-convex,convex-cvt,lloyd,lawnmower,ddpg}"
 
 gen() { # name uavs seed [extra args]
   local name=$1 uavs=$2 seed=$3; shift 3
