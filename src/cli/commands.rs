@@ -20,6 +20,17 @@ use std::path::PathBuf;
 
 /// Runs one parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
+    if matches!(
+        cli.command,
+        Command::Scenario(_)
+            | Command::LandScenario(_)
+            | Command::NewScenario(_)
+            | Command::Completions(_)
+            | Command::Evaluate(_)
+            | Command::Plan(_)
+    ) {
+        quiet_on_closed_pipe();
+    }
     match cli.command {
         Command::Serve(args) => serve(args),
         Command::Evaluate(args) => evaluate(args),
@@ -38,6 +49,17 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Completions(args) => completions(args),
         Command::Healthcheck(args) => probe(args),
         Command::Mavlink(args) => crate::cli::mavlink::fly(args),
+    }
+}
+
+/// A command that prints and exits ends quietly, as a Unix filter does, when its reader goes
+/// (`skycover scenario paper-n20 | head`): the default action of SIGPIPE, which Rust's runtime
+/// sets to ignore (so `println!` would panic on the closed pipe). Not for commands holding
+/// sockets or running long jobs: they get the error instead.
+fn quiet_on_closed_pipe() {
+    // SAFETY: setting a signal's disposition to its default before any thread is started.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }
 

@@ -701,3 +701,30 @@ fn run_flies_the_bundled_policies_outside_the_repository_as_serve_does() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--policies nope: not a directory"));
 }
+
+#[test]
+fn a_printing_command_ends_quietly_when_its_reader_goes() {
+    use std::io::{BufRead, BufReader};
+    use std::os::unix::process::ExitStatusExt;
+    // `skycover new-scenario --uavs 1000 | head -1`: the reader takes one line and closes.
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_skycover"))
+        .args(["new-scenario", "--uavs", "1000", "--seed", "3"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    assert_eq!(first.trim(), "{");
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    // Done before the pipe closed, or ended by SIGPIPE, as `cat` is.
+    assert!(
+        out.status.success() || out.status.signal() == Some(libc::SIGPIPE),
+        "{:?}: {err}",
+        out.status
+    );
+}
