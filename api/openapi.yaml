@@ -768,7 +768,7 @@ paths:
                         },
                         {
                           "name": "ddpg:general",
-                          "description": "general swarm policy: one network shared by every UAV, any N and any area, trained by imitation of convex on random fields (N 10..200), its moves projected onto convex's link bounds, then the connectivity shield"
+                          "description": "general swarm policy: one network shared by every UAV, any N and any area, trained by imitation of convex on random fields (N 10..200), its moves projected onto convex's link bounds, then the connectivity shield; on a field it is not told, a second network trained on the swarm's belief"
                         },
                         {
                           "name": "ddpg:paper-n15",

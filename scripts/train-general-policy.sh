@@ -1,16 +1,22 @@
 #!/usr/bin/env bash
 # The bundled general policy (policies/general.safetensors, compiled into the binary): behaviour
 # cloning of the convex planner then four DAgger rounds on random scenarios at the paper's
-# density, N log-uniform in 10..200 (`skycover train-general` with its defaults). The run's
-# rounds.csv, learning.svg and summary.json go to docs/general-training/. Deterministic: the same
-# binary writes the same policy bytes. About a minute on 2 idle cores. DDPG fine-tuning
-# (--finetune-episodes) is left at 0: it did not improve the policy on held-out fields
-# (docs/general-finetuning.md).
+# density, N log-uniform in 10..200 (`skycover train-general` with its defaults). Then its
+# network for fields it is not told (policies/general-blind.safetensors): the same run flying
+# on the swarm's belief, labelled by convex on the same belief (`--field-knowledge sensed`).
+# The runs' rounds.csv, learning.svg and summary.json go to docs/general-training/ and
+# docs/general-training/blind/. Deterministic: the same binary writes the same policy bytes.
+# About a minute and three on 2 idle cores. DDPG fine-tuning (--finetune-episodes) is left at
+# 0: it did not improve the policy on held-out fields (docs/general-finetuning.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --locked
-"${CARGO_TARGET_DIR:-target}/release/skycover" train-general \
-  --out policies/general.safetensors --run-dir target/general-training --force "$@"
-mkdir -p docs/general-training
+BIN="${CARGO_TARGET_DIR:-target}/release/skycover"
+"$BIN" train-general --out policies/general.safetensors --run-dir target/general-training \
+  --force "$@"
+"$BIN" train-general --field-knowledge sensed --out policies/general-blind.safetensors \
+  --run-dir target/general-training-blind --force "$@"
+mkdir -p docs/general-training/blind
 cp target/general-training/{rounds.csv,learning.svg,summary.json} docs/general-training/
-echo "wrote policies/general.safetensors; rebuild to bundle it"
+cp target/general-training-blind/{rounds.csv,learning.svg,summary.json} docs/general-training/blind/
+echo "wrote policies/general.safetensors and general-blind.safetensors; rebuild to bundle them"

@@ -35,7 +35,7 @@ pub use noise::{run_robustness, NoiseLevel, RunRobustness, StepRobustness};
 
 use crate::io::files::{load_scenario, write_atomic};
 use crate::io::plural;
-use crate::model::belief::{FieldBelief, FieldKnowledge};
+use crate::model::belief::{EpisodeBelief, FieldBelief, FieldKnowledge};
 use crate::model::field::Vec2;
 use crate::model::metrics::CoverageMetrics;
 use crate::model::reward::RewardTerms;
@@ -468,40 +468,27 @@ pub fn run_episode(
     Ok((steps, trajectory))
 }
 
-/// The belief of a closed-loop episode whose scenario does not know its field.
+/// The belief of a closed-loop episode whose scenario does not know its field, and how good
+/// it is of the truth.
 struct BlindField {
-    belief: FieldBelief,
-    knowledge: FieldKnowledge,
+    episode: EpisodeBelief,
     /// The prior field on the metrics grid (`prior` mode), for the belief's error.
     prior_density: Option<Vec<f64>>,
 }
 
 impl BlindField {
-    /// `None` when the scenario knows its field; otherwise a belief that has taken in the
-    /// swarm's start (each UAV hovering where it starts).
+    /// `None` when the scenario knows its field ([`EpisodeBelief::new`]).
     fn new(world: &World, start: &SwarmState) -> Option<BlindField> {
-        let s = &world.scenario;
-        if s.field_knowledge == FieldKnowledge::Known {
-            return None;
-        }
-        let mut f = BlindField {
-            belief: FieldBelief::new(&s.area, s.belief),
-            knowledge: s.field_knowledge,
-            prior_density: (s.field_knowledge == FieldKnowledge::Prior)
+        let episode = EpisodeBelief::new(world, start)?;
+        Some(BlindField {
+            prior_density: (episode.knowledge == FieldKnowledge::Prior)
                 .then(|| world.grid.density().to_vec()),
-        };
-        f.observe(
-            world,
-            world,
-            &start.positions,
-            &start.positions,
-            &start.sensed,
-        );
-        Some(f)
+            episode,
+        })
     }
 
     fn planning_world(&self, world: &World) -> World {
-        self.belief.planning_world(world, self.knowledge)
+        self.episode.planning_world(world)
     }
 
     /// Takes in one period's sensed values (with `given`'s field as the prior in `prior` mode)
@@ -514,11 +501,8 @@ impl BlindField {
         to: &[Vec2],
         sensed: &[f64],
     ) -> StepBelief {
-        let s = &given.scenario;
-        let prior = (self.knowledge == FieldKnowledge::Prior).then_some(&s.field);
-        self.belief
-            .observe_period(&s.area, from, to, sensed, s.samples_per_period(), prior);
-        StepBelief::of(&self.belief, truth, self.prior_density.as_deref())
+        self.episode.observe(given, from, to, sensed);
+        StepBelief::of(&self.episode.belief, truth, self.prior_density.as_deref())
     }
 }
 
@@ -1027,6 +1011,11 @@ fn resolve_planners(
     for name in requested {
         if name == "ddpg" || name.starts_with("ddpg:") {
             let wanted = name.strip_prefix("ddpg:");
+            let blind_suffix = crate::planner::ddpg::BLIND_SUFFIX;
+            // `ddpg:X` also takes X's network for beliefs, the file `X-blind`.
+            let keep = |stem: &str| {
+                wanted.is_none_or(|w| w == stem || stem.strip_suffix(blind_suffix) == Some(w))
+            };
             let mut found = 0;
             // As `serve` loads them: the policies compiled into the binary, each replaced by a
             // file of the same stem in `policies`, then that folder's other files.
@@ -1045,7 +1034,7 @@ fn resolve_planners(
                     .file_stem()
                     .map(|s| s.to_string_lossy().into_owned())
                     .unwrap_or_default();
-                if wanted.is_some_and(|w| w != stem) {
+                if !keep(&stem) {
                     continue;
                 }
                 let bytes = crate::io::files::read_regular(
@@ -1056,18 +1045,44 @@ fn resolve_planners(
                 sources.retain(|(s, _, _)| *s != stem);
                 sources.push((stem, path.display().to_string(), bytes.into()));
             }
-            for (stem, origin, bytes) in sources {
-                if wanted.is_some_and(|w| w != stem) {
+            let stems: Vec<String> = sources.iter().map(|(s, _, _)| s.clone()).collect();
+            for (stem, origin, bytes) in &sources {
+                if !keep(stem) {
+                    continue;
+                }
+                // A network for beliefs whose partner is here plans as part of it (below).
+                if stem
+                    .strip_suffix(blind_suffix)
+                    .is_some_and(|partner| stems.iter().any(|s| s == partner))
+                {
                     continue;
                 }
                 let pname = format!("ddpg:{stem}");
-                let policy = match LoadedPolicy::from_bytes(&pname, &bytes) {
+                let mut fingerprint = fnv1a(bytes);
+                let mut policy = match LoadedPolicy::from_bytes(&pname, bytes) {
                     Ok(p) => p,
                     Err(e) => {
                         notes.push(format!("{pname}: skipped: {origin}: {e}"));
                         continue;
                     }
                 };
+                let blind_stem = format!("{stem}{blind_suffix}");
+                if let (LoadedPolicy::General(g), Some((_, blind_origin, blind_bytes))) =
+                    (&policy, sources.iter().find(|(s, _, _)| *s == blind_stem))
+                {
+                    match crate::planner::general::GeneralPolicy::from_bytes(
+                        &blind_stem,
+                        blind_bytes,
+                    ) {
+                        Ok(b) => {
+                            policy = LoadedPolicy::General(g.clone().with_blind(b));
+                            fingerprint = format!("{fingerprint}+{}", fnv1a(blind_bytes));
+                        }
+                        Err(e) => {
+                            notes.push(format!("ddpg:{blind_stem}: skipped: {blind_origin}: {e}"))
+                        }
+                    }
+                }
                 if let LoadedPolicy::Fixed(fixed) = &policy {
                     if fixed.n() != n {
                         if wanted.is_some() {
@@ -1083,7 +1098,7 @@ fn resolve_planners(
                 planners.push((
                     PlannerEntry {
                         name: pname,
-                        fingerprint: Some(fnv1a(&bytes)),
+                        fingerprint: Some(fingerprint),
                     },
                     policy.planner(),
                 ));

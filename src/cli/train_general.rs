@@ -33,6 +33,7 @@ use crate::learn::env::general::{
 use crate::learn::finetune::{FineTuner, FinetuneConfig, SwarmReplay, SwarmTransition};
 use crate::learn::imitation::{fit_epoch, mse};
 use crate::learn::nn::{Adam, Mlp, OutputActivation, Workspace};
+use crate::model::belief::{EpisodeBelief, FieldKnowledge};
 use crate::model::field::Vec2;
 use crate::model::swarm::Command;
 use crate::model::SwarmState;
@@ -117,6 +118,15 @@ pub struct TrainGeneralArgs {
     /// Overwrite an existing policy file and the run directory's logs (a fresh run).
     #[arg(long)]
     pub force: bool,
+    /// What the policy is told of the field: `known` (the true field, the bundled
+    /// `general.safetensors`) or `sensed` (nothing: it flies on the swarm's belief, updated from
+    /// what the swarm senses, as a blind `ddpg` plans; the bundled `general-blind.safetensors`).
+    #[arg(long, default_value = "known", value_parser = crate::cli::commands::parse_field_knowledge)]
+    pub field_knowledge: FieldKnowledge,
+    /// With `--field-knowledge sensed`, what the expert labels with: `belief` (convex on the same
+    /// belief as the policy) or `truth` (convex on the true field, as LPAC trains).
+    #[arg(long, value_enum, default_value_t = ExpertSees::Belief)]
+    pub expert_sees: ExpertSees,
     /// DDPG fine-tuning episodes after the DAgger rounds (0: none; a resumed run continues up
     /// to this count).
     #[arg(long, default_value_t = 0)]
@@ -160,6 +170,15 @@ pub struct TrainGeneralArgs {
     pub finetune_batch: usize,
 }
 
+/// What the expert of a blind training run plans on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ExpertSees {
+    /// The swarm's belief, as the policy: the labels use only what the policy could know.
+    Belief,
+    /// The true field: the labels say where the interest really is.
+    Truth,
+}
+
 /// What a finished run reports (also `summary.json`).
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct TrainGeneralReport {
@@ -193,17 +212,24 @@ pub struct Flight {
     pub energy: f64,
 }
 
-/// Fly `commands` on `world` from its start for its episode length and score every period.
-pub fn fly(world: &World, mut commands: impl FnMut(&SwarmState) -> Vec<Command>) -> Flight {
+/// Fly `commands` on `world` from its start for its episode length and score every period on
+/// the truth. `commands` is given the world to plan on: `world`, or when its scenario does not
+/// know its field the swarm's belief of it.
+pub fn fly(world: &World, mut commands: impl FnMut(&World, &SwarmState) -> Vec<Command>) -> Flight {
     let s = &world.scenario;
     let mut state = SwarmState::at_start(world, s.start.clone());
+    let mut belief = EpisodeBelief::new(world, &state);
     let mut f = Flight {
         min_connected: 1.0,
         ..Flight::default()
     };
     for _ in 0..s.episode_length {
-        let c = commands(&state);
+        let believed = belief.as_ref().map(|b| b.planning_world(world));
+        let c = commands(believed.as_ref().unwrap_or(world), &state);
         let moved = world.step(&state.positions, &c, state.sink);
+        if let Some(b) = belief.as_mut() {
+            b.observe(world, &state.positions, &moved.positions, &moved.sensed);
+        }
         let m = world
             .assess(&moved, state.sink, true)
             .metrics
@@ -265,20 +291,28 @@ fn gather(a: &TrainGeneralArgs, round: u32, learner: Option<&GeneralPolicy>) -> 
                         .map(|&e| {
                             let n = draw_n(a.seed, round, e, a.n_min, a.n_max);
                             let seed = TRAIN_SEEDS + 1000 * round as u64 + e as u64;
-                            let world = random_world(n, seed, a.periods);
+                            let world = training_world(a, n, seed);
                             let mut d = Demonstrations::default();
-                            let label = |st: &SwarmState| match expert.plan(&world, st) {
-                                Ok(p) => p.commands,
-                                Err(_) => vec![Command::HOVER; st.positions.len()],
+                            let label = |seen: &World, st: &SwarmState| {
+                                let on = match a.expert_sees {
+                                    ExpertSees::Belief => seen,
+                                    ExpertSees::Truth => &world,
+                                };
+                                match expert.plan(on, st) {
+                                    Ok(p) => p.commands,
+                                    Err(_) => vec![Command::HOVER; st.positions.len()],
+                                }
                             };
                             let start = jittered(&world, seed);
                             // Round 0 flies the expert's own commands; later rounds the policy's,
                             // through its projection and the shield.
-                            let fly = |st: &SwarmState, expert_says: &[Command]| match learner {
-                                None => expert_says.to_vec(),
-                                Some(p) => p
-                                    .plan(&world, st)
-                                    .map_or_else(|_| expert_says.to_vec(), |p| p.commands),
+                            let fly = |seen: &World, st: &SwarmState, expert_says: &[Command]| {
+                                match learner {
+                                    None => expert_says.to_vec(),
+                                    Some(p) => p
+                                        .plan(seen, st)
+                                        .map_or_else(|_| expert_says.to_vec(), |p| p.commands),
+                                }
                             };
                             demonstrate(&world, start, a.periods, fly, label, &mut d);
                             d
@@ -300,6 +334,13 @@ fn gather(a: &TrainGeneralArgs, round: u32, learner: Option<&GeneralPolicy>) -> 
     all
 }
 
+/// A random scenario of the training range ([`random_world`]) with the run's field knowledge.
+fn training_world(a: &TrainGeneralArgs, n: usize, seed: u64) -> World {
+    let mut world = random_world(n, seed, a.periods);
+    world.scenario.field_knowledge = a.field_knowledge;
+    world
+}
+
 /// The validation scenarios: N spread evenly over the training range.
 fn validation_worlds(a: &TrainGeneralArgs) -> Vec<World> {
     (0..a.validation)
@@ -309,7 +350,7 @@ fn validation_worlds(a: &TrainGeneralArgs) -> Vec<World> {
             } else {
                 (a.n_min + a.n_max) / 2
             };
-            random_world(n, VALIDATION_SEEDS + k as u64, a.periods)
+            training_world(a, n, VALIDATION_SEEDS + k as u64)
         })
         .collect()
 }
@@ -339,6 +380,18 @@ fn identity(a: &TrainGeneralArgs) -> BTreeMap<String, String> {
         ("train.seed", a.seed.to_string()),
     ] {
         m.insert(k.to_string(), v);
+    }
+    // Only a blind run says so (a known-field run's identity is what it always was).
+    if a.field_knowledge != FieldKnowledge::Known {
+        m.insert(
+            "train.field_knowledge".into(),
+            a.field_knowledge.name().into(),
+        );
+        let sees = match a.expert_sees {
+            ExpertSees::Belief => "belief",
+            ExpertSees::Truth => "truth",
+        };
+        m.insert("train.expert_sees".into(), sees.into());
     }
     m
 }
@@ -374,6 +427,12 @@ fn check_finetune_options(a: &TrainGeneralArgs) -> Result<()> {
     let unit = |v: f32| v.is_finite() && (0.0..=1.0).contains(&v);
     if a.finetune_block == 0 {
         bail!("--finetune-block must be at least 1");
+    }
+    if a.field_knowledge == FieldKnowledge::Prior {
+        bail!("--field-knowledge must be known or sensed (a random scenario has no prior to give)");
+    }
+    if a.finetune_episodes > 0 && a.field_knowledge != FieldKnowledge::Known {
+        bail!("--finetune-episodes needs --field-knowledge known: fine-tuning does not fly a belief yet");
     }
     if !(a.finetune_noise.is_finite() && (0.0..=2.0).contains(&a.finetune_noise)) {
         bail!("--finetune-noise must be a number in [0, 2] (units of v_max)");
@@ -604,7 +663,7 @@ pub fn run(a: TrainGeneralArgs, progress: bool) -> Result<TrainGeneralReport> {
             .iter()
             .map(|w| {
                 let c = Convex::default();
-                fly(w, |st| c.plan(w, st).map(|p| p.commands).unwrap())
+                fly(w, |seen, st| c.plan(seen, st).map(|p| p.commands).unwrap())
             })
             .collect::<Vec<_>>(),
     );
@@ -612,7 +671,7 @@ pub fn run(a: TrainGeneralArgs, progress: bool) -> Result<TrainGeneralReport> {
         mean_flight(
             &validation
                 .iter()
-                .map(|w| fly(w, |st| p.plan(w, st).map(|p| p.commands).unwrap()))
+                .map(|w| fly(w, |seen, st| p.plan(seen, st).map(|p| p.commands).unwrap()))
                 .collect::<Vec<_>>(),
         )
     };

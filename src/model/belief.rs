@@ -827,6 +827,48 @@ impl FieldBelief {
     }
 }
 
+/// The belief of one closed-loop episode whose scenario does not know its field: what a blind
+/// planner flies on (batch runs, training). It starts with what the swarm senses hovering where
+/// it starts and takes in each period's sensed values along the paths flown.
+#[derive(Debug, Clone)]
+pub struct EpisodeBelief {
+    /// What the swarm has learned.
+    pub belief: FieldBelief,
+    /// How much the planners are told (never [`FieldKnowledge::Known`]).
+    pub knowledge: FieldKnowledge,
+}
+
+impl EpisodeBelief {
+    /// `None` when `world`'s scenario knows its field; otherwise a belief that has taken in
+    /// `start` (each UAV hovering at its position, having sensed `start.sensed`).
+    pub fn new(world: &World, start: &crate::model::SwarmState) -> Option<EpisodeBelief> {
+        let s = &world.scenario;
+        if s.field_knowledge == FieldKnowledge::Known {
+            return None;
+        }
+        let mut e = EpisodeBelief {
+            belief: FieldBelief::new(&s.area, s.belief),
+            knowledge: s.field_knowledge,
+        };
+        e.observe(world, &start.positions, &start.positions, &start.sensed);
+        Some(e)
+    }
+
+    /// The world a blind planner flies on ([`FieldBelief::planning_world`]).
+    pub fn planning_world(&self, world: &World) -> World {
+        self.belief.planning_world(world, self.knowledge)
+    }
+
+    /// Takes in one period's sensed values, flown from `from` to `to` in `given` (whose field
+    /// is the prior in `prior` mode). Returns the solve's iterations.
+    pub fn observe(&mut self, given: &World, from: &[Vec2], to: &[Vec2], sensed: &[f64]) -> usize {
+        let s = &given.scenario;
+        let prior = (self.knowledge == FieldKnowledge::Prior).then_some(&s.field);
+        self.belief
+            .observe_period(&s.area, from, to, sensed, s.samples_per_period(), prior)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -544,6 +544,42 @@ fn centre(ix: usize, iy: usize, w: f64, h: f64) -> Vec2 {
     Vec2::new((ix as f64 + 0.5) * w, (iy as f64 + 0.5) * h)
 }
 
+/// The share of the average Voronoi cell's mass under which a UAV flying on a belief is idle
+/// ([`idle_targets`]): convex's default `belief_idle_mass`, and what the general policy's
+/// features use on a belief (`learn::env::general`), so the policy sees the pull it imitates.
+pub const IDLE_MASS_ON_BELIEF: f64 = 0.5;
+
+/// The idle UAVs of a Voronoi partition and where they are sent ([`ConvexConfig::idle_mass`]):
+/// each UAV whose cell holds less than `idle` (mass), with the centroid of the cell nearest to
+/// it (by its owner's position, not itself) among those holding more than `full`. None when no
+/// cell holds more than `full`.
+pub fn idle_targets(
+    positions: &[Vec2],
+    cells: &[(Option<Vec2>, f64)],
+    idle: f64,
+    full: f64,
+) -> Vec<(usize, Vec2)> {
+    let full_cells: Vec<(Vec2, Vec2)> = cells
+        .iter()
+        .zip(positions)
+        .filter_map(|((c, m), p)| c.filter(|_| *m > full).map(|c| (*p, c)))
+        .collect();
+    let mut out = Vec::new();
+    for (i, (p, (_, m))) in positions.iter().zip(cells).enumerate() {
+        if *m >= idle {
+            continue;
+        }
+        let nearest = full_cells
+            .iter()
+            .map(|(q, c)| ((q - p).norm_squared(), *c))
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        if let Some((_, c)) = nearest {
+            out.push((i, c));
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -82,6 +82,7 @@ use super::{sanitize, Plan, PlanError, Planner};
 use crate::model::connectivity::spanning_tree;
 pub use crate::model::connectivity::{SpanningTree, TreeKind};
 use crate::model::field::{InterestField, Vec2};
+use crate::model::metrics::{idle_targets, IDLE_MASS_ON_BELIEF};
 use crate::model::recovery;
 use crate::model::swarm::Command;
 use crate::model::SwarmState;
@@ -235,40 +236,9 @@ impl Default for ConvexConfig {
             belief_coverage_scale: 30.0,
             belief_spread_scale: 0.0,
             idle_mass: 0.0,
-            belief_idle_mass: 0.5,
+            belief_idle_mass: IDLE_MASS_ON_BELIEF,
         }
     }
-}
-
-/// The idle UAVs of a Voronoi partition and where they are sent ([`ConvexConfig::idle_mass`]):
-/// each UAV whose cell holds less than `idle` (mass), with the centroid of the cell nearest to
-/// it (by its owner's position, not itself) among those holding more than `full`. None when no
-/// cell holds more than `full`.
-pub fn idle_targets(
-    positions: &[Vec2],
-    cells: &[(Option<Vec2>, f64)],
-    idle: f64,
-    full: f64,
-) -> Vec<(usize, Vec2)> {
-    let full_cells: Vec<(Vec2, Vec2)> = cells
-        .iter()
-        .zip(positions)
-        .filter_map(|((c, m), p)| c.filter(|_| *m > full).map(|c| (*p, c)))
-        .collect();
-    let mut out = Vec::new();
-    for (i, (p, (_, m))) in positions.iter().zip(cells).enumerate() {
-        if *m >= idle {
-            continue;
-        }
-        let nearest = full_cells
-            .iter()
-            .map(|(q, c)| ((q - p).norm_squared(), *c))
-            .min_by(|a, b| a.0.total_cmp(&b.0));
-        if let Some((_, c)) = nearest {
-            out.push((i, c));
-        }
-    }
-    out
 }
 
 /// The convex receding-horizon planner (`convex`, and `convex-cvt` with

@@ -365,24 +365,54 @@ impl LoadedPolicy {
     }
 }
 
-/// The policy files compiled into the binary, (file stem, bytes): the fixed-N paper policies
-/// and the general policy.
+/// The policy files compiled into the binary, (file stem, bytes): the fixed-N paper policies,
+/// the general policy and its network for beliefs.
 pub fn bundled_files() -> impl Iterator<Item = (&'static str, &'static [u8])> {
-    BUNDLED_POLICIES
-        .iter()
-        .copied()
-        .chain(std::iter::once(super::general::BUNDLED_GENERAL))
+    BUNDLED_POLICIES.iter().copied().chain([
+        super::general::BUNDLED_GENERAL,
+        super::general::BUNDLED_GENERAL_BLIND,
+    ])
 }
 
 /// The policies compiled into the binary, named `ddpg:<stem>`: the fixed-N paper policies and
-/// the general policy.
+/// the general policy (with its network for beliefs, [`attach_blind`]).
 pub fn bundled() -> Vec<LoadedPolicy> {
-    bundled_files()
-        .map(|(stem, bytes)| {
-            LoadedPolicy::from_bytes(&format!("ddpg:{stem}"), bytes)
-                .expect("bundled policies are checked by the tests")
-        })
-        .collect()
+    attach_blind(
+        bundled_files()
+            .map(|(stem, bytes)| {
+                LoadedPolicy::from_bytes(&format!("ddpg:{stem}"), bytes)
+                    .expect("bundled policies are checked by the tests")
+            })
+            .collect(),
+    )
+}
+
+/// Suffix of a policy file's stem that makes it the network for beliefs of the general policy
+/// of the stem without it (`general-blind` for `general`), rather than a policy of its own.
+pub const BLIND_SUFFIX: &str = "-blind";
+
+/// `policies` with every general policy `ddpg:X-blind` attached to the general policy `ddpg:X`
+/// as its network for beliefs ([`GeneralPolicy::with_blind`]) instead of listed; one without
+/// such a partner stays a policy of its own.
+pub fn attach_blind(policies: Vec<LoadedPolicy>) -> Vec<LoadedPolicy> {
+    let (blind, mut rest): (Vec<_>, Vec<_>) = policies
+        .into_iter()
+        .partition(|p| matches!(p, LoadedPolicy::General(_)) && p.name().ends_with(BLIND_SUFFIX));
+    for b in blind {
+        let LoadedPolicy::General(b) = b else {
+            unreachable!("partitioned on General")
+        };
+        let partner = b
+            .name()
+            .strip_suffix(BLIND_SUFFIX)
+            .unwrap_or_default()
+            .to_string();
+        match rest.iter_mut().find(|p| p.name() == partner) {
+            Some(LoadedPolicy::General(g)) => *g = g.clone().with_blind(b),
+            _ => rest.push(LoadedPolicy::General(b)),
+        }
+    }
+    rest
 }
 
 /// The planner `ddpg` over `policies`: the last general one (a file loaded later replaces a
@@ -400,4 +430,42 @@ pub fn selector(policies: &[LoadedPolicy]) -> DdpgSelector {
         LoadedPolicy::Fixed(_) => None,
     });
     DdpgSelector::new(fixed, general)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planner::general::{GeneralPolicy, BUNDLED_GENERAL, BUNDLED_GENERAL_BLIND};
+
+    fn general(name: &str, bytes: &[u8]) -> LoadedPolicy {
+        LoadedPolicy::General(GeneralPolicy::from_bytes(name, bytes).unwrap())
+    }
+
+    #[test]
+    fn a_blind_file_joins_its_partner_and_stands_alone_without_one() {
+        let policies = attach_blind(vec![
+            general("ddpg:x-blind", BUNDLED_GENERAL_BLIND.1),
+            general("ddpg:x", BUNDLED_GENERAL.1),
+            general("ddpg:y-blind", BUNDLED_GENERAL_BLIND.1),
+        ]);
+        let names: Vec<&str> = policies.iter().map(LoadedPolicy::name).collect();
+        assert_eq!(names, ["ddpg:x", "ddpg:y-blind"]);
+        let LoadedPolicy::General(x) = &policies[0] else {
+            panic!("x is general")
+        };
+        let blind = x.blind_metadata().expect("x has a network for beliefs");
+        assert_eq!(
+            blind.get("train.field_knowledge").map(String::as_str),
+            Some("sensed")
+        );
+        // The bundled ddpg:general comes with its network for beliefs, and is one policy.
+        let bundled = bundled();
+        assert_eq!(
+            bundled
+                .iter()
+                .filter(|p| p.name().starts_with("ddpg:general"))
+                .count(),
+            1
+        );
+    }
 }

@@ -9,6 +9,7 @@ use super::{sanitize, Plan, PlanError, Planner};
 use crate::learn::checkpoint::decode_policy;
 use crate::learn::env::general::{decode, encode, FEATURES, OUTPUTS};
 use crate::learn::nn::{Mlp, Workspace};
+use crate::model::belief::FieldKnowledge;
 use crate::model::connectivity::{spanning_tree, TreeKind};
 use crate::model::field::Vec2;
 use crate::model::generate::{generate, GenerateOptions};
@@ -30,12 +31,23 @@ pub const BUNDLED_GENERAL: (&str, &[u8]) = (
     include_bytes!("../../policies/general.safetensors"),
 );
 
+/// The bundled general policy trained to fly on the swarm's belief of a field it is not told
+/// (`skycover train-general --field-knowledge sensed`; `scripts/train-general-policy.sh`):
+/// `ddpg:general` plans with it when the scenario does not know its field.
+pub const BUNDLED_GENERAL_BLIND: (&str, &[u8]) = (
+    "general-blind",
+    include_bytes!("../../policies/general-blind.safetensors"),
+);
+
 /// A loaded general policy.
 #[derive(Debug, Clone)]
 pub struct GeneralPolicy {
     name: String,
     actor: Mlp,
     metadata: BTreeMap<String, String>,
+    /// The actor (and its metadata) that plans on a belief instead, when there is one
+    /// ([`GeneralPolicy::with_blind`]).
+    blind: Option<(Mlp, BTreeMap<String, String>)>,
 }
 
 impl GeneralPolicy {
@@ -72,7 +84,44 @@ impl GeneralPolicy {
             name: name.to_string(),
             actor,
             metadata,
+            blind: None,
         })
+    }
+
+    /// This policy, planning with `blind`'s network instead whenever the world's scenario does
+    /// not know its field (the planner is then given the swarm's belief): one name, one policy
+    /// to the user, trained for each case.
+    pub fn with_blind(mut self, blind: GeneralPolicy) -> Self {
+        self.blind = Some((blind.actor, blind.metadata));
+        self
+    }
+
+    /// The bundled `ddpg:general`: [`BUNDLED_GENERAL`], with [`BUNDLED_GENERAL_BLIND`] on beliefs.
+    pub fn bundled(name: &str) -> Result<Self, String> {
+        let blind = Self::from_bytes(BUNDLED_GENERAL_BLIND.0, BUNDLED_GENERAL_BLIND.1)?;
+        Ok(Self::from_bytes(name, BUNDLED_GENERAL.1)?.with_blind(blind))
+    }
+
+    /// This policy with `other`'s network for beliefs, when it has none of its own (a file that
+    /// replaces the bundled general policy keeps the bundled network for beliefs).
+    pub fn keeping_blind_of(mut self, other: &GeneralPolicy) -> Self {
+        if self.blind.is_none() {
+            self.blind = other.blind.clone();
+        }
+        self
+    }
+
+    /// The metadata of the network that plans on a belief, when it is not this policy's own.
+    pub fn blind_metadata(&self) -> Option<&BTreeMap<String, String>> {
+        self.blind.as_ref().map(|(_, m)| m)
+    }
+
+    /// The network that plans in `world`.
+    fn actor_for(&self, world: &World) -> &Mlp {
+        match &self.blind {
+            Some((actor, _)) if world.scenario.field_knowledge != FieldKnowledge::Known => actor,
+            _ => &self.actor,
+        }
     }
 
     /// Whether a policy file holds a general policy (rather than a fixed-N one).
@@ -94,7 +143,7 @@ impl GeneralPolicy {
         }
         let x = encode(world, state);
         let mut ws = Workspace::new();
-        let y = self.actor.forward(&x, n, &mut ws);
+        let y = self.actor_for(world).forward(&x, n, &mut ws);
         raw_commands_of(world, state, y)
     }
 }
@@ -134,7 +183,11 @@ impl Planner for GeneralPolicy {
                 .get("train.n_range")
                 .map(String::as_str)
                 .unwrap_or("?"),
-        )
+        ) + if self.blind.is_some() {
+            "; on a field it is not told, a second network trained on the swarm's belief"
+        } else {
+            ""
+        }
     }
 
     fn work(&self, s: &Scenario, n: usize) -> Option<f64> {
@@ -170,7 +223,7 @@ impl Planner for GeneralPolicy {
         } else {
             let x = encode(world, state);
             let mut ws = Workspace::new();
-            flown_commands(world, state, self.actor.forward(&x, n, &mut ws))
+            flown_commands(world, state, self.actor_for(world).forward(&x, n, &mut ws))
         };
         Ok(Plan {
             commands,

@@ -7,7 +7,7 @@ use super::store::{StoreLimits, SwarmBackend, SwarmStoreSpec};
 use crate::model::cancel::CancelFlag;
 use crate::model::scenario::{Scenario, BUNDLED, DEFAULT_SCENARIO};
 use crate::model::World;
-use crate::planner::ddpg::{bundled, selector, LoadedPolicy};
+use crate::planner::ddpg::{attach_blind, bundled, selector, LoadedPolicy};
 use anyhow::{bail, Context, Result};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -251,9 +251,23 @@ pub fn load_catalog(scenarios_dir: Option<&Path>, policies_dir: Option<&Path>) -
                     dir.display()
                 );
             }
+            // A general policy for known fields keeps the bundled network for beliefs.
+            let p = match p {
+                LoadedPolicy::General(g) => match policies
+                    .iter()
+                    .find(|b| b.name() == crate::planner::Planner::name(&g))
+                {
+                    Some(LoadedPolicy::General(old)) => {
+                        LoadedPolicy::General(g.keeping_blind_of(old))
+                    }
+                    _ => LoadedPolicy::General(g),
+                },
+                p => p,
+            };
             policies.retain(|b| b.name() != p.name());
             policies.push(p);
         }
+        policies = attach_blind(policies);
     }
     for p in &policies {
         planners.add(p.planner())?;

@@ -356,3 +356,89 @@ fn features_do_not_depend_on_the_area_s_scale_where_the_model_does_not() {
         );
     }
 }
+
+#[test]
+fn a_blind_run_trains_on_beliefs_and_says_so_in_the_policy() {
+    let dir = tmp("blind");
+    let ok = run_tiny(
+        &dir,
+        "2",
+        &["--out", "b.safetensors", "--field-knowledge", "sensed"],
+    );
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let bytes = std::fs::read(dir.join("b.safetensors")).unwrap();
+    let (_, meta) = skycover::learn::checkpoint::decode_policy(&bytes).unwrap();
+    assert_eq!(meta["train.field_knowledge"], "sensed");
+    assert_eq!(meta["train.expert_sees"], "belief");
+    // A known-field run's metadata is what it always was: no such keys.
+    let known = run_tiny(&dir, "1", &["--out", "k.safetensors"]);
+    assert!(known.status.success());
+    let (_, meta) = skycover::learn::checkpoint::decode_policy(
+        &std::fs::read(dir.join("k.safetensors")).unwrap(),
+    )
+    .unwrap();
+    assert!(!meta.contains_key("train.field_knowledge"));
+    for (extra, says) in [
+        (&["--field-knowledge", "prior"][..], "known or sensed"),
+        (
+            &["--field-knowledge", "sensed", "--finetune-episodes", "2"][..],
+            "--finetune-episodes needs",
+        ),
+    ] {
+        let mut args = vec!["--out", "r.safetensors"];
+        args.extend(extra);
+        let bad = run_tiny(&dir, "1", &args);
+        let err = String::from_utf8_lossy(&bad.stderr);
+        assert!(!bad.status.success() && err.contains(says), "{err}");
+    }
+}
+
+#[test]
+fn the_bundled_policy_flies_a_field_it_is_not_told_with_its_blind_network() {
+    use skycover::model::belief::{EpisodeBelief, FieldKnowledge};
+    let (stem, bytes) = skycover::planner::general::BUNDLED_GENERAL;
+    let known_only = GeneralPolicy::from_bytes(stem, bytes).unwrap();
+    let policy = GeneralPolicy::bundled("ddpg:general").unwrap();
+    // Held-out generator seeds (the generalisation report's range).
+    for n in [15, 60] {
+        let mut world = random_world(n, 9_600_000 + n as u64, 60);
+        // Knowing the field, the two are the same policy.
+        let st = state(&world, world.scenario.start.clone());
+        assert_eq!(
+            policy.plan(&world, &st).unwrap().commands,
+            known_only.plan(&world, &st).unwrap().commands
+        );
+        world.scenario.field_knowledge = FieldKnowledge::Sensed;
+        let s = world.scenario.clone();
+        let mut st = state(&world, s.start.clone());
+        let mut belief = EpisodeBelief::new(&world, &st).unwrap();
+        let start_cov = world.grid.coverage(&st.positions, s.r_s).coverage_interest;
+        let mut differs = false;
+        for _ in 0..60 {
+            let seen = belief.planning_world(&world);
+            let plan = policy.plan(&seen, &st).unwrap();
+            differs |= plan.commands != known_only.plan(&seen, &st).unwrap().commands;
+            let moved = world.step(&st.positions, &plan.commands, st.sink);
+            assert!(
+                reach(&moved.positions, s.r_c, st.sink)
+                    .iter()
+                    .all(|r| r.connected),
+                "N = {n}: a UAV was cut off"
+            );
+            belief.observe(&world, &st.positions, &moved.positions, &moved.sensed);
+            st.positions = moved.positions;
+            st.sensed = moved.sensed;
+        }
+        assert!(differs, "N = {n}: the blind network was never used");
+        // Scored on the true field: spread from the start ring over what it found.
+        let cov = world.grid.coverage(&st.positions, s.r_s).coverage_interest;
+        assert!(
+            cov > 3.0 * start_cov,
+            "N = {n}: coverage {cov} from {start_cov}"
+        );
+    }
+}

@@ -28,13 +28,20 @@
 //! | 19-20 | offset to the nearest other UAV / r_s, length clipped to 3 |
 //! | 21-24 | message passing, one round: the mean over radio neighbours of their features 0-1 and 9-10 |
 //!
+//! On a belief (a world whose scenario does not know its field, [`crate::model::belief`]), a UAV
+//! whose cell holds less than [`IDLE_MASS_ON_BELIEF`] of the average is idle, and features 0-2
+//! describe instead the cell convex pulls it toward ([`idle_targets`]): the nearest cell holding
+//! more than the average, at the average mass. A swarm packed at its start on a belief is mostly
+//! idle, and without this its UAVs see no cell to fly to. Known fields are encoded as before.
+//!
 //! The answer is a velocity in units of v_max, two numbers in (-1, 1) (a tanh head), its length
 //! clipped to 1 ([`decode`]); the expert's command becomes the training target by [`target`].
 
 use crate::learn::finetune::SwarmTransition;
+use crate::model::belief::{EpisodeBelief, FieldKnowledge};
 use crate::model::connectivity::{spanning_tree, TreeKind};
 use crate::model::field::Vec2;
-use crate::model::metrics::CoverageMetrics;
+use crate::model::metrics::{idle_targets, CoverageMetrics, IDLE_MASS_ON_BELIEF};
 use crate::model::swarm::Command;
 use crate::model::SwarmState;
 use crate::model::World;
@@ -54,6 +61,13 @@ pub fn encode(world: &World, state: &SwarmState) -> Vec<f32> {
     let delta_max = world.grid.max_density().max(1e-12);
     let cells = world.grid.cell_centroids_and_masses(p);
     let mean_mass = (cells.iter().map(|c| c.1).sum::<f64>() / n.max(1) as f64).max(1e-12);
+    // On a belief, an idle UAV's cell is the one convex pulls it toward (module docs).
+    let mut idle = vec![None; n];
+    if s.field_knowledge != FieldKnowledge::Known {
+        for (i, target) in idle_targets(p, &cells, IDLE_MASS_ON_BELIEF * mean_mass, mean_mass) {
+            idle[i] = Some(target);
+        }
+    }
     let tree = spanning_tree(p, s.r_c, state.sink, TreeKind::MinSpanning);
     let mut children = vec![0usize; n];
     for q in tree.parent.iter().flatten() {
@@ -99,7 +113,10 @@ pub fn encode(world: &World, state: &SwarmState) -> Vec<f32> {
     }
     for i in 0..n {
         let row = &mut out[i * FEATURES..(i + 1) * FEATURES];
-        let (centroid, mass) = cells[i];
+        let (centroid, mass) = match idle[i] {
+            Some(target) => (Some(target), mean_mass),
+            None => cells[i],
+        };
         let c = clip_len(centroid.map_or(Vec2::zeros(), |c| (c - p[i]) / step), 4.0);
         row[0] = c.x as f32;
         row[1] = c.y as f32;
@@ -227,25 +244,34 @@ impl Demonstrations {
 /// Fly one episode of `periods` periods from `start` with the commands of `fly`, recording at
 /// every period the state's features and the commands of `expert` at that state. With `fly` the
 /// expert itself this is behaviour cloning's data; with `fly` the learner it is a DAgger round's
-/// (Ross et al. 2011): the expert labels the states the learner visits. Returns the number of
-/// periods flown (fewer when `stop` says so).
+/// (Ross et al. 2011): the expert labels the states the learner visits. Both are given the
+/// world the learner plans on: `world` itself, or when its scenario does not know its field the
+/// swarm's belief of it ([`EpisodeBelief`], updated from what the swarm senses every period);
+/// an expert that should see the truth captures `world` (LPAC's way: the learner sees only its
+/// belief). Returns the number of periods flown (fewer when cancelled).
 pub fn demonstrate(
     world: &World,
     start: Vec<Vec2>,
     periods: u32,
-    mut fly: impl FnMut(&SwarmState, &[Command]) -> Vec<Command>,
-    mut expert: impl FnMut(&SwarmState) -> Vec<Command>,
+    mut fly: impl FnMut(&World, &SwarmState, &[Command]) -> Vec<Command>,
+    mut expert: impl FnMut(&World, &SwarmState) -> Vec<Command>,
     out: &mut Demonstrations,
 ) -> u32 {
     let mut state = SwarmState::at_start(world, start);
+    let mut belief = EpisodeBelief::new(world, &state);
     for period in 0..periods {
         if crate::model::cancel::requested() {
             return period;
         }
-        let labels = expert(&state);
-        out.record(world, &state, &labels);
-        let commands = fly(&state, &labels);
+        let believed = belief.as_ref().map(|b| b.planning_world(world));
+        let seen = believed.as_ref().unwrap_or(world);
+        let labels = expert(seen, &state);
+        out.record(seen, &state, &labels);
+        let commands = fly(seen, &state, &labels);
         let moved = world.step(&state.positions, &commands, state.sink);
+        if let Some(b) = belief.as_mut() {
+            b.observe(world, &state.positions, &moved.positions, &moved.sensed);
+        }
         state.positions = moved.positions;
         state.sensed = moved.sensed;
     }
@@ -389,6 +415,57 @@ mod tests {
         assert_eq!(&g[FEATURES..2 * FEATURES], row(2));
         assert_eq!(&g[2 * FEATURES..], row(1));
         assert_eq!(&g[..FEATURES], row(0));
+    }
+
+    #[test]
+    fn on_a_belief_an_idle_uav_sees_the_cell_convex_pulls_it_toward() {
+        use crate::model::belief::FieldKnowledge;
+        use crate::model::metrics::CoverageGrid;
+        // A 400 m square whose only interest is a patch at its east edge; UAV 1 east of the
+        // sink owns it all, UAV 2 west of the sink owns empty ground.
+        let text = r#"{
+            "area": {"width": 400, "height": 400},
+            "start": {"positions": [{"x": 200, "y": 200}, {"x": 260, "y": 200}, {"x": 150, "y": 200}]},
+            "field": [{"x": 380, "y": 200, "sigma": 30, "beta": 1}]
+        }"#;
+        let mut s = Scenario::from_json(text, "east").expect("valid");
+        let (gx, _) = crate::model::metrics::grid_dims(&s.area, s.cell);
+        let patch = |world: &World| -> Vec<f64> {
+            (0..world.grid.density().len())
+                .map(|i| {
+                    let c = world.grid.centre(i % gx, i / gx);
+                    (c.x > 340.0 && (c.y - 200.0).abs() < 40.0) as u8 as f64
+                })
+                .collect()
+        };
+        let mut rows = Vec::new();
+        for knowledge in [FieldKnowledge::Known, FieldKnowledge::Sensed] {
+            s.field_knowledge = knowledge;
+            let mut world = World::new(s.clone());
+            world.grid = CoverageGrid::from_density(&s.area, s.cell, patch(&world));
+            let state = SwarmState::at_start(&world, s.start.clone());
+            rows.push(encode(&world, &state));
+        }
+        let (known, belief) = (&rows[0], &rows[1]);
+        let step = s.tau * s.v_max;
+        let f = |x: &[f32], i: usize, k: usize| x[i * FEATURES + k];
+        // Known field: UAV 2's cell is empty (no centroid, no mass).
+        assert_eq!(
+            (f(known, 2, 0), f(known, 2, 1), f(known, 2, 2)),
+            (0.0, 0.0, 0.0)
+        );
+        // On a belief: it sees UAV 1's cell (the patch's centroid near x = 360..400, so more
+        // than 4 steps east: clipped to 4) at the average mass.
+        assert!(step * 4.0 < 340.0 - 150.0, "the offset is clipped");
+        assert!((f(belief, 2, 0) - 4.0).abs() < 1e-3, "{}", f(belief, 2, 0));
+        assert!(f(belief, 2, 1).abs() < 0.1);
+        assert_eq!(f(belief, 2, 2), 1.0);
+        // UAV 1 is not idle: its own features are the same in both (its message-passing ones,
+        // 21-24, read its idle neighbours').
+        assert_eq!(
+            &known[FEATURES..FEATURES + 21],
+            &belief[FEATURES..FEATURES + 21]
+        );
     }
 
     #[test]
