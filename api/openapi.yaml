@@ -1042,6 +1042,7 @@ paths:
                       "nx": 2, "ny": 2, "cell_w": 500.0, "cell_h": 500.0,
                       "mean": [0.0, 0.0, 0.0, 0.61],
                       "std": [0.88, 0.88, 0.88, 0.12],
+                      "unexplored": [true, true, true, false],
                       "unexplored_share": 0.92,
                       "periods": 2,
                       "observations": 40
@@ -1701,7 +1702,7 @@ components:
     BeliefGrid:
       type: object
       additionalProperties: false
-      required: [swarm_id, scenario, area, nx, ny, cell_w, cell_h, mean, std, unexplored_share, periods, observations]
+      required: [swarm_id, scenario, area, nx, ny, cell_w, cell_h, mean, std, unexplored, unexplored_share, periods, observations]
       properties:
         swarm_id: { type: string }
         scenario: { type: string }
@@ -1712,7 +1713,8 @@ components:
         cell_h: { type: number, minimum: 0 }
         mean: { type: array, items: { type: number }, description: "The belief's mean at each cell centre (without a prior field), nx * ny values, row-major with y outer (row 0 south); may be negative." }
         std: { type: array, items: { type: number, minimum: 0 }, description: "Its standard deviation there." }
-        unexplored_share: { type: number, minimum: 0, maximum: 1 }
+        unexplored: { type: array, items: { type: boolean }, description: "Per cell, whether its standard deviation is still above half the prior's: ground the swarm has not explored." }
+        unexplored_share: { type: number, minimum: 0, maximum: 1, description: "Share of the cells that are unexplored." }
         periods: { type: integer, minimum: 0 }
         observations: { type: integer, minimum: 0 }
     PlanRequest:

@@ -7,10 +7,12 @@
 # Builds the release binary, starts `skycover serve --demo` on a free local port, waits for
 # /readyz and for the demo swarm to have a few plan calls, then runs Chromium headless against
 # `/`: once with --dump-dom, asserting on the status the page's script writes into
-# <body data-rendered="swarm=demo uavs=N links=L disconnected=D cells=C charts=4 points=P">
+# <body data-rendered="swarm=demo uavs=N links=L disconnected=D cells=C field=F charts=4 points=P">
 # (N UAVs drawn, the field heat map drew its cells, 4 charts with more than one point each),
 # and once with --screenshot, saved to target/dashboard.png; then /docs, asserting that Redoc drew
-# the API document's operations and examples. The server is stopped on exit.
+# the API document's operations and examples; then a second server whose demo swarm is not told
+# its field, asserting that the map draws the swarm's belief (field=belief). The server is
+# stopped on exit.
 #
 # Environment: CARGO_TARGET_DIR (default ./target), CHROMIUM (default /usr/bin/chromium),
 # DEMO_SCENARIO (default paper-n20, N = 20), DEMO_PLANNER (default convex).
@@ -117,6 +119,7 @@ field() { echo "$STATUS" | tr ' ' '\n' | sed -n "s/^$1=//p"; }
 [ "$(field uavs)" = "$N" ] || fail "the map drew $(field uavs) UAVs, expected N = $N"
 [ "$(field links)" -ge 1 ] || fail "the map drew no radio links"
 [ "$(field cells)" -ge 100 ] || fail "the field heat map drew $(field cells) cells"
+[ "$(field field)" = scenario ] || fail "the map of a swarm that knows its field drew '$(field field)', not the scenario's field"
 [ "$(field charts)" = 4 ] || fail "$(field charts) of 4 charts drew data"
 [ "$(field points)" -gt 1 ] || fail "the charts have $(field points) points, expected > 1"
 
@@ -139,4 +142,35 @@ for text in "Commands for the next control period" "Velocity references for a UA
 	grep -q "$text" "$WORK/docs.html" || fail "/docs did not render \"$text\""
 done
 echo "dashboard-test: /docs rendered the API document"
+
+# A swarm that is not told its field: the map draws its belief (GET /v1/swarms/{id}/field), not
+# the scenario's field. A second server whose demo flies paper-n20 with "field_knowledge": "sensed".
+kill "$SERVER_PID" 2>/dev/null || true
+wait "$SERVER_PID" 2>/dev/null || true
+mkdir -p "$WORK/scenarios"
+"$BIN" scenario paper-n20 | python3 -c 'import json, sys; s = json.load(sys.stdin); s["name"] = "blind-n20"; s["field_knowledge"] = "sensed"; print(json.dumps(s))' >"$WORK/scenarios/blind-n20.json"
+PORT=$(free_port)
+URL="http://127.0.0.1:$PORT"
+"$BIN" serve --demo --demo-scenario blind-n20 --demo-planner "$PLANNER" --scenarios "$WORK/scenarios" \
+	--addr "127.0.0.1:$PORT" >"$LOG" 2>&1 &
+SERVER_PID=$!
+for _ in $(seq 1 100); do
+	CALLS=$(curl -fsS "$URL/v1/swarms/demo/metrics" 2>/dev/null | grep -o '"calls":[0-9]*' | head -1 | grep -o '[0-9]*$' || true)
+	[ "${CALLS:-0}" -ge 3 ] && break
+	sleep 0.3
+done
+[ "${CALLS:-0}" -ge 3 ] || {
+	cat "$LOG" >&2
+	fail "the blind demo swarm has ${CALLS:-0} plan calls after 30 s"
+}
+chromium_run --dump-dom "$URL/#swarm=demo" >"$WORK/dom-blind.html" || {
+	tail -20 "$WORK/chromium.log" >&2
+	fail "chromium --dump-dom (blind) failed"
+}
+STATUS=$(grep -o '<body[^>]*data-rendered="[^"]*"' "$WORK/dom-blind.html" | head -1 | sed 's/.*data-rendered="//; s/"$//')
+echo "dashboard-test: blind swarm: data-rendered=\"$STATUS\""
+[ "$(field field)" = belief ] || fail "the map of a blind swarm drew '$(field field)', not its belief"
+[ "$(field uavs)" = "$N" ] || fail "the blind map drew $(field uavs) UAVs, expected N = $N"
+[ "$(field cells)" -ge 100 ] || fail "the belief heat map drew $(field cells) cells"
+grep -q "unexplored" "$WORK/dom-blind.html" || fail "the summary does not say how much is unexplored"
 echo "dashboard-test: OK"

@@ -12,9 +12,12 @@
     { key: 'reward', color: '#8e44ad', fmt: 1 }
   ];
   var field = null; // { scenario, grid } or { scenario, grid: null } when unavailable
+  // Swarms (id + scenario) whose scenario knows its field: they keep no belief to draw.
+  var knowsField = {};
   var select = document.getElementById('swarm');
   var statusEl = document.getElementById('status');
   var summaryEl = document.getElementById('summary');
+  var mapLegend = document.getElementById('field-legend');
 
   function hashSwarm() {
     var m = /(?:^#|&)swarm=([^&]*)/.exec(location.hash);
@@ -115,13 +118,23 @@
     ctx.fillRect(X(0), Y(H), W * s, H * s);
     var cells = 0;
     if (grid && grid.nx > 0 && grid.ny > 0) {
-      var max = grid.max > 0 ? grid.max : 1;
+      // A scenario's field (values, max) or a swarm's belief (mean, unexplored): the belief's
+      // mean on the same ramp, its unexplored ground veiled in grey.
+      var values = grid.values || grid.mean.map(function (v) { return Math.max(0, v); });
+      var max = grid.values ? grid.max : Math.max.apply(null, values);
+      if (!(max > 0)) max = 1;
       for (var iy = 0; iy < grid.ny; iy++) {
         for (var ix = 0; ix < grid.nx; ix++) {
-          var v = grid.values[iy * grid.nx + ix];
-          ctx.fillStyle = heat(v / max);
+          var k = iy * grid.nx + ix;
+          var x0 = X(ix * grid.cell_w), y0 = Y((iy + 1) * grid.cell_h);
           // +0.5 px overlap hides seams between cells
-          ctx.fillRect(X(ix * grid.cell_w), Y((iy + 1) * grid.cell_h), grid.cell_w * s + 0.5, grid.cell_h * s + 0.5);
+          var w = grid.cell_w * s + 0.5, h = grid.cell_h * s + 0.5;
+          ctx.fillStyle = heat(values[k] / max);
+          ctx.fillRect(x0, y0, w, h);
+          if (grid.unexplored && grid.unexplored[k]) {
+            ctx.fillStyle = 'rgba(128,128,128,0.55)';
+            ctx.fillRect(x0, y0, w, h);
+          }
           cells++;
         }
       }
@@ -290,6 +303,19 @@
         function () { field = { scenario: scenario, grid: null }; return null; }); // inline scenarios have no field endpoint
   }
 
+  // What the map draws under the swarm: its belief when its scenario does not know the field
+  // (GET /v1/swarms/{id}/field), else the scenario's field.
+  function loadMapField(id, scenario) {
+    var key = id + '\u0000' + scenario;
+    if (knowsField[key]) return loadField(scenario).then(function (g) { return { grid: g, kind: g ? 'scenario' : 'none' }; });
+    return getJSON('/v1/swarms/' + encodeURIComponent(id) + '/field').then(
+      function (b) { return { grid: b, kind: 'belief' }; },
+      function (e) {
+        if (String(e && e.message).indexOf('no_belief') === 0) knowsField[key] = true;
+        return loadField(scenario).then(function (g) { return { grid: g, kind: g ? 'scenario' : 'none' }; });
+      });
+  }
+
   var timer = null;
   function schedule(ms) {
     if (timer !== null) clearTimeout(timer);
@@ -314,16 +340,18 @@
       return Promise.all([getJSON('/v1/swarms/' + enc + '/state'), getJSON('/v1/swarms/' + enc + '/metrics')])
         .then(function (r) {
           var st = r[0], met = r[1];
-          return loadField(st.scenario).then(function (grid) {
-            var m = drawMap(st, grid);
+          return loadMapField(id, st.scenario).then(function (f) {
+            var m = drawMap(st, f.grid);
             var c = drawCharts(met.history);
             var last = st.last;
             summaryEl.textContent = st.scenario + ' | ' + last.planner + ' | N=' + st.positions.length +
               ' | calls ' + st.calls + ' | coverage ' + fmt(last.coverage_interest, 3) +
-              ' | connected ' + fmt(last.connected_fraction, 3);
+              ' | connected ' + fmt(last.connected_fraction, 3) +
+              (f.kind === 'belief' ? ' | belief: ' + fmt(100 * f.grid.unexplored_share, 0) + '% unexplored' : '');
+            mapLegend.textContent = f.kind === 'belief' ? 'what the swarm believes (grey: unexplored)' : 'interest field';
             document.body.setAttribute('data-rendered',
               'swarm=' + id + ' uavs=' + m.uavs + ' links=' + m.links + ' disconnected=' + m.disconnected +
-              ' cells=' + m.cells + ' charts=' + c.charts + ' points=' + c.points);
+              ' cells=' + m.cells + ' field=' + f.kind + ' charts=' + c.charts + ' points=' + c.points);
           });
         });
     }).catch(function (e) {

@@ -35,6 +35,9 @@ pub struct BeliefGrid {
     pub mean: Vec<f64>,
     /// Its standard deviation there.
     pub std: Vec<f64>,
+    /// Per cell: whether its standard deviation is still above half the prior's (ground the
+    /// swarm has not explored; a map dims it).
+    pub unexplored: Vec<bool>,
     /// Share of the cells whose standard deviation is above half the prior's.
     pub unexplored_share: f64,
     /// Control periods the belief has taken in.
@@ -81,6 +84,7 @@ pub async fn swarm_field(
             cell_w: area.width / nx as f64,
             cell_h: area.height / ny as f64,
             unexplored_share: maps.unexplored_share(),
+            unexplored: maps.unexplored(),
             mean: maps.mean,
             std: maps.std,
             periods: belief.periods(),

@@ -100,8 +100,14 @@ pub async fn trial(st: &Arc<AppState>, d: &DemoOptions) -> anyhow::Result<()> {
     }
 }
 
+/// The swarm at the scenario's start, each UAV with what it senses hovering there (a scenario
+/// that is not told its field plans from those values).
 fn start(world: &World) -> Vec<UavState> {
-    UavState::numbered(&world.scenario.start)
+    let mut uavs = UavState::numbered(&world.scenario.start);
+    for (u, p) in uavs.iter_mut().zip(&world.scenario.start) {
+        u.sensed = Some(world.sensed_at(*p));
+    }
+    uavs
 }
 
 /// Fly the demo until the task is aborted (on shutdown). A failed plan call is reported on

@@ -281,12 +281,21 @@ async fn the_demo_flies_through_the_plan_path_and_restarts_its_episode() {
             .unwrap()
             .iter()
             .zip(&start)
-            .all(|(p, s)| p["x"] == s.x && p["y"] == s.y && p.get("sensed").is_none());
+            .all(|(p, s)| p["x"] == s.x && p["y"] == s.y);
         if calls >= 2 && !at_start {
             moved = true;
         }
-        // Calls 1, 4, 7, ... start an episode from the start positions (no `sensed` yet).
+        // Calls 1, 4, 7, ... start an episode from the start positions, each UAV with what it
+        // senses hovering there (a scenario that is not told its field needs them).
         if calls > 1 && at_start {
+            assert!(
+                v["positions"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .all(|p| p["sensed"].as_f64().is_some_and(|x| x >= 0.0)),
+                "{v}"
+            );
             assert_eq!(calls % 3, 1, "restarts after episode_length periods");
             restarted = true;
         }
@@ -304,4 +313,21 @@ async fn the_demo_flies_through_the_plan_path_and_restarts_its_episode() {
         .unwrap()
         .iter()
         .all(|h| h["planner"] == "lloyd"));
+}
+
+#[tokio::test]
+async fn the_demo_flies_a_scenario_that_is_not_told_its_field() {
+    let mut sc = Scenario::bundled("paper-n20").unwrap();
+    sc.name = "blind".into();
+    sc.field_knowledge = skycover::model::belief::FieldKnowledge::Sensed;
+    let catalog = Catalog::new(vec![sc], PlannerRegistry::builtin()).unwrap();
+    let st = AppState::with_catalog(ServerConfig::default(), catalog);
+    let opts = DemoOptions {
+        planner: "convex".into(),
+        scenario: "blind".into(),
+        period: Duration::from_millis(50),
+    };
+    demo::check(&st, &opts).unwrap();
+    // Its first period plans from the start's sensed values (it was refused without them).
+    demo::trial(&st, &opts).await.unwrap();
 }

@@ -1604,6 +1604,19 @@ async fn a_blind_swarm_learns_its_field_keeps_it_between_calls_and_serves_it() {
     let (hub, corner) = (cell(500.0, 500.0), cell(10.0, 990.0));
     assert!(v["mean"][hub].as_f64().unwrap() > 0.1, "{}", v["mean"][hub]);
     assert!(v["std"][hub].as_f64().unwrap() < 0.5 * v["std"][corner].as_f64().unwrap());
+    // The hub was explored, the far corner not; the share is the share of unexplored cells.
+    let unexplored = v["unexplored"].as_array().unwrap();
+    assert_eq!(unexplored.len() as u64, nx * ny);
+    assert_eq!(
+        (unexplored[hub].as_bool(), unexplored[corner].as_bool()),
+        (Some(false), Some(true))
+    );
+    let share = unexplored
+        .iter()
+        .filter(|u| u.as_bool() == Some(true))
+        .count() as f64
+        / (nx * ny) as f64;
+    assert!((share - v["unexplored_share"].as_f64().unwrap()).abs() < 1e-12);
 
     // A swarm whose scenario knows its field keeps no belief; an unknown swarm is unknown.
     let mut known = plan_body("hover", uavs.clone());
