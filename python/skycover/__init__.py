@@ -7,6 +7,9 @@
 - ``Planner(name)``: any planner (``hover``, ``lloyd``, ``convex``, ``lawnmower``, ``ddpg``,
   ``ddpg:<bundled policy>``, ``ddpg:<path to a .safetensors policy>``) for many periods.
 - ``rollout(scenario, planner, seed)``: one closed-loop episode as ``skycover run`` flies it.
+- ``Belief(scenario, positions)``: what a swarm believes of a field its scenario does not tell
+  (``"field_knowledge": "sensed"``), updated with ``observe`` each period; ``Planner.plan`` plans
+  such a scenario on it.
 - ``skycover.gym``: Gymnasium environments (centralised, and vectorised);
   ``skycover.pettingzoo``: a PettingZoo parallel environment, one agent per UAV;
   ``skycover.client``: a typed client of the HTTP service; ``skycover.reference``: the model's
@@ -23,7 +26,7 @@ from typing import Any, Mapping, Optional, Sequence, Union
 import numpy as np
 
 from . import _skycover
-from ._skycover import Planner, Scenario, agent_obs_matrix, load_policy, save_policy
+from ._skycover import Belief, Planner, Scenario, agent_obs_matrix, load_policy, save_policy
 
 __version__ = _skycover.__version__
 
@@ -31,6 +34,7 @@ __version__ = _skycover.__version__
 ScenarioLike = Union[str, "os.PathLike[str]", Mapping[str, Any], Scenario]
 
 __all__ = [
+    "Belief",
     "Planner",
     "Rollout",
     "Scenario",

@@ -1,6 +1,6 @@
 """Type stubs of the compiled binding (python/src/lib.rs)."""
 
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 import numpy.typing as npt
@@ -27,6 +27,7 @@ class Scenario:
     samples_per_period: int
     episode_length: int
     reward_mode: str
+    field_knowledge: str
     normalisation: tuple[float, float, float]
     geodetic: Optional[tuple[float, float, float, float]]
     def start(self) -> npt.NDArray[np.float64]: ...
@@ -45,6 +46,14 @@ class SwarmCore:
     def positions(self) -> npt.NDArray[np.float64]: ...
     def sensed(self) -> npt.NDArray[np.float64]: ...
     def agent_observations(self) -> npt.NDArray[np.float32]: ...
+    def belief(self) -> Optional[dict[str, Any]]: ...
+
+class Belief:
+    def __init__(self, scenario: Scenario, positions: npt.NDArray[np.float64],
+                 sensed: Optional[npt.NDArray[np.float64]] = None) -> None: ...
+    def observe(self, start: npt.NDArray[np.float64], end: npt.NDArray[np.float64],
+                sensed: npt.NDArray[np.float64]) -> None: ...
+    def maps(self) -> dict[str, Any]: ...
 
 class VecSwarmCore:
     def __init__(self, scenario: Scenario, num_envs: int, shield: bool = False, squash: bool = False,
@@ -61,8 +70,8 @@ class Planner:
     description: str
     swarm_size: Optional[int]
     def plan(self, scenario: Scenario, positions: npt.NDArray[np.float64],
-             sensed: Optional[npt.NDArray[np.float64]] = None, sink: Optional[int] = None
-             ) -> tuple[npt.NDArray[np.float64], Optional[str]]: ...
+             sensed: Optional[npt.NDArray[np.float64]] = None, sink: Optional[int] = None,
+             belief: Optional[Belief] = None) -> tuple[npt.NDArray[np.float64], Optional[str]]: ...
 
 def bundled_names() -> list[str]: ...
 def planner_names() -> list[str]: ...

@@ -98,6 +98,15 @@ class SwarmEnv(gymnasium.Env):
         """The UAVs' positions now, (N, 2) metres."""
         return self._core.positions()
 
+    def belief(self) -> Optional[dict[str, Any]]:
+        """What the swarm believes of a field its scenario does not tell
+        (``"field_knowledge": "sensed"``), from the episode's sensed values: ``mean``, ``std``,
+        ``unexplored`` (ny, nx) on the metrics grid, ``unexplored_share``, ``nrmse`` against the
+        scenario's field (the simulator's truth) and ``periods``. None when the field is known.
+        The observation is the same in both modes (positions and sensed values: the agent never
+        reads the field)."""
+        return self._core.belief()
+
 
 def _seeds(seed: Union[int, Sequence[int], None], k: int) -> list[int]:
     if seed is None:

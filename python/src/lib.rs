@@ -25,6 +25,7 @@ use skycover::batch::{jittered_start, run_episode, VALUE_NAMES};
 use skycover::learn::checkpoint::{decode_policy, encode_actor};
 use skycover::learn::env::swarm::{decode_action, Normalisation};
 use skycover::learn::nn::{Mlp, OutputActivation};
+use skycover::model::belief::{EpisodeBelief, FieldKnowledge};
 use skycover::model::field::Vec2;
 use skycover::model::reward::RewardTerms;
 use skycover::model::scenario::{Scenario as ModelScenario, BUNDLED};
@@ -147,6 +148,11 @@ impl Scenario {
     #[getter]
     fn episode_length(&self) -> u32 {
         self.world.scenario.episode_length
+    }
+    /// How much of the field the planners are told: "known", "sensed" or "prior".
+    #[getter]
+    fn field_knowledge(&self) -> &'static str {
+        self.world.scenario.field_knowledge.name()
     }
     /// The reward mode (`paper` or `coverage`).
     #[getter]
@@ -273,6 +279,8 @@ struct Core {
     reward_scale: f64,
     positions: Vec<Vec2>,
     sensed: Vec<f64>,
+    /// What the swarm has learned of a field its scenario does not tell (None when it does).
+    belief: Option<EpisodeBelief>,
     t: u32,
     rng: ChaCha8Rng,
     last: Option<(
@@ -312,6 +320,7 @@ impl Core {
             reward_scale,
             positions: Vec::new(),
             sensed: Vec::new(),
+            belief: None,
             t: 0,
             rng: ChaCha8Rng::seed_from_u64(0),
             last: None,
@@ -337,6 +346,8 @@ impl Core {
             .iter()
             .map(|p| self.world.sensed_at(*p))
             .collect();
+        let start = SwarmState::at_start(&self.world, self.positions.clone());
+        self.belief = EpisodeBelief::new(&self.world, &start);
         self.t = 0;
         self.last = None;
     }
@@ -372,6 +383,9 @@ impl Core {
         }
         let moved = world.step(&self.positions, &commands, s.sink);
         let a = world.assess(&moved, s.sink, self.metrics);
+        if let Some(b) = self.belief.as_mut() {
+            b.observe(&world, &self.positions, &moved.positions, &moved.sensed);
+        }
         self.positions = moved.positions;
         self.sensed = moved.sensed;
         self.t += 1;
@@ -531,6 +545,129 @@ impl SwarmCore {
             .encode(&self.core.positions, &self.core.sensed);
         agent_obs(py, &g, self.core.n(), self.core.world.scenario.sink)
     }
+
+    /// What the swarm believes of a field its scenario does not tell ([`Belief::maps`]), from
+    /// the episode's sensed values so far; None when the scenario knows its field.
+    fn belief<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        self.core
+            .belief
+            .as_ref()
+            .map(|b| belief_maps(py, b, &self.core.world))
+            .transpose()
+    }
+}
+
+/// A belief's maps on the scenario's metrics grid, as a dict of numpy arrays (ny, nx): `mean`,
+/// `std`, `unexplored`, and `unexplored_share`, `nrmse` (against the scenario's field, the
+/// simulator's truth), `periods`.
+fn belief_maps<'py>(
+    py: Python<'py>,
+    b: &EpisodeBelief,
+    world: &World,
+) -> PyResult<Bound<'py, PyDict>> {
+    let s = &world.scenario;
+    let (nx, ny) = world.grid.dims();
+    let maps = b.belief.maps(&s.area, s.cell);
+    let grid = |v: Vec<f64>| {
+        Array2::from_shape_vec((ny, nx), v)
+            .expect("the maps are on the metrics grid")
+            .into_pyarray(py)
+    };
+    let prior = (b.knowledge == FieldKnowledge::Prior).then(|| world.grid.density().to_vec());
+    let d = PyDict::new(py);
+    d.set_item("unexplored_share", maps.unexplored_share())?;
+    d.set_item("nrmse", maps.nrmse(world, prior.as_deref()))?;
+    d.set_item("periods", b.belief.periods())?;
+    let unexplored: Vec<bool> = maps.unexplored();
+    d.set_item(
+        "unexplored",
+        Array2::from_shape_vec((ny, nx), unexplored)
+            .expect("the maps are on the metrics grid")
+            .into_pyarray(py),
+    )?;
+    d.set_item("mean", grid(maps.mean))?;
+    d.set_item("std", grid(maps.std))?;
+    Ok(d)
+}
+
+/// What a swarm believes of a field its scenario does not tell (`field_knowledge` `sensed` or
+/// `prior`): the model's Bayesian fit to what the UAVs sensed, which [`Planner::plan`] plans on
+/// for such a scenario, as the service does with a swarm's memory.
+#[pyclass(module = "skycover._skycover")]
+pub struct Belief {
+    world: Arc<World>,
+    inner: EpisodeBelief,
+}
+
+#[pymethods]
+impl Belief {
+    /// A belief that has taken in the swarm at `positions` (N, 2), hovering there and sensing
+    /// `sensed` (N,) (default: what the scenario's field gives there, for simulations).
+    #[new]
+    #[pyo3(signature = (scenario, positions, sensed = None))]
+    fn new(
+        scenario: &Scenario,
+        positions: PyReadonlyArray2<'_, f64>,
+        sensed: Option<PyReadonlyArray1<'_, f64>>,
+    ) -> PyResult<Self> {
+        let world = scenario.world.clone();
+        let pts = read_points(&positions)?;
+        let mut start = SwarmState::at_start(&world, pts);
+        if let Some(v) = sensed {
+            start.sensed = read_values(&v, start.positions.len(), "sensed")?;
+        }
+        let inner = EpisodeBelief::new(&world, &start).ok_or_else(|| {
+            value_error(format!(
+                "scenario {:?} knows its field (field_knowledge \"known\"): it needs no belief",
+                world.scenario.name
+            ))
+        })?;
+        Ok(Belief { world, inner })
+    }
+
+    /// Take in one period: the UAVs flew from `start` to `end` (N, 2) and sensed `sensed` (N,)
+    /// along the way (the sum of the field at the period's samples, docs/model.md).
+    fn observe(
+        &mut self,
+        start: PyReadonlyArray2<'_, f64>,
+        end: PyReadonlyArray2<'_, f64>,
+        sensed: PyReadonlyArray1<'_, f64>,
+    ) -> PyResult<()> {
+        let (a, b) = (read_points(&start)?, read_points(&end)?);
+        if a.len() != b.len() {
+            return Err(value_error(format!(
+                "start has {} UAVs and end {}",
+                a.len(),
+                b.len()
+            )));
+        }
+        let y = read_values(&sensed, a.len(), "sensed")?;
+        self.inner.observe(&self.world, &a, &b, &y);
+        Ok(())
+    }
+
+    /// Its maps on the scenario's metrics grid: `mean`, `std`, `unexplored` (ny, nx), and
+    /// `unexplored_share`, `nrmse` (against the scenario's field), `periods`.
+    fn maps<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        belief_maps(py, &self.inner, &self.world)
+    }
+}
+
+/// `len` finite values >= 0 from `a`, or an error naming `what`.
+fn read_values(a: &PyReadonlyArray1<'_, f64>, len: usize, what: &str) -> PyResult<Vec<f64>> {
+    let v = a.as_array().to_vec();
+    if v.len() != len {
+        return Err(value_error(format!(
+            "{what} has {} values for {len} UAVs",
+            v.len()
+        )));
+    }
+    if v.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
+        return Err(value_error(format!(
+            "{what} holds a negative or non-finite value"
+        )));
+    }
+    Ok(v)
 }
 
 /// The observation of UAV i built from the global one `g` (3N numbers, (x, y, phi) per UAV):
@@ -845,7 +982,9 @@ impl Planner {
     /// Commands (N, 2) of (speed m/s, heading rad) for a swarm at `positions` (N, 2): validated
     /// like a request (inside the area, finite); `sensed` (N,) defaults to hover values, `sink`
     /// to the scenario's sink index. Returns (commands, fallback reason or None).
-    #[pyo3(signature = (scenario, positions, sensed = None, sink = None))]
+    /// A scenario that is not told its field is planned on `belief` ([`Belief`]), which it
+    /// then needs.
+    #[pyo3(signature = (scenario, positions, sensed = None, sink = None, belief = None))]
     fn plan<'py>(
         &self,
         py: Python<'py>,
@@ -853,8 +992,25 @@ impl Planner {
         positions: PyReadonlyArray2<'py, f64>,
         sensed: Option<PyReadonlyArray1<'py, f64>>,
         sink: Option<usize>,
+        belief: Option<PyRef<'py, Belief>>,
     ) -> PyResult<(Bound<'py, PyArray2<f64>>, Option<String>)> {
-        let world = &scenario.world;
+        let believed = match (&belief, scenario.world.scenario.field_knowledge) {
+            (Some(b), k) if k != FieldKnowledge::Known => Some(b.inner.planning_world(&scenario.world)),
+            (None, k) if k != FieldKnowledge::Known => {
+                return Err(value_error(format!(
+                    "scenario {:?} is not told its field (field_knowledge {:?}): pass belief=Belief(...), updated every period, to plan on what the swarm sensed",
+                    scenario.world.scenario.name,
+                    k.name()
+                )))
+            }
+            (Some(_), _) => {
+                return Err(value_error(
+                    "belief= is for a scenario that is not told its field; this one knows it",
+                ))
+            }
+            (None, _) => None,
+        };
+        let world: &World = believed.as_ref().unwrap_or(scenario.world.as_ref());
         let pts = read_points(&positions)?;
         let sensed: Option<Vec<f64>> = sensed.map(|s| s.as_array().to_vec());
         if let Some(s) = &sensed {
@@ -1156,6 +1312,7 @@ fn _skycover(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<SwarmCore>()?;
     m.add_class::<VecSwarmCore>()?;
     m.add_class::<Planner>()?;
+    m.add_class::<Belief>()?;
     m.add_function(wrap_pyfunction!(bundled_names, m)?)?;
     m.add_function(wrap_pyfunction!(planner_names, m)?)?;
     m.add_function(wrap_pyfunction!(plan_json, m)?)?;

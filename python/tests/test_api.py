@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import skycover
+from skycover.gym import SwarmEnv
 
 # docs/model.md section 14's worked example.
 WORKED_UAVS = [
@@ -154,3 +155,56 @@ def test_policy_files_round_trip_and_refuse_to_overwrite(tmp_path):
     speed = s.v_max * np.minimum(np.hypot(a[:, 0], a[:, 1]), 1)
     speed[s.sink] = 0
     np.testing.assert_allclose(commands[:, 0], speed, rtol=1e-5, atol=1e-4)
+
+
+def blind_scenario(name="paper-n20"):
+    s = json.loads(skycover.load_scenario(name).to_json())
+    s["field_knowledge"] = "sensed"
+    return skycover.load_scenario(s)
+
+
+def test_a_blind_scenario_plans_on_the_belief_not_on_the_field():
+    blind = blind_scenario()
+    assert blind.field_knowledge == "sensed"
+    start = blind.start()
+    planner = skycover.Planner("convex")
+    with pytest.raises(ValueError, match="belief=Belief"):
+        planner.plan(blind, start)
+    # The same reports in two worlds whose true fields differ: the plan depends only on what
+    # the swarm sensed, which is what it is given (here, the first field's values everywhere).
+    other = json.loads(blind.to_json())
+    other["field"] = [{"x": 900.0, "y": 100.0, "sigma": 60.0, "beta": 1.0}]
+    other = skycover.load_scenario(other)
+    sensed = blind.field_value(start) * blind.samples_per_period
+    plans = []
+    for world in (blind, other):
+        b = skycover.Belief(world, start, sensed)
+        commands, fallback = planner.plan(world, start, sensed, belief=b)
+        assert fallback is None
+        plans.append(commands)
+    np.testing.assert_array_equal(plans[0], plans[1])
+    # A known scenario takes no belief.
+    with pytest.raises(ValueError, match="knows"):
+        skycover.Belief(skycover.load_scenario("paper-n20"), start)
+
+
+def test_the_belief_learns_the_field_as_the_swarm_flies():
+    blind = blind_scenario()
+    b = skycover.Belief(blind, blind.start())
+    first = b.maps()
+    (ny, nx) = first["mean"].shape
+    assert first["unexplored"].shape == (ny, nx) and first["std"].shape == (ny, nx)
+    assert first["periods"] == 1
+    # The environment keeps one from the simulator's sensed values along the paths flown: as
+    # the swarm flies out, the unexplored share falls and the map error with it.
+    env = SwarmEnv(blind, jitter=False)
+    env.reset(seed=0)
+    assert env.belief()["periods"] == 1
+    for _ in range(60):
+        env.step(np.zeros(2 * env.n, dtype=np.float32) + 0.5)
+    late = env.belief()
+    assert late["periods"] == 61
+    assert late["unexplored_share"] < first["unexplored_share"]
+    assert late["nrmse"] < first["nrmse"]
+    # A scenario that knows its field keeps no belief.
+    assert SwarmEnv("paper-n20").belief() is None
