@@ -920,8 +920,9 @@ paths:
       description: |
         The positions reported in the swarm's last plan call, the commands returned, whether
         each UAV reaches the sink over radio links (d_ij <= r_c) at those positions, the links
-        themselves (at most 4096; `links_truncated` says when some were dropped), and the
-        scenario's radii, area, sink and no-fly zones.
+        themselves (at most 4096; `links_truncated` says when some were dropped), the
+        scenario's radii, area, sink and no-fly zones, and the position tracks' estimates with
+        their uncertainty.
       parameters:
         - { name: id, in: path, required: true, schema: { type: string }, examples: { my_swarm: { value: "my-swarm" } } }
       responses:
@@ -1009,7 +1010,12 @@ paths:
                         ]
                       ],
                       "links_truncated": false,
-                      "no_fly_zones": []
+                      "no_fly_zones": [],
+                      "tracks": [
+                        { "id": "u0", "x": 500.0, "y": 500.0, "sd_m": 3.0 },
+                        { "id": "u1", "x": 510.0, "y": 500.0, "sd_m": 3.0 },
+                        { "id": "u2", "x": 495.0, "y": 508.66, "sd_m": 3.0 }
+                      ]
                     }
         '404': { $ref: '#/components/responses/NotFound' }
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
@@ -2030,7 +2036,7 @@ components:
     SwarmStateView:
       type: object
       additionalProperties: false
-      required: [swarm_id, scenario, calls, last, area, r_s, r_c, sink, positions, commands, connected, links, links_truncated, no_fly_zones]
+      required: [swarm_id, scenario, calls, last, area, r_s, r_c, sink, positions, commands, connected, links, links_truncated, no_fly_zones, tracks]
       properties:
         swarm_id: { type: string }
         scenario: { type: string }
@@ -2062,6 +2068,18 @@ components:
         no_fly_zones:
           type: array
           items: { $ref: '#/components/schemas/NoFlyZone' }
+        tracks:
+          type: array
+          description: "Where the swarm's position tracks put each UAV after the last call (what the next plan starts from, missing UAVs included), with each estimate's standard deviation per axis; empty when the swarm keeps no tracks (position_filter raw or smoothing)."
+          items:
+            type: object
+            additionalProperties: false
+            required: [id, x, y, sd_m]
+            properties:
+              id: { type: string }
+              x: { type: number }
+              y: { type: number }
+              sd_m: { type: number, minimum: 0 }
     FieldGrid:
       type: object
       additionalProperties: false

@@ -7,7 +7,7 @@
 # Builds the release binary, starts `skycover serve --demo` on a free local port, waits for
 # /readyz and for the demo swarm to have a few plan calls, then runs Chromium headless against
 # `/`: once with --dump-dom, asserting on the status the page's script writes into
-# <body data-rendered="swarm=demo uavs=N links=L disconnected=D cells=C field=F charts=4 points=P">
+# <body data-rendered="swarm=demo uavs=N links=L disconnected=D cells=C field=F tracks=T charts=4 points=P">
 # (N UAVs drawn, the field heat map drew its cells, 4 charts with more than one point each),
 # and once with --screenshot, saved to target/dashboard.png; then /docs, asserting that Redoc drew
 # the API document's operations and examples; then a second server whose demo swarm is not told
@@ -119,6 +119,7 @@ field() { echo "$STATUS" | tr ' ' '\n' | sed -n "s/^$1=//p"; }
 [ "$(field uavs)" = "$N" ] || fail "the map drew $(field uavs) UAVs, expected N = $N"
 [ "$(field links)" -ge 1 ] || fail "the map drew no radio links"
 [ "$(field cells)" -ge 100 ] || fail "the field heat map drew $(field cells) cells"
+[ "$(field tracks)" = "$N" ] || fail "the map drew $(field tracks) position tracks, expected N = $N"
 [ "$(field field)" = scenario ] || fail "the map of a swarm that knows its field drew '$(field field)', not the scenario's field"
 [ "$(field charts)" = 4 ] || fail "$(field charts) of 4 charts drew data"
 [ "$(field points)" -gt 1 ] || fail "the charts have $(field points) points, expected > 1"

@@ -189,6 +189,19 @@
       ctx.lineTo(X(p.x) + len * Math.cos(c.heading), Y(p.y) - len * Math.sin(c.heading));
       ctx.stroke();
     });
+    // Position tracks: where the filter puts each UAV, inside a dashed circle holding it with
+    // 95% probability (radius sqrt(2 ln 20) = 2.45 standard deviations per axis).
+    var tracks = 0;
+    ctx.lineWidth = 1.5;
+    ctx.strokeStyle = '#00e5ff';
+    ctx.setLineDash([3, 3]);
+    (st.tracks || []).forEach(function (t) {
+      ctx.beginPath();
+      ctx.arc(X(t.x), Y(t.y), Math.max(2, 2.45 * t.sd_m * s), 0, 2 * Math.PI);
+      ctx.stroke();
+      tracks++;
+    });
+    ctx.setLineDash([]);
     // UAVs: connected small blue, disconnected large red; the sink a black square.
     var drawn = 0, lost = 0;
     P.forEach(function (p, i) {
@@ -226,7 +239,7 @@
     ctx.lineWidth = 1;
     ctx.strokeStyle = '#000';
     ctx.strokeRect(X(0), Y(H), W * s, H * s);
-    return { uavs: drawn, links: links, disconnected: lost, cells: cells };
+    return { uavs: drawn, links: links, disconnected: lost, cells: cells, tracks: tracks };
   }
 
   function fmt(v, d) {
@@ -351,7 +364,8 @@
             mapLegend.textContent = f.kind === 'belief' ? 'what the swarm believes (grey: unexplored)' : 'interest field';
             document.body.setAttribute('data-rendered',
               'swarm=' + id + ' uavs=' + m.uavs + ' links=' + m.links + ' disconnected=' + m.disconnected +
-              ' cells=' + m.cells + ' field=' + f.kind + ' charts=' + c.charts + ' points=' + c.points);
+              ' cells=' + m.cells + ' field=' + f.kind + ' tracks=' + m.tracks + ' charts=' + c.charts +
+              ' points=' + c.points);
           });
         });
     }).catch(function (e) {

@@ -503,6 +503,23 @@ pub struct SwarmStateView {
     pub links_truncated: bool,
     /// The scenario's no-fly zones.
     pub no_fly_zones: Vec<NoFlyZone>,
+    /// Where the swarm's position tracks put each UAV after the last call (the positions the
+    /// next plan starts from, missing UAVs included) and each estimate's standard deviation per
+    /// axis; empty when the swarm keeps no tracks (`position_filter` raw or smoothing).
+    pub tracks: Vec<TrackView>,
+}
+
+/// One UAV's position track in `GET /v1/swarms/{id}/state`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrackView {
+    /// The UAV's id.
+    pub id: String,
+    /// Estimated east (m).
+    pub x: f64,
+    /// Estimated north (m).
+    pub y: f64,
+    /// The estimate's standard deviation per axis (m).
+    pub sd_m: f64,
 }
 
 pub(super) fn unknown_swarm(id: &str) -> ApiError {
@@ -532,6 +549,24 @@ pub async fn swarm_state(
     let n = e.last_positions.len();
     let mut connected = v.connected;
     connected.resize(n, false);
+    // The tracks live in the swarm's memory (a second read of the store).
+    let memory = st.swarms.memory(&id).await.map_err(store_unavailable)?;
+    let tracks = match &memory {
+        Some(m) if m.variances.len() == m.ids.len() => m
+            .ids
+            .iter()
+            .zip(&m.positions)
+            .zip(&m.variances)
+            .filter(|((_, p), var)| p.x.is_finite() && p.y.is_finite() && var.is_finite())
+            .map(|((id, p), var)| TrackView {
+                id: id.clone(),
+                x: p.x,
+                y: p.y,
+                sd_m: var.max(0.0).sqrt(),
+            })
+            .collect(),
+        _ => Vec::new(),
+    };
     Ok(Json(SwarmStateView {
         swarm_id: id,
         scenario: e.scenario,
@@ -550,6 +585,7 @@ pub async fn swarm_state(
         links: v.links.iter().map(|&(a, b)| [a, b]).collect(),
         links_truncated: v.links_truncated,
         no_fly_zones: v.no_fly_zones,
+        tracks,
     }))
 }
 

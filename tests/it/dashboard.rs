@@ -114,6 +114,18 @@ async fn swarm_state_has_positions_connectivity_and_links() {
     let track = &first.json()["track"]["uavs"][7];
     assert_eq!(track["report"], "rejected", "{track}");
     assert_ne!(track["x"], 990.0);
+    // The state's tracks are the answer's: the rejected report left UAV 7's estimate at the
+    // ring, away from the report the map draws.
+    let v = get(&app, "/v1/swarms/ring/state").await.json();
+    let tracks = v["tracks"].as_array().unwrap();
+    assert_eq!(tracks.len(), 20);
+    let t7 = tracks.iter().find(|t| t["id"] == "u7").unwrap();
+    assert_eq!(
+        (&t7["x"], &t7["y"], &t7["sd_m"]),
+        (&track["x"], &track["y"], &track["sd_m"])
+    );
+    assert_eq!(v["positions"][7]["x"], 990.0);
+    assert!(tracks.iter().all(|t| t["sd_m"].as_f64().unwrap() > 0.0));
     let second = post(&app, "/v1/plan", &body).await;
     assert_eq!(second.json()["track"]["uavs"][7]["report"], "restarted");
     let v = get(&app, "/v1/swarms/ring/state").await.json();
