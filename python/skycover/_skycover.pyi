@@ -37,7 +37,8 @@ class Scenario:
 
 class SwarmCore:
     def __init__(self, scenario: Scenario, shield: bool = False, squash: bool = False, jitter: bool = True,
-                 metrics: bool = False, reward_scale: float = 1.0) -> None: ...
+                 metrics: bool = False, reward_scale: float = 1.0, position_noise_m: float = 0.0,
+                 sensed_noise: float = 0.0) -> None: ...
     n: int
     t: int
     def reset(self, seed: int) -> npt.NDArray[np.float32]: ...

@@ -60,6 +60,11 @@ class SwarmEnv(gymnasium.Env):
         jitter: start each episode up to 5 m from the scenario's start (seeded). Default True.
         metrics: add the coverage metrics to ``info`` each step (about 5x slower). Default False.
         reward_scale: multiplies the reward. Default 1.
+        position_noise_m: report noise on the observed positions, a Gaussian per axis with this
+            standard deviation (m), clamped to the area; the dynamics, reward and
+            ``positions()`` stay true. Default 0.
+        sensed_noise: relative noise on the observed sensed values (each times 1 + a Gaussian
+            of this standard deviation, at least 0). Default 0.
     """
 
     metadata = {"render_modes": []}
@@ -73,11 +78,15 @@ class SwarmEnv(gymnasium.Env):
         jitter: bool = True,
         metrics: bool = False,
         reward_scale: float = 1.0,
+        position_noise_m: float = 0.0,
+        sensed_noise: float = 0.0,
     ) -> None:
         super().__init__()
         self.scenario = load_scenario(scenario)
         self.n = self.scenario.n
-        self._core = SwarmCore(self.scenario, shield, squash, jitter, metrics, reward_scale)
+        self._core = SwarmCore(
+            self.scenario, shield, squash, jitter, metrics, reward_scale, position_noise_m, sensed_noise
+        )
         self.observation_space = observation_space(self.n)
         self.action_space = action_space(self.n, squash)
 

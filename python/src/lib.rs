@@ -23,6 +23,7 @@ use rand_chacha::ChaCha8Rng;
 use skycover::api::{self, EvaluateRequest, UavState};
 use skycover::batch::{jittered_start, run_episode, VALUE_NAMES};
 use skycover::learn::checkpoint::{decode_policy, encode_actor};
+use skycover::learn::ddpg::standard_normal;
 use skycover::learn::env::swarm::{decode_action, Normalisation};
 use skycover::learn::nn::{Mlp, OutputActivation};
 use skycover::model::belief::{EpisodeBelief, FieldKnowledge};
@@ -281,6 +282,14 @@ struct Core {
     sensed: Vec<f64>,
     /// What the swarm has learned of a field its scenario does not tell (None when it does).
     belief: Option<EpisodeBelief>,
+    /// Report noise on the observation: per-axis standard deviation of the positions (m) and
+    /// relative standard deviation of the sensed values (0: exact).
+    position_noise_m: f64,
+    sensed_noise: f64,
+    /// The noise's own stream, seeded by the episode (so the dynamics' draws do not move).
+    noise_rng: ChaCha8Rng,
+    /// The current observation (noisy when asked), drawn once per reset and step.
+    observed: Vec<f32>,
     t: u32,
     rng: ChaCha8Rng,
     last: Option<(
@@ -321,6 +330,10 @@ impl Core {
             positions: Vec::new(),
             sensed: Vec::new(),
             belief: None,
+            position_noise_m: 0.0,
+            sensed_noise: 0.0,
+            noise_rng: ChaCha8Rng::seed_from_u64(0),
+            observed: Vec::new(),
             t: 0,
             rng: ChaCha8Rng::seed_from_u64(0),
             last: None,
@@ -348,8 +361,56 @@ impl Core {
             .collect();
         let start = SwarmState::at_start(&self.world, self.positions.clone());
         self.belief = EpisodeBelief::new(&self.world, &start);
+        self.noise_rng = ChaCha8Rng::seed_from_u64(episode_seed ^ 0x6e6f_6973_655f_6f62);
         self.t = 0;
         self.last = None;
+        self.observe();
+    }
+
+    /// Report noise on the observation ([`Core::observe`]); errors name the bad option.
+    fn with_noise(mut self, position_noise_m: f64, sensed_noise: f64) -> PyResult<Core> {
+        if !(position_noise_m.is_finite() && (0.0..=1000.0).contains(&position_noise_m)) {
+            return Err(value_error(format!(
+                "position_noise_m must be in [0, 1000] metres, got {position_noise_m}"
+            )));
+        }
+        if !(sensed_noise.is_finite() && (0.0..=10.0).contains(&sensed_noise)) {
+            return Err(value_error(format!(
+                "sensed_noise must be in [0, 10] (relative), got {sensed_noise}"
+            )));
+        }
+        self.position_noise_m = position_noise_m;
+        self.sensed_noise = sensed_noise;
+        self.observe();
+        Ok(self)
+    }
+
+    /// Draw the current observation: the true state, or with report noise the positions moved
+    /// by a Gaussian per axis (clamped to the area, as the service clamps reports) and the
+    /// sensed values scaled by 1 + a Gaussian (at least 0; the encoding caps it as any value).
+    fn observe(&mut self) {
+        if self.position_noise_m == 0.0 && self.sensed_noise == 0.0 {
+            self.observed = self.norm.encode(&self.positions, &self.sensed);
+            return;
+        }
+        let area = self.world.scenario.area;
+        let (sp, ss) = (self.position_noise_m, self.sensed_noise);
+        let rng = &mut self.noise_rng;
+        let positions: Vec<Vec2> = self
+            .positions
+            .iter()
+            .map(|p| {
+                let dx = sp * standard_normal(rng);
+                let dy = sp * standard_normal(rng);
+                area.clamp(p + Vec2::new(dx, dy))
+            })
+            .collect();
+        let sensed: Vec<f64> = self
+            .sensed
+            .iter()
+            .map(|y| (y * (1.0 + ss * standard_normal(rng))).max(0.0))
+            .collect();
+        self.observed = self.norm.encode(&positions, &sensed);
     }
 
     /// Seed the environment's stream and start an episode from its first draw.
@@ -360,7 +421,7 @@ impl Core {
     }
 
     fn obs_into(&self, out: &mut [f32]) {
-        out.copy_from_slice(&self.norm.encode(&self.positions, &self.sensed));
+        out.copy_from_slice(&self.observed);
     }
 
     fn step(&mut self, action: &[f32]) -> StepOut {
@@ -390,6 +451,7 @@ impl Core {
         self.sensed = moved.sensed;
         self.t += 1;
         self.last = Some((a.terms, a.reward, a.metrics));
+        self.observe();
         StepOut {
             reward: a.reward * self.reward_scale,
             truncated: self.t >= s.episode_length,
@@ -444,7 +506,8 @@ pub struct SwarmCore {
 #[pymethods]
 impl SwarmCore {
     #[new]
-    #[pyo3(signature = (scenario, shield = false, squash = false, jitter = true, metrics = false, reward_scale = 1.0))]
+    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (scenario, shield = false, squash = false, jitter = true, metrics = false, reward_scale = 1.0, position_noise_m = 0.0, sensed_noise = 0.0))]
     fn new(
         scenario: &Scenario,
         shield: bool,
@@ -452,6 +515,8 @@ impl SwarmCore {
         jitter: bool,
         metrics: bool,
         reward_scale: f64,
+        position_noise_m: f64,
+        sensed_noise: f64,
     ) -> PyResult<Self> {
         Ok(SwarmCore {
             core: Core::new(
@@ -461,7 +526,8 @@ impl SwarmCore {
                 jitter,
                 metrics,
                 reward_scale,
-            )?,
+            )?
+            .with_noise(position_noise_m, sensed_noise)?,
         })
     }
 
@@ -479,10 +545,7 @@ impl SwarmCore {
     /// Start an episode from the stream seeded with `seed`; the observation.
     fn reset<'py>(&mut self, py: Python<'py>, seed: u64) -> Bound<'py, PyArray1<f32>> {
         self.core.reset(seed);
-        self.core
-            .norm
-            .encode(&self.core.positions, &self.core.sensed)
-            .into_pyarray(py)
+        self.core.observed.clone().into_pyarray(py)
     }
 
     /// Start an episode from exactly the start `skycover run` gives episode seed
@@ -493,10 +556,7 @@ impl SwarmCore {
         episode_seed: u64,
     ) -> Bound<'py, PyArray1<f32>> {
         self.core.restart(episode_seed);
-        self.core
-            .norm
-            .encode(&self.core.positions, &self.core.sensed)
-            .into_pyarray(py)
+        self.core.observed.clone().into_pyarray(py)
     }
 
     /// One control period: (observation, reward, terminated, truncated, info).
@@ -514,10 +574,7 @@ impl SwarmCore {
     )> {
         let a = read_action(&action, 2 * self.core.n())?;
         let out = self.core.step(a);
-        let obs = self
-            .core
-            .norm
-            .encode(&self.core.positions, &self.core.sensed);
+        let obs = self.core.observed.clone();
         Ok((
             obs.into_pyarray(py),
             out.reward,
@@ -539,11 +596,8 @@ impl SwarmCore {
 
     /// The per-UAV observations of the current state, shape (N, 3N + 2) ([`agent_obs_matrix`]).
     fn agent_observations<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f32>> {
-        let g = self
-            .core
-            .norm
-            .encode(&self.core.positions, &self.core.sensed);
-        agent_obs(py, &g, self.core.n(), self.core.world.scenario.sink)
+        let g = &self.core.observed;
+        agent_obs(py, g, self.core.n(), self.core.world.scenario.sink)
     }
 
     /// What the swarm believes of a field its scenario does not tell ([`Belief::maps`]), from

@@ -145,3 +145,37 @@ def test_vector_env_matches_single_envs_and_autoresets():
                 assert not np.array_equal(obs, infos["final_obs"])
         runs.append(np.array(seen))
     np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_noisy_reports_move_the_observation_not_the_swarm():
+    s = skycover.load_scenario("paper-n20")
+    width, height, _ = s.normalisation
+    exact = SwarmEnv(s, jitter=False)
+    noisy = SwarmEnv(s, jitter=False, position_noise_m=5.0, sensed_noise=0.1)
+    again = SwarmEnv(s, jitter=False, position_noise_m=5.0, sensed_noise=0.1)
+    o1, _ = exact.reset(seed=3)
+    o2, _ = noisy.reset(seed=3)
+    o3, _ = again.reset(seed=3)
+    rng = np.random.default_rng(0)
+    dpos, rel = [], []
+    for _ in range(20):
+        np.testing.assert_array_equal(o2, o3)  # the same seed, the same noise
+        assert noisy.observation_space.contains(o2)
+        np.testing.assert_array_equal(exact.positions(), noisy.positions())  # the truth flies
+        # The encoding (docs/model.md section 9): x / W * 2 - 1, y / H * 2 - 1,
+        # min(phi / phi_scale, 1.5) * 2 - 1.
+        dpos += list((o2[0::3] - o1[0::3]) * width / 2) + list((o2[1::3] - o1[1::3]) * height / 2)
+        phi1, phi2 = (o1[2::3] + 1) / 2, (o2[2::3] + 1) / 2
+        on = (phi1 > 1e-3) & (phi2 < 1.4)
+        rel += list(phi2[on] / phi1[on] - 1.0)
+        a = rng.uniform(-1, 1, exact.action_space.shape).astype(np.float32)
+        (o1, r1, *_), (o2, r2, *_), (o3, *_) = exact.step(a), noisy.step(a), again.step(a)
+        assert r1 == r2  # the reward is the true state's
+    # 800 position errors of sd 5 m (sample sd within +-3 of its own sd, 0.13 m) and the
+    # relative sensed errors of sd 0.1.
+    assert abs(np.std(dpos) - 5.0) < 0.4, np.std(dpos)
+    assert abs(np.mean(dpos)) < 0.6
+    assert abs(np.std(rel) - 0.1) < 0.02, np.std(rel)
+    with pytest.raises(ValueError, match="position_noise_m"):
+        SwarmEnv(s, position_noise_m=-1.0)
+    check_env(SwarmEnv("paper-n15", position_noise_m=3.0, sensed_noise=0.1), skip_render_check=True)
