@@ -116,6 +116,8 @@ def main():
     ap.add_argument("--origin", required=True, help="LAT,LON[,ALT] of the scenario's frame")
     ap.add_argument("--base-port", type=int, default=14600)
     ap.add_argument("--count", type=int, help="vehicles (default: the scenario's N less the sink)")
+    ap.add_argument("--include-sink", action="store_true",
+                    help="fly the sink too: vehicle 1 starts at the sink's start (bridge: --sink-vehicle v1)")
     ap.add_argument("--period-s", type=float, default=1.0, help="wall seconds per scenario period")
     ap.add_argument("--duration-s", type=float, default=60.0)
     ap.add_argument("--noise-m", type=float, default=0.0, help="report noise per axis (m)")
@@ -133,7 +135,10 @@ def main():
     frame = Frame(origin[0], origin[1], origin[2] if len(origin) > 2 else 0.0)
     tau, v_max, f = sc["tau"], sc["v_max"], sc["f"]
     starts = [(p["x"], p["y"]) for p in sc["start"]["positions"]]
-    starts = [p for i, p in enumerate(starts) if i != sc["sink"]]
+    if args.include_sink:
+        starts = [starts[sc["sink"]]] + [p for i, p in enumerate(starts) if i != sc["sink"]]
+    else:
+        starts = [p for i, p in enumerate(starts) if i != sc["sink"]]
     count = args.count or len(starts)
     rng = random.Random(args.seed)
     autopilot = PX4 if args.autopilot == "px4" else ARDUPILOT

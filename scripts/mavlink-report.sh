@@ -20,8 +20,10 @@ ORIGIN=47.3977,8.5456,488
 PERIOD=0.2
 PERIODS=200
 
-# label planner fleet-args... (the bridge's own extra arguments in BRIDGE_EXTRA)
+# label planner fleet-args... (the bridge's own extra arguments in BRIDGE_EXTRA; VEHICLES
+# simulated vehicles, 19 with the ground station as the sink)
 BRIDGE_EXTRA=()
+VEHICLES=19
 fly() {
   local label=$1 planner=$2; shift 2
   local base=$((24000 + RANDOM % 20000))
@@ -31,7 +33,7 @@ fly() {
   local fleet=$!
   sleep 1
   local eps=()
-  for i in $(seq 0 18); do eps+=(--connect "udpout:127.0.0.1:$((base + i))"); done
+  for i in $(seq 0 $((VEHICLES - 1))); do eps+=(--connect "udpout:127.0.0.1:$((base + i))"); done
   "$BIN" mavlink paper-n20 --planner "$planner" --origin "$ORIGIN" --period-s "$PERIOD" \
     --periods "$PERIODS" --wait-s 1 --log "$OUT/$label.jsonl" --force "${eps[@]}" "${BRIDGE_EXTRA[@]}" \
     > "$OUT/$label.summary.json" 2> "$OUT/$label.stderr"
@@ -45,6 +47,12 @@ fly events convex --drop 0.05 --leave-offboard 5:70 --dropout 7:130 --seed 3
 fly ardupilot convex --autopilot ardupilot --seed 4
 fly clean-lloyd lloyd
 fly clean-ddpg ddpg:general
+# All 20 UAVs flown: vehicle 1 is the sink (it hovers, as paper-n20's sink does).
+VEHICLES=20
+BRIDGE_EXTRA=(--sink-vehicle v1)
+fly vehicle-sink convex --include-sink --drop 0.05 --seed 5
+VEHICLES=19
+BRIDGE_EXTRA=()
 # Planned by a running service instead of in the bridge (the fleet is its swarm "fleet").
 PORT=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
 "$BIN" serve --addr "127.0.0.1:$PORT" 2> "$OUT/serve.stderr" &
