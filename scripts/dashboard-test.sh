@@ -68,6 +68,17 @@ cleanup() {
 }
 trap cleanup EXIT
 
+# Wait until the demo swarm of the server at $URL has 3 plan calls (CALLS), or fail naming $1.
+wait_for_demo_calls() {
+	for _ in $(seq 1 100); do
+		CALLS=$(curl -fsS "$URL/v1/swarms/demo/metrics" 2>/dev/null | grep -o '"calls":[0-9]*' | head -1 | grep -o '[0-9]*$' || true)
+		[ "${CALLS:-0}" -ge 3 ] && return
+		sleep 0.3
+	done
+	cat "$LOG" >&2
+	fail "the $1 has ${CALLS:-0} plan calls after 30 s"
+}
+
 "$BIN" serve --demo --demo-scenario "$SCENARIO" --demo-planner "$PLANNER" --addr "127.0.0.1:$PORT" >"$LOG" 2>&1 &
 SERVER_PID=$!
 
@@ -89,15 +100,7 @@ grep -q "dashboard: $URL/" "$LOG" || fail "the server did not print the dashboar
 # The demo must have flown a few periods so the charts have points to draw.
 N=$(curl -fsS "$URL/v1/scenarios" | grep -o "\"name\":\"$SCENARIO\",\"n\":[0-9]*" | grep -o '[0-9]*$') ||
 	fail "scenario $SCENARIO not listed"
-for _ in $(seq 1 100); do
-	CALLS=$(curl -fsS "$URL/v1/swarms/demo/metrics" 2>/dev/null | grep -o '"calls":[0-9]*' | head -1 | grep -o '[0-9]*$' || true)
-	[ "${CALLS:-0}" -ge 3 ] && break
-	sleep 0.3
-done
-[ "${CALLS:-0}" -ge 3 ] || {
-	cat "$LOG" >&2
-	fail "the demo swarm has ${CALLS:-0} plan calls after 30 s"
-}
+wait_for_demo_calls "demo swarm"
 echo "dashboard-test: demo swarm has $CALLS calls (N = $N)"
 
 chromium_run() {
@@ -155,15 +158,7 @@ URL="http://127.0.0.1:$PORT"
 "$BIN" serve --demo --demo-scenario blind-n20 --demo-planner "$PLANNER" --scenarios "$WORK/scenarios" \
 	--addr "127.0.0.1:$PORT" >"$LOG" 2>&1 &
 SERVER_PID=$!
-for _ in $(seq 1 100); do
-	CALLS=$(curl -fsS "$URL/v1/swarms/demo/metrics" 2>/dev/null | grep -o '"calls":[0-9]*' | head -1 | grep -o '[0-9]*$' || true)
-	[ "${CALLS:-0}" -ge 3 ] && break
-	sleep 0.3
-done
-[ "${CALLS:-0}" -ge 3 ] || {
-	cat "$LOG" >&2
-	fail "the blind demo swarm has ${CALLS:-0} plan calls after 30 s"
-}
+wait_for_demo_calls "blind demo swarm"
 chromium_run --dump-dom "$URL/#swarm=demo" >"$WORK/dom-blind.html" || {
 	tail -20 "$WORK/chromium.log" >&2
 	fail "chromium --dump-dom (blind) failed"

@@ -60,7 +60,10 @@ async fn the_page_is_served_with_its_script_and_style_inlined() {
     assert!(html.contains("getContext('2d')"));
     // Offline: nothing fetched from elsewhere (no CDN, no web fonts).
     assert!(!html.contains("http://") && !html.contains("https://"));
-    assert!(!html.contains("<script src") && !html.contains("<link"));
+    // The one <link> is an inline icon, so the browser asks for no /favicon.ico either.
+    let rest = html.replace(r#"<link rel="icon" href="data:,">"#, "");
+    assert!(!rest.contains("<script src") && !rest.contains("<link"));
+    assert!(html.contains(r#"<link rel="icon" href="data:,">"#));
     // The page is GET only.
     let r = post(&app, "/", &json!({})).await;
     assert_error(&r, StatusCode::METHOD_NOT_ALLOWED, "method_not_allowed");
