@@ -4,7 +4,7 @@ use super::admission::{run_job, Lane};
 use super::error::{quote, ApiError, ApiJson};
 use super::state::{AppState, Catalog};
 use super::store::{RecordedCall, StoreError, StoreHealth};
-use super::swarms::{SwarmRecord, SwarmView, MAX_LINKS, MAX_ZONES};
+use super::swarms::{SwarmRecord, SwarmView, TrackView, MAX_LINKS, MAX_ZONES};
 use super::telemetry::{self, RequestFacts};
 use crate::api::{
     check_budget, cost, evaluation, non_finite_error, plan_swarm_tracked, prepare_inline_within,
@@ -268,7 +268,7 @@ pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanRe
             sink.as_deref(),
             memory.as_ref(),
         )?;
-        let view = record_view.then(|| swarm_view(&world, &p.state));
+        let view = record_view.then(|| swarm_view(&world, &p.state, &p.memory));
         Ok::<_, RequestError>((p, uavs, view))
     })
     .await?
@@ -307,7 +307,7 @@ pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanRe
 }
 
 /// The map data of a validated swarm: radii, area, sink, and the connectivity of its positions.
-fn swarm_view(world: &World, state: &SwarmState) -> SwarmView {
+fn swarm_view(world: &World, state: &SwarmState, memory: &crate::api::SwarmMemory) -> SwarmView {
     let sc = &world.scenario;
     let reach = connectivity::reach(&state.positions, sc.r_c, state.sink);
     let mut links = connectivity::links(&state.positions, sc.r_c);
@@ -326,6 +326,7 @@ fn swarm_view(world: &World, state: &SwarmState) -> SwarmView {
             .collect(),
         links_truncated,
         no_fly_zones: sc.no_fly_zones.iter().take(MAX_ZONES).copied().collect(),
+        tracks: TrackView::of_memory(memory),
     }
 }
 
@@ -509,19 +510,6 @@ pub struct SwarmStateView {
     pub tracks: Vec<TrackView>,
 }
 
-/// One UAV's position track in `GET /v1/swarms/{id}/state`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct TrackView {
-    /// The UAV's id.
-    pub id: String,
-    /// Estimated east (m).
-    pub x: f64,
-    /// Estimated north (m).
-    pub y: f64,
-    /// The estimate's standard deviation per axis (m).
-    pub sd_m: f64,
-}
-
 pub(super) fn unknown_swarm(id: &str) -> ApiError {
     ApiError::new(
         StatusCode::NOT_FOUND,
@@ -549,24 +537,6 @@ pub async fn swarm_state(
     let n = e.last_positions.len();
     let mut connected = v.connected;
     connected.resize(n, false);
-    // The tracks live in the swarm's memory (a second read of the store).
-    let memory = st.swarms.memory(&id).await.map_err(store_unavailable)?;
-    let tracks = match &memory {
-        Some(m) if m.variances.len() == m.ids.len() => m
-            .ids
-            .iter()
-            .zip(&m.positions)
-            .zip(&m.variances)
-            .filter(|((_, p), var)| p.x.is_finite() && p.y.is_finite() && var.is_finite())
-            .map(|((id, p), var)| TrackView {
-                id: id.clone(),
-                x: p.x,
-                y: p.y,
-                sd_m: var.max(0.0).sqrt(),
-            })
-            .collect(),
-        _ => Vec::new(),
-    };
     Ok(Json(SwarmStateView {
         swarm_id: id,
         scenario: e.scenario,
@@ -585,7 +555,7 @@ pub async fn swarm_state(
         links: v.links.iter().map(|&(a, b)| [a, b]).collect(),
         links_truncated: v.links_truncated,
         no_fly_zones: v.no_fly_zones,
-        tracks,
+        tracks: v.tracks,
     }))
 }
 

@@ -12,7 +12,7 @@
 //!   counted. docs/swarm-store.md has the layout and the failure rules.
 
 use super::handlers::{SwarmList, SwarmSummary};
-use super::swarms::{SwarmRecord, SwarmStore, SwarmView, MAX_LINKS, MAX_ZONES};
+use super::swarms::{SwarmRecord, SwarmStore, SwarmView, TrackView, MAX_LINKS, MAX_ZONES};
 use crate::api::{SwarmMemory, UavCommand, UavState};
 use crate::model::belief::FieldBelief;
 use crate::model::field::Vec2;
@@ -366,6 +366,9 @@ struct StoredState {
     links: Vec<(u32, u32)>,
     links_truncated: bool,
     no_fly_zones: Vec<NoFlyZone>,
+    /// Absent in states written before the tracks were kept.
+    #[serde(default)]
+    tracks: Vec<TrackView>,
 }
 
 /// The eviction after a write that left the index above the cap: pop the least recently used
@@ -575,6 +578,7 @@ impl RedisStore {
             links: v.links.iter().take(MAX_LINKS).copied().collect(),
             links_truncated: v.links_truncated || v.links.len() > MAX_LINKS,
             no_fly_zones: v.no_fly_zones.iter().take(MAX_ZONES).copied().collect(),
+            tracks: v.tracks.clone(),
         }))?;
         let memory = encode(serde_json::to_string(&StoredMemory::from(&c.memory)))?;
         let missing = c.memory.missing_calls.iter().filter(|m| **m > 0).count();
@@ -824,6 +828,7 @@ impl SwarmBackend for RedisBackend {
                     links: s.links,
                     links_truncated: s.links_truncated,
                     no_fly_zones: s.no_fly_zones,
+                    tracks: s.tracks,
                 },
             }))
         })

@@ -50,6 +50,44 @@ pub struct SwarmView {
     pub links_truncated: bool,
     /// The scenario's no-fly zones, at most [`MAX_ZONES`].
     pub no_fly_zones: Vec<crate::model::scenario::NoFlyZone>,
+    /// Where the swarm's position tracks put each UAV after the call (missing UAVs included);
+    /// empty when the swarm keeps no tracks.
+    pub tracks: Vec<TrackView>,
+}
+
+/// One UAV's position track as `GET /v1/swarms/{id}/state` shows it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TrackView {
+    /// The UAV's id.
+    pub id: String,
+    /// Estimated east (m).
+    pub x: f64,
+    /// Estimated north (m).
+    pub y: f64,
+    /// The estimate's standard deviation per axis (m).
+    pub sd_m: f64,
+}
+
+impl TrackView {
+    /// The tracks of a swarm's memory after a call (planning order): none when it keeps no
+    /// tracks (`position_filter` raw or smoothing) or a track is not finite.
+    pub fn of_memory(m: &crate::api::SwarmMemory) -> Vec<TrackView> {
+        if m.variances.len() != m.ids.len() {
+            return Vec::new();
+        }
+        m.ids
+            .iter()
+            .zip(&m.positions)
+            .zip(&m.variances)
+            .filter(|((_, p), var)| p.x.is_finite() && p.y.is_finite() && var.is_finite())
+            .map(|((id, p), var)| TrackView {
+                id: id.clone(),
+                x: p.x,
+                y: p.y,
+                sd_m: var.max(0.0).sqrt(),
+            })
+            .collect()
+    }
 }
 
 /// Most no-fly zones kept per swarm.
@@ -113,6 +151,8 @@ impl SwarmEntry {
             + vec_bytes::<bool>(v.connected.capacity())
             + vec_bytes::<(u32, u32)>(v.links.capacity())
             + vec_bytes::<crate::model::scenario::NoFlyZone>(v.no_fly_zones.capacity())
+            + vec_bytes::<TrackView>(v.tracks.capacity())
+            + v.tracks.iter().map(|t| string_bytes(&t.id)).sum::<usize>()
             + memory_bytes(&self.memory)
     }
 }

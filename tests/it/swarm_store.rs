@@ -213,6 +213,8 @@ async fn two_instances_sharing_redis_see_one_history_and_it_survives_a_restart()
     assert_eq!(sa.status, 200, "{}", sa.text);
     assert_eq!(sa.json(), get(&b, "/v1/swarms/shared/state").await.json());
     assert_eq!(sa.json()["positions"].as_array().unwrap().len(), 20);
+    // The position tracks travel with the stored state: one per UAV, read by the other replica.
+    assert_eq!(sa.json()["tracks"].as_array().unwrap().len(), 20);
     assert_eq!(get(&b, "/v1/swarms").await.json()["swarms"][0]["calls"], 5);
 
     // The memory is shared too: UAVs reported to one instance and missing from the next call
