@@ -1045,42 +1045,29 @@ fn resolve_planners(
                 sources.retain(|(s, _, _)| *s != stem);
                 sources.push((stem, path.display().to_string(), bytes.into()));
             }
-            let stems: Vec<String> = sources.iter().map(|(s, _, _)| s.clone()).collect();
+            let mut loaded = Vec::new();
+            let mut fingerprints = std::collections::HashMap::new();
             for (stem, origin, bytes) in &sources {
                 if !keep(stem) {
                     continue;
                 }
-                // A network for beliefs whose partner is here plans as part of it (below).
-                if stem
-                    .strip_suffix(blind_suffix)
-                    .is_some_and(|partner| stems.iter().any(|s| s == partner))
-                {
-                    continue;
-                }
                 let pname = format!("ddpg:{stem}");
-                let mut fingerprint = fnv1a(bytes);
-                let mut policy = match LoadedPolicy::from_bytes(&pname, bytes) {
-                    Ok(p) => p,
-                    Err(e) => {
-                        notes.push(format!("{pname}: skipped: {origin}: {e}"));
-                        continue;
+                match LoadedPolicy::from_bytes(&pname, bytes) {
+                    Ok(p) => {
+                        fingerprints.insert(pname, fnv1a(bytes));
+                        loaded.push(p);
                     }
-                };
-                let blind_stem = format!("{stem}{blind_suffix}");
-                if let (LoadedPolicy::General(g), Some((_, blind_origin, blind_bytes))) =
-                    (&policy, sources.iter().find(|(s, _, _)| *s == blind_stem))
-                {
-                    match crate::planner::general::GeneralPolicy::from_bytes(
-                        &blind_stem,
-                        blind_bytes,
-                    ) {
-                        Ok(b) => {
-                            policy = LoadedPolicy::General(g.clone().with_blind(b));
-                            fingerprint = format!("{fingerprint}+{}", fnv1a(blind_bytes));
-                        }
-                        Err(e) => {
-                            notes.push(format!("ddpg:{blind_stem}: skipped: {blind_origin}: {e}"))
-                        }
+                    Err(e) => notes.push(format!("{pname}: skipped: {origin}: {e}")),
+                }
+            }
+            // As `serve` pairs them: `X-blind` plans on beliefs as part of `X`.
+            for policy in crate::planner::ddpg::attach_blind(loaded) {
+                let pname = policy.name().to_string();
+                let mut fingerprint = fingerprints[&pname].clone();
+                if let LoadedPolicy::General(g) = &policy {
+                    if g.blind_metadata().is_some() {
+                        let blind = &fingerprints[&format!("{pname}{blind_suffix}")];
+                        fingerprint = format!("{fingerprint}+{blind}");
                     }
                 }
                 if let LoadedPolicy::Fixed(fixed) = &policy {

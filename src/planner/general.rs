@@ -96,12 +96,6 @@ impl GeneralPolicy {
         self
     }
 
-    /// The bundled `ddpg:general`: [`BUNDLED_GENERAL`], with [`BUNDLED_GENERAL_BLIND`] on beliefs.
-    pub fn bundled(name: &str) -> Result<Self, String> {
-        let blind = Self::from_bytes(BUNDLED_GENERAL_BLIND.0, BUNDLED_GENERAL_BLIND.1)?;
-        Ok(Self::from_bytes(name, BUNDLED_GENERAL.1)?.with_blind(blind))
-    }
-
     /// This policy with `other`'s network for beliefs, when it has none of its own (a file that
     /// replaces the bundled general policy keeps the bundled network for beliefs).
     pub fn keeping_blind_of(mut self, other: &GeneralPolicy) -> Self {

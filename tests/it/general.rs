@@ -402,7 +402,15 @@ fn the_bundled_policy_flies_a_field_it_is_not_told_with_its_blind_network() {
     use skycover::model::belief::{EpisodeBelief, FieldKnowledge};
     let (stem, bytes) = skycover::planner::general::BUNDLED_GENERAL;
     let known_only = GeneralPolicy::from_bytes(stem, bytes).unwrap();
-    let policy = GeneralPolicy::bundled("ddpg:general").unwrap();
+    // `ddpg:general` as the service and batch runs load it: with its network for beliefs.
+    let policy = skycover::planner::ddpg::bundled()
+        .into_iter()
+        .find_map(|p| match p {
+            skycover::planner::ddpg::LoadedPolicy::General(g) => Some(g),
+            _ => None,
+        })
+        .expect("a bundled general policy");
+    assert!(policy.blind_metadata().is_some());
     // Held-out generator seeds (the generalisation report's range).
     for n in [15, 60] {
         let mut world = random_world(n, 9_600_000 + n as u64, 60);
