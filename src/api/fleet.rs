@@ -190,6 +190,31 @@ pub struct FleetPeriod {
     pub events: Vec<FleetEvent>,
 }
 
+impl FleetPeriod {
+    /// The set-points of a period's commands (matched by id): one for each vehicle that takes
+    /// set-points now, none for the others or the ground sink.
+    pub fn setpoints(&self, commands: &[UavCommand]) -> Vec<Setpoint> {
+        let by_id: BTreeMap<&str, &UavCommand> =
+            commands.iter().map(|c| (c.id.as_str(), c)).collect();
+        self.uavs
+            .iter()
+            .zip(&self.system_ids)
+            .zip(&self.commandable)
+            .filter_map(|((u, sysid), &commandable)| {
+                let sysid = (*sysid)?;
+                if !commandable {
+                    return None;
+                }
+                let sp = match by_id.get(u.id.as_str()) {
+                    Some(c) => Setpoint::of(sysid, c.speed, c.heading),
+                    None => Setpoint::hold(sysid),
+                };
+                Some(sp)
+            })
+            .collect()
+    }
+}
+
 #[derive(Debug, Clone)]
 struct Vehicle {
     uav_id: String,
@@ -430,30 +455,6 @@ impl Fleet {
         out
     }
 
-    /// The set-points of a period's commands (matched by id): one for each vehicle that takes
-    /// set-points now, none for the others or the ground sink.
-    pub fn setpoints(&self, period: &FleetPeriod, commands: &[UavCommand]) -> Vec<Setpoint> {
-        let by_id: BTreeMap<&str, &UavCommand> =
-            commands.iter().map(|c| (c.id.as_str(), c)).collect();
-        period
-            .uavs
-            .iter()
-            .zip(&period.system_ids)
-            .zip(&period.commandable)
-            .filter_map(|((u, sysid), &commandable)| {
-                let sysid = (*sysid)?;
-                if !commandable {
-                    return None;
-                }
-                let sp = match by_id.get(u.id.as_str()) {
-                    Some(c) => Setpoint::of(sysid, c.speed, c.heading),
-                    None => Setpoint::hold(sysid),
-                };
-                Some(sp)
-            })
-            .collect()
-    }
-
     /// Whether vehicle `sysid` takes set-points now (its last heartbeat).
     pub fn takes_setpoints(&self, sysid: u8) -> bool {
         self.vehicles
@@ -563,7 +564,7 @@ mod tests {
                 heading: 0.0,
             })
             .collect();
-        let sp = f.setpoints(&p, &commands);
+        let sp = p.setpoints(&commands);
         assert_eq!(sp, [Setpoint::of(7, 5.0, 0.0)]);
         // The next period without readings keeps the last sensed value.
         f.position(7, Vec2::new(515.0, 500.0), 1.5);

@@ -499,7 +499,6 @@ fn plan_once(
 /// one vehicle from the period rather than the whole plan.
 fn plan_period(
     config: &BridgeConfig,
-    fleet: &Fleet,
     mut view: FleetPeriod,
     memory: &mut Option<SwarmMemory>,
 ) -> PeriodPlan {
@@ -532,7 +531,7 @@ fn plan_period(
                 };
                 evaluation(&config.world, &req).ok()
             });
-            let setpoints = fleet.setpoints(&view, &r.commands);
+            let setpoints = view.setpoints(&r.commands);
             PeriodPlan {
                 setpoints,
                 log_planned: Some(scores(&r.metrics.coverage)),
@@ -640,13 +639,11 @@ pub fn run(mut config: BridgeConfig) -> Result<BridgeSummary> {
         if now >= next_period {
             next_period += period;
             let t_s = now.duration_since(start).as_secs_f64();
-            let (view, fleet) = {
-                let mut s = shared
-                    .lock()
-                    .expect("no reader panics while holding the lock");
-                let view = s.fleet.period(t_s);
-                (view, s.fleet.clone())
-            };
+            let view = shared
+                .lock()
+                .expect("no reader panics while holding the lock")
+                .fleet
+                .period(t_s);
             for e in &view.events {
                 if let FleetEvent::Discovered { system_id, .. } = e {
                     seen.insert(*system_id);
@@ -671,7 +668,7 @@ pub fn run(mut config: BridgeConfig) -> Result<BridgeSummary> {
                     }
                 }
             }
-            let plan = plan_period(&config, &fleet, view, &mut memory);
+            let plan = plan_period(&config, view, &mut memory);
             let k = summary.periods;
             summary.periods += 1;
             if plan.elapsed_ms > config.period_s * 1e3 {

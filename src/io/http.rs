@@ -142,7 +142,10 @@ pub fn post_json(
             .next()
             .unwrap_or(""),
     )?;
-    let want = length.unwrap_or(max_body).min(max_body);
+    if length.is_some_and(|n| n > max_body) {
+        bail!("{url}: the response is over {max_body} bytes");
+    }
+    let want = length.unwrap_or(max_body);
     while buf.len() - header_end < want {
         let k = s
             .read(&mut chunk)
@@ -151,9 +154,6 @@ pub fn post_json(
             break;
         }
         buf.extend_from_slice(&chunk[..k]);
-    }
-    if length.is_some_and(|n| n > max_body) {
-        bail!("{url}: the response is over {max_body} bytes");
     }
     let mut body = buf.split_off(header_end);
     body.truncate(want);
