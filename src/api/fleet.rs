@@ -6,8 +6,9 @@
 //!
 //! What a period's request holds: every vehicle heard from within `lost_after_periods`
 //! periods, at its latest position, and the ground station as the sink when no vehicle is the
-//! sink. A vehicle that stops reporting leaves the request, so the swarm's memory plans around
-//! it as any missing UAV ([`super::memory`]), and it is reported as lost once. A vehicle whose
+//! sink. A vehicle that stops reporting leaves the request and is reported as lost once; a
+//! service's swarm memory plans around it as any missing UAV ([`super::memory`]), the bridge's
+//! own planning forgets it ([`super::SwarmMemory::forget`]): its radio may be gone too. A vehicle whose
 //! autopilot is not in offboard (PX4) or guided (ArduPilot) mode is planned with, since it
 //! still relays and covers, but is never sent a set-point.
 
@@ -110,7 +111,8 @@ pub enum FleetEvent {
         /// Its MAVLink system id.
         system_id: u8,
     },
-    /// A vehicle's reports stopped: it is left out of the plan (held by the missing-UAV rule).
+    /// A vehicle's reports stopped: it is left out of the period's reports (a service plans
+    /// around it as a missing UAV; the bridge's own planning forgets it at once).
     Lost {
         /// The UAV id.
         uav_id: String,

@@ -820,7 +820,7 @@ fn describe(e: &FleetEvent) -> String {
             system_id,
             silent_s,
         } => format!(
-            "vehicle {system_id} ({uav_id:?}) stopped reporting {silent_s:.1} s ago: planned around as missing"
+            "vehicle {system_id} ({uav_id:?}) stopped reporting {silent_s:.1} s ago: left out of the plan and sent nothing until it reports again"
         ),
         FleetEvent::Back { uav_id, system_id } => {
             format!("vehicle {system_id} ({uav_id:?}) reports again")

@@ -512,7 +512,7 @@ pub struct MavlinkArgs {
     /// The NAMED_VALUE_FLOAT name under which vehicles send their interest readings.
     #[arg(long, default_value = "sensed")]
     pub sensor_name: String,
-    /// A vehicle silent for this many periods is planned around as missing and reported.
+    /// A vehicle silent for this many periods is reported lost and left out of the plan.
     #[arg(long, default_value_t = 1.0)]
     pub lost_after_periods: f64,
     /// Write one JSON line per period here (refused if the file exists, unless --force).

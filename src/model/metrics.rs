@@ -549,7 +549,7 @@ fn centre(ix: usize, iy: usize, w: f64, h: f64) -> Vec2 {
 /// features use on a belief (`learn::env::general`), so the policy sees the pull it imitates.
 pub const IDLE_MASS_ON_BELIEF: f64 = 0.5;
 
-/// The idle UAVs of a Voronoi partition and where they are sent ([`ConvexConfig::idle_mass`]):
+/// The idle UAVs of a Voronoi partition and where they are sent (convex's `idle_mass`):
 /// each UAV whose cell holds less than `idle` (mass), with the centroid of the cell nearest to
 /// it (by its owner's position, not itself) among those holding more than `full`. None when no
 /// cell holds more than `full`.
