@@ -585,6 +585,33 @@ mod tests {
     use super::*;
     use crate::model::field::Rbf;
 
+    #[test]
+    fn idle_uavs_are_sent_to_the_nearest_full_cell() {
+        let p = [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(5.0, 0.0),
+            Vec2::new(-50.0, 0.0),
+            Vec2::new(6.0, 0.0),
+            Vec2::new(-60.0, 0.0),
+        ];
+        let cells = [
+            (None, 0.0),
+            (Some(Vec2::new(100.0, 0.0)), 10.0),
+            (Some(Vec2::new(-200.0, 0.0)), 10.0),
+            (Some(Vec2::new(6.0, 1.0)), 1.0),
+            (Some(Vec2::new(-61.0, 0.0)), 3.0),
+        ];
+        // Idle below 2, full above 5: UAVs 0 and 3 are idle, both nearest to UAV 1 (5 m and
+        // 1 m) of the full ones; UAV 4 (3) is neither.
+        let got = idle_targets(&p, &cells, 2.0, 5.0);
+        assert_eq!(
+            got,
+            vec![(0, Vec2::new(100.0, 0.0)), (3, Vec2::new(100.0, 0.0))]
+        );
+        // No cell full: nobody is sent anywhere.
+        assert!(idle_targets(&p, &cells, 2.0, 20.0).is_empty());
+    }
+
     /// The smoothed share written out over every cell, no cut-off: the reference the gradient is
     /// checked against by central differences.
     fn smoothed_share(grid: &CoverageGrid, positions: &[Vec2], r_s: f64, edge: f64) -> f64 {
