@@ -22,6 +22,7 @@ pub mod land;
 pub mod memory;
 pub mod navigate;
 mod plan;
+pub mod prepared;
 pub use memory::{MissingUav, SwarmMemory};
 pub use plan::{
     check_budget, non_finite_error, plan_swarm, plan_swarm_tracked, prepare_inline,

@@ -154,6 +154,16 @@ pub struct ServeArgs {
     #[arg(long, env = "SKYCOVER_SWARM_STORE_TIMEOUT_MS", default_value_t = 200,
           value_parser = clap::value_parser!(u64).range(1..=60000))]
     pub swarm_store_timeout_ms: u64,
+    /// MiB of swarm histories the store may hold (estimated, in the process or in Redis);
+    /// beyond it the least recently used swarms are evicted.
+    #[arg(long, env = "SKYCOVER_SWARM_STORE_MIB", default_value_t = 64,
+          value_parser = clap::value_parser!(u64).range(1..=1048576))]
+    pub swarm_store_mib: u64,
+    /// MiB of prepared inline scenarios kept, so a sink posting the same inline scenario
+    /// every period pays its preparation once (0 keeps none).
+    #[arg(long, env = "SKYCOVER_INLINE_CACHE_MIB", default_value_t = 32,
+          value_parser = clap::value_parser!(u64).range(0..=65536))]
+    pub inline_cache_mib: u64,
     /// Require bearer tokens: one a line, `NAME TOKEN SCOPES [rate=R] [in_flight=K]`,
     /// scopes `plan`, `read`, `admin` (docs/security.md). The file must not be readable by
     /// others. Reloaded on SIGHUP and when it changes.

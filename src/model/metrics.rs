@@ -128,6 +128,11 @@ impl CoverageGrid {
         &self.density
     }
 
+    /// Estimated bytes the grid holds (its cells and column centres).
+    pub fn bytes(&self) -> usize {
+        std::mem::size_of::<Self>() + 8 * (self.density.capacity() + self.xs.capacity())
+    }
+
     /// Sum of delta over all cells.
     pub fn total_mass(&self) -> f64 {
         self.total_mass

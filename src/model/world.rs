@@ -39,6 +39,17 @@ impl World {
         World { scenario, grid }
     }
 
+    /// Estimated bytes the world holds: its grid, the field's bases and the zones (the rest of
+    /// the scenario is a few hundred bytes).
+    pub fn bytes(&self) -> usize {
+        let s = &self.scenario;
+        std::mem::size_of::<Self>()
+            + self.grid.bytes()
+            + std::mem::size_of_val(s.field.bases())
+            + std::mem::size_of_val(s.no_fly_zones.as_slice())
+            + s.name.len()
+    }
+
     /// The world `t` seconds into a run when the scenario's field drifts
     /// ([`Scenario::field_at`]), `None` when it does not.
     pub fn drifted(&self, t: f64) -> Option<World> {

@@ -8,8 +8,8 @@ use super::swarms::{SwarmRecord, SwarmView, TrackView, MAX_LINKS, MAX_ZONES};
 use super::telemetry::{self, RequestFacts};
 use crate::api::{
     check_budget, cost, evaluation, non_finite_error, plan_swarm_tracked, prepare_inline_within,
-    EvaluateResponse, Evaluation, PlanRequest, PlanResponse, RequestError, ScenarioSpec,
-    ServiceEvaluateRequest, SwarmState, UavCommand, UavState, MAX_ID_LEN,
+    prepared::content_key, EvaluateResponse, Evaluation, PlanRequest, PlanResponse, RequestError,
+    ScenarioSpec, ServiceEvaluateRequest, SwarmState, UavCommand, UavState, MAX_ID_LEN,
 };
 use crate::model::connectivity;
 use crate::model::scenario::NoFlyZone;
@@ -225,17 +225,37 @@ pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanRe
     }
     let n = req.uavs.len();
     let budget = st.config.max_request_work;
-    // A loaded scenario is estimated here, before queueing; an inline one once it is validated
-    // on the costly lane, before its grid is prepared.
-    let (named, lane) = match &req.scenario {
+    // A loaded scenario is estimated here, before queueing, and so is an inline one prepared
+    // by an earlier call; a new inline one once it is validated on the costly lane, before its
+    // grid is prepared.
+    let (named, lane, inline_key) = match &req.scenario {
         ScenarioSpec::Name(name) => {
             let w = named_world(&cat, name, "scenario")?;
             let est = cost::estimate(&w.scenario, n, false, entry.planner.work(&w.scenario, n));
             check_budget(&est, &w.scenario, n, budget)?;
             let lane = Lane::of_plan(entry.planner.as_ref(), &est);
-            (Some(w), lane)
+            (Some(w), lane, None)
         }
-        ScenarioSpec::Inline(_) => (None, Lane::Costly),
+        ScenarioSpec::Inline(v) => {
+            let key = content_key(v);
+            let cached = st.prepared.get(&key);
+            telemetry::record_inline_scenario(cached.is_some());
+            match cached {
+                Some(w) => {
+                    let s = &w.scenario;
+                    let plan_work = entry.planner.work(s, n);
+                    // Checked with its preparation counted, as on the first call, so whether a
+                    // request is accepted never depends on what the cache holds.
+                    check_budget(&cost::estimate(s, n, true, plan_work), s, n, budget)?;
+                    let lane = Lane::of_plan(
+                        entry.planner.as_ref(),
+                        &cost::estimate(s, n, false, plan_work),
+                    );
+                    (Some(w), lane, None)
+                }
+                None => (None, Lane::Costly, Some(key)),
+            }
+        }
     };
     let planner = entry.planner.clone();
     let PlanRequest {
@@ -252,7 +272,7 @@ pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanRe
         Some(id) => st.swarms.memory(id).await.ok().flatten(),
         None => None,
     };
-    let (planned, uavs, view) = run_job(st, lane, move || {
+    let (planned, uavs, view, world) = run_job(st, lane, move || {
         let world = match (named, scenario) {
             (Some(w), _) => w,
             (None, ScenarioSpec::Inline(v)) => {
@@ -269,10 +289,13 @@ pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanRe
             memory.as_ref(),
         )?;
         let view = record_view.then(|| swarm_view(&world, &p.state, &p.memory));
-        Ok::<_, RequestError>((p, uavs, view))
+        Ok::<_, RequestError>((p, uavs, view, world))
     })
     .await?
     .map_err(ApiError::from)?;
+    if let Some(key) = inline_key {
+        st.prepared.insert(key, world);
+    }
     let mut resp = planned.response;
     if !record_view {
         resp.memory_note = Some(NO_MEMORY_NOTE.to_string());

@@ -59,6 +59,10 @@ pub struct ServerConfig {
     /// Bytes the swarm store may hold (estimated: ids, positions, commands, links, history);
     /// beyond it the least recently used swarms are evicted. Default 64 MiB.
     pub swarm_store_bytes: usize,
+    /// Bytes of prepared inline scenarios kept (their metrics grids), so a sink posting the
+    /// same inline scenario every period pays its preparation once. Default 32 MiB; 0 keeps
+    /// none.
+    pub inline_cache_bytes: usize,
     /// Where swarm histories live: in the process (default) or in Redis, shared by replicas
     /// (docs/swarm-store.md).
     pub swarm_store: SwarmStoreSpec,
@@ -112,6 +116,7 @@ impl Default for ServerConfig {
             costly_in_flight: 16,
             max_request_work: crate::api::cost::DEFAULT_WORK_BUDGET,
             swarm_store_bytes: 64 << 20,
+            inline_cache_bytes: 32 << 20,
             swarm_store: SwarmStoreSpec::Memory,
             swarm_store_ttl: Duration::from_secs(24 * 3600),
             swarm_store_timeout: Duration::from_millis(200),
@@ -278,6 +283,9 @@ pub fn load_catalog(scenarios_dir: Option<&Path>, policies_dir: Option<&Path>) -
     Catalog::new(scenarios, planners)
 }
 
+/// Prepared inline scenarios kept at most (besides their byte budget).
+const INLINE_CACHE_ENTRIES: usize = 256;
+
 /// The service's shared state.
 #[derive(Debug)]
 pub struct AppState {
@@ -298,6 +306,8 @@ pub struct AppState {
     pub costly_pool: super::admission::CostlyPool,
     /// The navigators of `POST /v1/navigate` and what they keep per UAV.
     pub navigation: super::navigate::NavService,
+    /// Inline scenarios already prepared (`inline_cache_bytes`).
+    pub prepared: crate::api::prepared::PreparedWorlds,
     /// The accepted tokens; `None`: the service runs without access control (loopback, or
     /// `--insecure-no-auth`). Replaced whole when the tokens file is reloaded.
     tokens: RwLock<Option<Arc<TokenTable>>>,
@@ -325,6 +335,10 @@ impl AppState {
             costly_pool: super::admission::CostlyPool::new(config.planning_threads),
             catalog: OnceLock::new(),
             navigation: super::navigate::NavService::new(config.max_swarms),
+            prepared: crate::api::prepared::PreparedWorlds::new(
+                INLINE_CACHE_ENTRIES,
+                config.inline_cache_bytes,
+            ),
             tokens: RwLock::new(None),
             config,
         })

@@ -5,11 +5,11 @@
 //!   there). Replicas each see their own swarms; a restart forgets them.
 //! - [`RedisBackend`]: the same records in Redis, so every replica sees every swarm and the
 //!   history outlives restarts. Per swarm a hash (scenario, calls, last view, memory) and a list
-//!   of at most `swarm_history` records, both with a TTL; an index (sorted set by last use)
-//!   bounds the swarms to `max_swarms`, the least recently used deleted first. A plan call's
-//!   write is one transaction (one round trip; a second, a script, only when it takes the index
-//!   past the cap), bounded by a short timeout and never failing the call; failed writes are
-//!   counted. docs/swarm-store.md has the layout and the failure rules.
+//!   of at most `swarm_history` records, both with a TTL; an index (sorted set by last use) and
+//!   a byte estimate per swarm bound the swarms to `max_swarms` and `byte_budget`, the least
+//!   recently used deleted first. A plan call's write is one atomic script (one round trip),
+//!   bounded by a short timeout and never failing the call; failed writes are counted and mark
+//!   the store degraded. docs/swarm-store.md has the layout and the failure rules.
 
 use super::handlers::{SwarmList, SwarmSummary};
 use super::swarms::{SwarmRecord, SwarmStore, SwarmView, TrackView, MAX_LINKS, MAX_ZONES};
@@ -119,8 +119,10 @@ pub struct StoreGauges {
     pub tracked: Option<usize>,
     /// Swarms evicted so far (by every replica, for Redis).
     pub evicted: Option<u64>,
-    /// Estimated bytes held and the budget (the memory back end only).
+    /// Estimated bytes held and the budget.
     pub bytes: Option<(usize, usize)>,
+    /// Whether the store answers reads but its last write failed (Redis only).
+    pub degraded: bool,
     /// The most recently used swarms, most recent first.
     pub recent: Vec<RecentSwarm>,
 }
@@ -174,7 +176,7 @@ pub struct StoreLimits {
     pub max_swarms: usize,
     /// Calls kept per swarm.
     pub history_len: usize,
-    /// Bytes the memory back end may hold.
+    /// Bytes a back end may hold (estimated; least recently used swarms evicted beyond it).
     pub byte_budget: usize,
     /// How long Redis keeps a swarm after its last call.
     pub ttl: Duration,
@@ -274,6 +276,7 @@ impl SwarmBackend for MemoryBackend {
             tracked: Some(store.len()),
             evicted: Some(store.evicted()),
             bytes: Some((store.bytes(), store.byte_budget())),
+            degraded: false,
             recent: store
                 .recent(k)
                 .into_iter()
@@ -371,22 +374,85 @@ struct StoredState {
     tracks: Vec<TrackView>,
 }
 
-/// The eviction after a write that left the index above the cap: pop the least recently used
-/// swarms beyond it, delete their keys and count them. Atomic, so replicas evicting at once
-/// never evict more than the excess. (It names the popped swarms' keys itself: a single Redis,
-/// not Redis Cluster.)
-const EVICT_SCRIPT: &str = r"
-local over = redis.call('ZCARD', KEYS[1]) - tonumber(ARGV[1])
-if over <= 0 then
-  return 0
+/// A plan call's write, atomic and in one round trip. Forgets index entries idle past the TTL
+/// (their keys expired on their own) and their bytes; pushes the record and trims the history;
+/// sets the hash; counts the call; refreshes both TTLs; marks the swarm used; sets its byte
+/// estimate (the hash's bytes from the caller plus the history's: records held times this
+/// record's length, as every record of a swarm has about the same length) and moves the total
+/// by the difference; then, while the index holds more than the cap of swarms or the total is
+/// over the byte budget, evicts the least recently used swarm other than this one. Answers
+/// `{swarms held, bytes held, swarms evicted now}`. (It names the popped swarms' keys itself:
+/// a single Redis, not Redis Cluster.)
+///
+/// KEYS: hash, history, index, evicted count, sizes (hash id -> bytes), bytes total.
+/// ARGV: record, scenario, state, memory, missing, history length, TTL (ms), now (µs),
+/// idle cutoff (µs), id, swarm cap, byte budget, key prefix, the hash's bytes.
+const WRITE_SCRIPT: &str = r"
+local hk, sk, idx, evk, sizes, total_key = KEYS[2], KEYS[1], KEYS[3], KEYS[4], KEYS[5], KEYS[6]
+local rec, id, prefix = ARGV[1], ARGV[10], ARGV[13]
+local hl, ttl = tonumber(ARGV[6]), tonumber(ARGV[7])
+local cap, budget = tonumber(ARGV[11]), tonumber(ARGV[12])
+local total = tonumber(redis.call('GET', total_key) or '0')
+local idle = redis.call('ZRANGEBYSCORE', idx, '-inf', '(' .. ARGV[9])
+for i = 1, #idle do
+  total = total - tonumber(redis.call('HGET', sizes, idle[i]) or '0')
+  redis.call('HDEL', sizes, idle[i])
 end
-local old = redis.call('ZPOPMIN', KEYS[1], over)
-for i = 1, #old, 2 do
-  redis.call('DEL', ARGV[2] .. 'swarm:' .. old[i], ARGV[2] .. 'history:' .. old[i])
+if #idle > 0 then
+  redis.call('ZREMRANGEBYSCORE', idx, '-inf', '(' .. ARGV[9])
 end
-redis.call('INCRBY', KEYS[2], over)
-return over
+redis.call('RPUSH', hk, rec)
+redis.call('LTRIM', hk, -hl, -1)
+redis.call('PEXPIRE', hk, ttl)
+redis.call('HSET', sk, 'scenario', ARGV[2], 'state', ARGV[3], 'memory', ARGV[4], 'missing', ARGV[5])
+local calls = redis.call('HINCRBY', sk, 'calls', 1)
+redis.call('PEXPIRE', sk, ttl)
+redis.call('ZADD', idx, ARGV[8], id)
+local bytes = tonumber(ARGV[14]) + math.min(calls, hl) * (#rec + 16)
+total = total + bytes - tonumber(redis.call('HGET', sizes, id) or '0')
+redis.call('HSET', sizes, id, bytes)
+local held = redis.call('ZCARD', idx)
+local evicted = 0
+while held > 1 and (held > cap or total > budget) do
+  local oldest = redis.call('ZRANGE', idx, 0, 1)
+  local victim = oldest[1]
+  if victim == id then
+    victim = oldest[2]
+  end
+  redis.call('ZREM', idx, victim)
+  redis.call('DEL', prefix .. 'swarm:' .. victim, prefix .. 'history:' .. victim)
+  total = total - tonumber(redis.call('HGET', sizes, victim) or '0')
+  redis.call('HDEL', sizes, victim)
+  held = held - 1
+  evicted = evicted + 1
+end
+if evicted > 0 then
+  redis.call('INCRBY', evk, evicted)
+end
+redis.call('SET', total_key, total)
+return {held, total, evicted}
 ";
+
+/// Forget swarms whose keys are gone (Redis evicted or expired them) although the index still
+/// lists them: drop them from the index and their bytes from the total, unless a write brought
+/// the swarm back meanwhile. KEYS: index, sizes, bytes total. ARGV: key prefix, the ids.
+const FORGET_SCRIPT: &str = r"
+local gone = 0
+for i = 2, #ARGV do
+  local id = ARGV[i]
+  if redis.call('EXISTS', ARGV[1] .. 'swarm:' .. id) == 0 then
+    redis.call('ZREM', KEYS[1], id)
+    redis.call('DECRBY', KEYS[3], tonumber(redis.call('HGET', KEYS[2], id) or '0'))
+    redis.call('HDEL', KEYS[2], id)
+    gone = gone + 1
+  end
+end
+return gone
+";
+
+/// What Redis spends on a key beyond its name and value (object header, dict entry, expiry),
+/// added to the byte estimate so it follows `MEMORY USAGE` (checked in tests/it/swarm_store.rs).
+const KEY_OVERHEAD_BYTES: usize = 96;
 
 /// Prefix of every key the Redis back end writes.
 pub const KEY_PREFIX: &str = "skycover:";
@@ -405,6 +471,10 @@ pub fn history_key(id: &str) -> String {
 pub const INDEX_KEY: &str = "skycover:swarms";
 /// Key of the count of evicted swarms.
 pub const EVICTED_KEY: &str = "skycover:evicted";
+/// Key of the byte estimate of each swarm (a hash, id -> bytes).
+pub const SIZES_KEY: &str = "skycover:sizes";
+/// Key of the byte estimate of every swarm together.
+pub const BYTES_KEY: &str = "skycover:bytes";
 
 /// The Redis store (cheap to clone: writes run as tasks of their own).
 #[derive(Debug, Clone)]
@@ -423,11 +493,15 @@ pub struct RedisStore {
     /// Host, port and database, for messages (never the password).
     target: String,
     conn: OnceLock<Result<ConnectionManager, String>>,
-    evict: redis::Script,
+    write: redis::Script,
+    forget: redis::Script,
     limits: StoreLimits,
     /// Whether the last operation succeeded; while not, plan calls skip the memory read and do
     /// not wait for their write (the write still goes, and its success sets this again).
     up: AtomicBool,
+    /// Whether the last write failed (Redis refused it, for example out of memory, while reads
+    /// still answer): exported as `skycover_swarm_store_degraded`.
+    write_failed: AtomicBool,
 }
 
 impl std::fmt::Debug for RedisStore {
@@ -477,9 +551,11 @@ impl RedisBackend {
             client,
             target,
             conn: OnceLock::new(),
-            evict: redis::Script::new(EVICT_SCRIPT),
+            write: redis::Script::new(WRITE_SCRIPT),
+            forget: redis::Script::new(FORGET_SCRIPT),
             limits,
             up: AtomicBool::new(true),
+            write_failed: AtomicBool::new(false),
         }))
     }
 }
@@ -583,80 +659,62 @@ impl RedisStore {
         let memory = encode(serde_json::to_string(&StoredMemory::from(&c.memory)))?;
         let missing = c.memory.missing_calls.iter().filter(|m| **m > 0).count();
         let limits = self.limits;
-        let ttl_ms = self.ttl_ms();
         let (sk, hk) = (swarm_key(&c.swarm_id), history_key(&c.swarm_id));
-        // Borrowed, so the transaction can be sent again on a new connection ([`Self::run`]).
-        let (record, state, memory, sk, hk) = (&record, &state, &memory, &sk, &hk);
-        // One transaction, one round trip: push and trim the history, set the last call, count
-        // it, refresh both TTLs, mark the swarm used in the index, drop index entries idle past
-        // the TTL, and say how many swarms the index holds.
-        let held: usize = self
-            .run(|mut conn| async move {
-                let (held,): (usize,) = redis::pipe()
-                    .atomic()
-                    .cmd("RPUSH")
-                    .arg(hk)
-                    .arg(record)
-                    .ignore()
-                    .cmd("LTRIM")
-                    .arg(&hk)
-                    .arg(-(limits.history_len.max(1) as i64))
-                    .arg(-1)
-                    .ignore()
-                    .cmd("PEXPIRE")
-                    .arg(&hk)
-                    .arg(ttl_ms)
-                    .ignore()
-                    .cmd("HSET")
-                    .arg(&sk)
-                    .arg("scenario")
-                    .arg(&c.scenario)
-                    .arg("state")
-                    .arg(state)
-                    .arg("memory")
-                    .arg(memory)
-                    .arg("missing")
-                    .arg(missing)
-                    .ignore()
-                    .cmd("HINCRBY")
-                    .arg(&sk)
-                    .arg("calls")
-                    .arg(1)
-                    .ignore()
-                    .cmd("PEXPIRE")
-                    .arg(&sk)
-                    .arg(ttl_ms)
-                    .ignore()
-                    .cmd("ZADD")
-                    .arg(INDEX_KEY)
-                    .arg(now_us())
-                    .arg(&c.swarm_id)
-                    .ignore()
-                    .cmd("ZREMRANGEBYSCORE")
-                    .arg(INDEX_KEY)
-                    .arg("-inf")
-                    .arg(format!("({}", self.idle_cutoff()))
-                    .ignore()
-                    .cmd("ZCARD")
-                    .arg(INDEX_KEY)
-                    .query_async(&mut conn)
-                    .await?;
-                Ok(held)
-            })
-            .await?;
-        // A second round trip only when this call's swarm took the index past the cap.
-        if held > limits.max_swarms.max(1) {
-            self.run(|mut conn| {
-                let mut inv = self.evict.prepare_invoke();
-                inv.key(INDEX_KEY)
-                    .key(EVICTED_KEY)
-                    .arg(limits.max_swarms.max(1))
-                    .arg(KEY_PREFIX);
-                async move { inv.invoke_async::<u64>(&mut conn).await }
-            })
-            .await?;
-        }
+        let hash_bytes = 2 * KEY_OVERHEAD_BYTES
+            + sk.len()
+            + hk.len()
+            + c.scenario.len()
+            + state.len()
+            + memory.len()
+            + 64;
+        let mut invocation = self.write.prepare_invoke();
+        invocation
+            .key(&sk)
+            .key(&hk)
+            .key(INDEX_KEY)
+            .key(EVICTED_KEY)
+            .key(SIZES_KEY)
+            .key(BYTES_KEY)
+            .arg(&record)
+            .arg(&c.scenario)
+            .arg(&state)
+            .arg(&memory)
+            .arg(missing)
+            .arg(limits.history_len.max(1))
+            .arg(self.ttl_ms())
+            .arg(now_us())
+            .arg(self.idle_cutoff())
+            .arg(&c.swarm_id)
+            .arg(limits.max_swarms.max(1))
+            .arg(limits.byte_budget)
+            .arg(KEY_PREFIX)
+            .arg(hash_bytes);
+        let invocation = &invocation;
+        self.run(
+            |mut conn| async move { invocation.invoke_async::<(u64, i64, u64)>(&mut conn).await },
+        )
+        .await?;
         Ok(())
+    }
+
+    /// Drop from the index the swarms listed there whose keys are gone.
+    async fn forget_vanished(&self, ids: &[String]) {
+        if ids.is_empty() {
+            return;
+        }
+        let mut invocation = self.forget.prepare_invoke();
+        invocation
+            .key(INDEX_KEY)
+            .key(SIZES_KEY)
+            .key(BYTES_KEY)
+            .arg(KEY_PREFIX);
+        for id in ids {
+            invocation.arg(id);
+        }
+        let invocation = &invocation;
+        let _ = self
+            .run(|mut conn| async move { invocation.invoke_async::<u64>(&mut conn).await })
+            .await;
     }
 
     /// Ids in the index used within the TTL, most recent first (at most `k`).
@@ -706,9 +764,12 @@ impl RedisStore {
             })
             .await?;
         let mut out = Vec::with_capacity(ids.len());
+        let mut vanished = Vec::new();
         for (id, ((scenario, calls, missing), last)) in ids.into_iter().zip(rows) {
-            // Expired (or evicted by another replica) since the index was read.
+            // Expired, evicted by another replica, or dropped by Redis under its own memory
+            // limit since the index was read: left out, and forgotten by the index below.
             let (Some(scenario), Some(calls)) = (scenario, calls) else {
+                vanished.push(id);
                 continue;
             };
             let last = match last {
@@ -723,6 +784,7 @@ impl RedisStore {
                 last,
             });
         }
+        self.forget_vanished(&vanished).await;
         Ok(out)
     }
 }
@@ -766,8 +828,20 @@ impl SwarmBackend for RedisBackend {
         // The write runs as a task of its own, so a client that hangs up does not cancel it.
         let inner = self.0.clone();
         let write = tokio::spawn(async move {
-            if inner.write(&call).await.is_err() {
-                super::telemetry::record_store_write_failure();
+            let outcome = inner.write(&call).await;
+            let failed_before = inner.write_failed.swap(outcome.is_err(), Ordering::Relaxed);
+            match outcome {
+                Err(e) => {
+                    super::telemetry::record_store_write_failure();
+                    // Logged when writes start failing, not once per call while they do.
+                    if !failed_before {
+                        tracing::warn!(error = %e.0, "the swarm store stopped taking plan calls' records");
+                    }
+                }
+                Ok(()) if failed_before => {
+                    tracing::info!("the swarm store takes plan calls' records again");
+                }
+                Ok(()) => {}
             }
         });
         Box::pin(async move {
@@ -872,7 +946,7 @@ impl SwarmBackend for RedisBackend {
     fn gauges(&self, k: usize) -> StoreFuture<'_, StoreGauges> {
         Box::pin(async move {
             let cutoff = self.idle_cutoff();
-            let head: StoreResult<(usize, Option<u64>, Vec<String>)> = self
+            let head: StoreResult<(usize, Option<u64>, Option<i64>, Vec<String>)> = self
                 .run(|mut conn| async move {
                     redis::pipe()
                         .cmd("ZCOUNT")
@@ -881,12 +955,14 @@ impl SwarmBackend for RedisBackend {
                         .arg("+inf")
                         .cmd("GET")
                         .arg(EVICTED_KEY)
+                        .cmd("GET")
+                        .arg(BYTES_KEY)
                         .add_command(RedisStore::index_range(k, cutoff))
                         .query_async(&mut conn)
                         .await
                 })
                 .await;
-            let Ok((tracked, evicted, ids)) = head else {
+            let Ok((tracked, evicted, bytes, ids)) = head else {
                 return StoreGauges::default();
             };
             let Ok(recent) = self.summaries(ids).await else {
@@ -896,7 +972,8 @@ impl SwarmBackend for RedisBackend {
                 up: true,
                 tracked: Some(tracked),
                 evicted: Some(evicted.unwrap_or(0)),
-                bytes: None,
+                bytes: Some((bytes.unwrap_or(0).max(0) as usize, self.limits.byte_budget)),
+                degraded: self.write_failed.load(Ordering::Relaxed),
                 recent: recent
                     .into_iter()
                     .map(|s| RecentSwarm {

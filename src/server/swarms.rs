@@ -158,7 +158,7 @@ impl SwarmEntry {
 }
 
 /// Estimated heap bytes of what a swarm's last call leaves for the next (ids, positions,
-/// commands, missing counts).
+/// commands, missing counts, the tracks' variances and flags, the field belief).
 fn memory_bytes(m: &crate::api::SwarmMemory) -> usize {
     string_bytes(&m.scenario)
         + string_bytes(&m.sink)
@@ -167,6 +167,9 @@ fn memory_bytes(m: &crate::api::SwarmMemory) -> usize {
         + vec_bytes::<crate::model::field::Vec2>(m.positions.capacity())
         + vec_bytes::<crate::model::swarm::Command>(m.commands.capacity())
         + vec_bytes::<u32>(m.missing_calls.capacity())
+        + vec_bytes::<f64>(m.variances.capacity())
+        + vec_bytes::<bool>(m.rejected.capacity())
+        + m.belief.as_ref().map_or(0, |b| b.bytes())
 }
 
 /// The swarms' histories.

@@ -12,11 +12,14 @@
 //! - `plan_fallbacks_total{planner}`: plans that fell back to a safe command.
 //! - `missing_uavs_total`, `recovering_uavs_total`, `input_warnings_total`: over all plan calls,
 //!   UAVs planned around without a report, UAVs being steered back, and reported values clamped.
-//! - `swarm_store_up`: whether the swarm store answered the scrape;
+//! - `inline_scenarios_total{outcome}`: plan calls with an inline scenario, `new` (prepared
+//!   then) or `prepared` (by an earlier call).
+//! - `swarm_store_up`: whether the swarm store answered the scrape; `swarm_store_degraded`:
+//!   whether it answers but refused its last write;
 //!   `swarm_store_write_failures_total`: plan calls it failed to record (Redis unreachable or
 //!   slower than its timeout).
 //! - `swarms_tracked`, `swarms_evicted_total`: the swarm store (left out while it does not
-//!   answer); `swarm_store_bytes` and `swarm_store_budget_bytes`: the in-memory store's
+//!   answer); `swarm_store_bytes` and `swarm_store_budget_bytes`: the store's
 //!   estimated size and byte budget.
 //! - `swarm_missing_uavs{swarm_id}`: UAVs missing from the last call (most recent swarms).
 //! - `swarm_coverage_interest`, `swarm_connected_fraction`, `swarm_energy_joules`,
@@ -96,8 +99,18 @@ fn describe() {
         "skycover_swarm_store_write_failures_total",
         "Plan calls whose record the swarm store did not take (unreachable, or over its timeout)."
     );
+    metrics::describe_counter!(
+        "skycover_inline_scenarios_total",
+        "Plan calls with an inline scenario: `new` ones validated and prepared, `prepared` ones found ready from an earlier call."
+    );
     // Registered at zero so a scrape shows the series before the first failure.
     metrics::counter!("skycover_swarm_store_write_failures_total").increment(0);
+}
+
+/// Count one inline scenario looked up among those already prepared.
+pub fn record_inline_scenario(prepared_before: bool) {
+    let outcome = if prepared_before { "prepared" } else { "new" };
+    metrics::counter!("skycover_inline_scenarios_total", "outcome" => outcome).increment(1);
 }
 
 /// Count one plan call the swarm store failed to record.
@@ -270,6 +283,16 @@ pub fn render(store: &StoreGauges) -> String {
     );
     let _ = writeln!(out, "# TYPE skycover_swarm_store_up gauge");
     let _ = writeln!(out, "skycover_swarm_store_up {}", u8::from(store.up));
+    let _ = writeln!(
+        out,
+        "# HELP skycover_swarm_store_degraded Whether the swarm store answers reads but refused its last write (1), so plan calls go unrecorded; the log says why."
+    );
+    let _ = writeln!(out, "# TYPE skycover_swarm_store_degraded gauge");
+    let _ = writeln!(
+        out,
+        "skycover_swarm_store_degraded {}",
+        u8::from(store.degraded)
+    );
     // What the store could not tell is left out rather than exported as 0.
     if let Some(tracked) = store.tracked {
         let _ = writeln!(

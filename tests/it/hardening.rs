@@ -240,9 +240,13 @@ async fn a_client_that_leaves_stops_its_job_and_frees_the_thread() {
         })
         .await
         .unwrap();
-        // An inline scenario needs the costly thread: it gets it at once only if the abandoned
-        // job stopped when its client left (else it waits for that job's 20 s deadline).
-        let body = inline.clone();
+        // A new inline scenario needs the costly thread (one seen before would be prepared
+        // already and run elsewhere, so each round's is its own): it gets it at once only if
+        // the abandoned job stopped when its client left (else it waits for that job's 20 s
+        // deadline).
+        let mut body: Value = serde_json::from_str(&inline).unwrap();
+        body["scenario"]["name"] = json!(format!("probe-{reset}"));
+        let body = body.to_string();
         let r = tokio::task::spawn_blocking(move || {
             raw(
                 addr,

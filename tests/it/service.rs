@@ -542,6 +542,56 @@ async fn planner_output_is_forced_into_range() {
         .contains("returned 0 commands for 20 UAVs"));
 }
 
+/// An inline scenario posted again, in any key order, is prepared once: the later calls find it
+/// ready and answer exactly what a service that keeps nothing answers; a changed scenario is
+/// prepared anew, and a budget of 0 keeps nothing.
+#[tokio::test]
+async fn an_inline_scenario_posted_again_is_prepared_once() {
+    let st = state_with(ServerConfig::default());
+    let cached = app(st.clone());
+    let uncached_state = state_with(ServerConfig {
+        inline_cache_bytes: 0,
+        ..Default::default()
+    });
+    let uncached = app(uncached_state.clone());
+    let uavs = r#"[{"id": "a", "x": 50.0, "y": 50.0}, {"id": "b", "x": 150.0, "y": 50.0}]"#;
+    let body = |scenario: &str| -> Value {
+        serde_json::from_str(&format!(
+            r#"{{"planner": "lloyd", "uavs": {uavs}, "scenario": {scenario}}}"#
+        ))
+        .unwrap()
+    };
+    let first = body(
+        r#"{"name": "tiny", "uav_count": 2, "area": {"width": 200.0, "height": 100.0},
+            "field": [{"x": 50.0, "y": 50.0, "sigma": 30.0, "beta": 1.0}]}"#,
+    );
+    let reordered = body(
+        r#"{"field": [{"beta": 1.0, "sigma": 30.0, "y": 50.0, "x": 50.0}],
+            "area": {"height": 100.0, "width": 200.0}, "uav_count": 2, "name": "tiny"}"#,
+    );
+    let changed = body(
+        r#"{"name": "tiny", "uav_count": 2, "area": {"width": 200.0, "height": 100.0},
+            "field": [{"x": 50.0, "y": 50.0, "sigma": 30.0, "beta": 2.0}]}"#,
+    );
+    let answer = |r: Resp| -> Value {
+        assert_eq!(r.status, StatusCode::OK, "{}", r.text);
+        let mut v = r.json();
+        v.as_object_mut().unwrap().remove("elapsed_ms");
+        v
+    };
+    for (call, b) in [&first, &reordered, &reordered, &changed]
+        .into_iter()
+        .enumerate()
+    {
+        let a = answer(post(&cached, "/v1/plan", b).await);
+        let fresh = answer(post(&uncached, "/v1/plan", b).await);
+        assert_eq!(a, fresh, "call {call}");
+    }
+    let s = st.prepared.stats();
+    assert_eq!((s.entries, s.hits, s.misses), (2, 2, 2));
+    assert_eq!(uncached_state.prepared.stats().entries, 0);
+}
+
 #[tokio::test]
 async fn inline_scenarios_are_validated_and_bounded() {
     let app = router();

@@ -12,7 +12,9 @@ use crate::common;
 
 use common::{get, post, start_uavs};
 use serde_json::{json, Value};
-use skycover::server::store::{history_key, swarm_key, SwarmStoreSpec, EVICTED_KEY, INDEX_KEY};
+use skycover::server::store::{
+    history_key, swarm_key, SwarmStoreSpec, BYTES_KEY, EVICTED_KEY, INDEX_KEY, SIZES_KEY,
+};
 use skycover::server::{app, load_catalog, AppState, Catalog, ServerConfig};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
@@ -473,4 +475,195 @@ async fn a_blind_swarms_belief_is_shared_through_redis() {
     let served = get(&a, "/v1/swarms/blind/field").await;
     assert_eq!(served.status, 200, "{}", served.text);
     assert_eq!(served.json()["observations"], 40);
+}
+
+/// `MEMORY USAGE` of a swarm's hash and history in Redis (0 for keys that are gone).
+async fn redis_bytes(url: &str, id: &str) -> u64 {
+    let mut conn = connection(url).await;
+    let mut sum = 0;
+    for key in [swarm_key(id), history_key(id)] {
+        let b: Option<u64> = redis::cmd("MEMORY")
+            .arg("USAGE")
+            .arg(&key)
+            .arg("SAMPLES")
+            .arg(0)
+            .query_async(&mut conn)
+            .await
+            .unwrap();
+        sum += b.unwrap_or(0);
+    }
+    sum
+}
+
+/// What the index, the per-swarm sizes and the total say, and which swarms' hashes exist.
+async fn accounting(url: &str) -> (Vec<String>, u64, u64, Vec<String>) {
+    let mut conn = connection(url).await;
+    let index: Vec<String> = redis::cmd("ZRANGE")
+        .arg(INDEX_KEY)
+        .arg(0)
+        .arg(-1)
+        .query_async(&mut conn)
+        .await
+        .unwrap();
+    let sizes: Vec<u64> = redis::cmd("HVALS")
+        .arg(SIZES_KEY)
+        .query_async(&mut conn)
+        .await
+        .unwrap();
+    let total: Option<u64> = redis::cmd("GET")
+        .arg(BYTES_KEY)
+        .query_async(&mut conn)
+        .await
+        .unwrap();
+    let mut hashes: Vec<String> = redis::cmd("KEYS")
+        .arg(swarm_key("*"))
+        .query_async(&mut conn)
+        .await
+        .unwrap();
+    hashes.sort();
+    (index, sizes.iter().sum(), total.unwrap_or(0), hashes)
+}
+
+/// The Redis store keeps its own byte budget: its estimate of a swarm is within a factor of
+/// 1.5 of what Redis reports (`MEMORY USAGE`), the total stays within the budget as swarms are
+/// added, the least recently used swarms go first, and the index, the sizes and the total
+/// agree with the keys that exist.
+#[tokio::test]
+async fn the_byte_budget_holds_in_redis_and_the_estimate_follows_memory_usage() {
+    let Some(redis) = redis_db(7) else { return };
+    let uavs = start_uavs("paper-n20");
+    let probe = instance(redis_config(&redis.url));
+    for _ in 0..5 {
+        plan(&probe, "probe", "hover", &uavs).await;
+    }
+    let (_, estimate, total, _) = accounting(&redis.url).await;
+    assert_eq!(estimate, total);
+    let measured = redis_bytes(&redis.url, "probe").await;
+    let ratio = estimate as f64 / measured as f64;
+    assert!(
+        (1.0 / 1.5..=1.5).contains(&ratio),
+        "estimate {estimate} B against MEMORY USAGE {measured} B"
+    );
+
+    // A budget of about four such swarms: ten swarms keep the four most recent.
+    let budget = (4.5 * estimate as f64) as usize;
+    let app = instance(ServerConfig {
+        swarm_store_bytes: budget,
+        ..redis_config(&redis.url)
+    });
+    let names: Vec<String> = (0..10).map(|i| format!("s{i}")).collect();
+    for name in &names {
+        for _ in 0..5 {
+            plan(&app, name, "hover", &uavs).await;
+        }
+        let (index, sizes, total, hashes) = accounting(&redis.url).await;
+        assert!(total as usize <= budget, "{total} B held, budget {budget}");
+        assert_eq!(sizes, total, "the total is the sum of the swarms' sizes");
+        let mut sorted = index.clone();
+        sorted.sort();
+        let keys: Vec<String> = sorted.iter().map(|id| swarm_key(id)).collect();
+        assert_eq!(keys, hashes, "the index lists exactly the swarms held");
+    }
+    let list = get(&app, "/v1/swarms").await.json();
+    assert_eq!(ids(&list), ["s9", "s8", "s7", "s6"]);
+    assert_eq!(list["evicted"], 7, "the probe and s0..s5");
+    let measured: u64 = {
+        let mut sum = 0;
+        for id in ["s6", "s7", "s8", "s9"] {
+            sum += redis_bytes(&redis.url, id).await;
+        }
+        sum
+    };
+    assert!(
+        measured as f64 <= 1.5 * budget as f64,
+        "Redis holds {measured} B for a budget of {budget}"
+    );
+    let metrics = get(&app, "/metrics").await.text;
+    let (_, _, total, _) = accounting(&redis.url).await;
+    assert_eq!(
+        metric(&metrics, "skycover_swarm_store_bytes"),
+        Some(total as f64)
+    );
+    assert_eq!(
+        metric(&metrics, "skycover_swarm_store_budget_bytes"),
+        Some(budget as f64)
+    );
+}
+
+/// Swarms whose keys Redis dropped by itself (under its own `maxmemory`, or a key deleted by
+/// hand) leave the index, the list and the byte total at the next listing.
+#[tokio::test]
+async fn swarms_whose_keys_redis_dropped_leave_the_index() {
+    let Some(redis) = redis_db(8) else { return };
+    let app = instance(redis_config(&redis.url));
+    let uavs = start_uavs("paper-n20");
+    for s in ["a", "b", "c"] {
+        plan(&app, s, "hover", &uavs).await;
+    }
+    let mut conn = connection(&redis.url).await;
+    let b_bytes: u64 = redis::cmd("HGET")
+        .arg(SIZES_KEY)
+        .arg("b")
+        .query_async(&mut conn)
+        .await
+        .unwrap();
+    let (_, _, before, _) = accounting(&redis.url).await;
+    let _: () = redis::cmd("DEL")
+        .arg(swarm_key("b"))
+        .arg(history_key("b"))
+        .query_async(&mut conn)
+        .await
+        .unwrap();
+    assert_eq!(ids(&get(&app, "/v1/swarms").await.json()), ["c", "a"]);
+    let (mut index, sizes, total, _) = accounting(&redis.url).await;
+    index.sort();
+    assert_eq!(index, ["a", "c"]);
+    assert_eq!((sizes, total), (before - b_bytes, before - b_bytes));
+    let metrics = get(&app, "/metrics").await.text;
+    assert_eq!(metric(&metrics, "skycover_swarms_tracked"), Some(2.0));
+}
+
+/// Redis that answers reads but refuses writes (full, with `noeviction`): plans still answer,
+/// each refused write is counted, `/metrics` says the store is degraded, and recording resumes
+/// once Redis takes writes again.
+#[tokio::test]
+async fn a_redis_that_refuses_writes_is_reported_degraded() {
+    if !redis_server_here("the Redis refused-writes test") {
+        return;
+    }
+    let redis = PrivateRedis::start();
+    let url = redis.url(0);
+    let app = instance(redis_config(&url));
+    let uavs = start_uavs("paper-n20");
+    plan(&app, "s", "hover", &uavs).await;
+    let failures = |t: &str| metric(t, "skycover_swarm_store_write_failures_total").unwrap();
+    let metrics = get(&app, "/metrics").await.text;
+    assert_eq!(metric(&metrics, "skycover_swarm_store_degraded"), Some(0.0));
+    let before = failures(&metrics);
+
+    let mut conn = connection(&url).await;
+    let set = |k: &'static str, v: &'static str| {
+        let mut c = redis::cmd("CONFIG");
+        c.arg("SET").arg(k).arg(v);
+        c
+    };
+    let _: () = set("maxmemory-policy", "noeviction")
+        .query_async(&mut conn)
+        .await
+        .unwrap();
+    let _: () = set("maxmemory", "1").query_async(&mut conn).await.unwrap();
+    for _ in 0..3 {
+        plan(&app, "s", "hover", &uavs).await;
+    }
+    let metrics = get(&app, "/metrics").await.text;
+    assert_eq!(metric(&metrics, "skycover_swarm_store_up"), Some(1.0));
+    assert_eq!(metric(&metrics, "skycover_swarm_store_degraded"), Some(1.0));
+    assert!(failures(&metrics) >= before + 3.0, "{metrics}");
+    assert_eq!(get(&app, "/v1/swarms/s/metrics").await.json()["calls"], 1);
+
+    let _: () = set("maxmemory", "0").query_async(&mut conn).await.unwrap();
+    plan(&app, "s", "hover", &uavs).await;
+    let metrics = get(&app, "/metrics").await.text;
+    assert_eq!(metric(&metrics, "skycover_swarm_store_degraded"), Some(0.0));
+    assert_eq!(get(&app, "/v1/swarms/s/metrics").await.json()["calls"], 2);
 }
