@@ -134,6 +134,7 @@ paths:
                         }
                       },
                       "elapsed_ms": 0.501668,
+                      "timing": { "queued_ms": 0.021, "prepare_ms": 0.0, "plan_ms": 0.501668 },
                       "valid_for_s": 1.0,
                       "link_margin_m": 10.0,
                       "warnings": [],
@@ -1789,7 +1790,16 @@ components:
         policy: { type: string, description: "The trained policy that planned, for planners that run one (ddpg: ddpg:general for any N; ddpg:paper-n20 when named)." }
         fallback: { type: string, description: "Why the planner fell back to a safe plan." }
         metrics: { $ref: '#/components/schemas/PlanMetrics' }
-        elapsed_ms: { type: number, minimum: 0 }
+        elapsed_ms: { type: number, minimum: 0, description: "Wall time of validating the reports, planning and scoring (ms): timing.plan_ms." }
+        timing:
+          type: object
+          additionalProperties: false
+          required: [queued_ms, prepare_ms, plan_ms]
+          description: "Where the service spent the request's time; what a client measures beyond their sum is the network and reading and parsing the body."
+          properties:
+            queued_ms: { type: number, minimum: 0, description: "From the handler starting to the job starting: reading the swarm's memory from the store, waiting for a thread of the request's lane and the hop to it (ms)." }
+            prepare_ms: { type: number, minimum: 0, description: "Validating and preparing an inline scenario seen for the first time; 0 for a named or already prepared one (ms)." }
+            plan_ms: { type: number, minimum: 0, description: "Validating the reports, planning and scoring: elapsed_ms (ms)." }
         valid_for_s: { type: number, minimum: 0, description: "How long the commands are valid (s): the control period tau. Hold position after it." }
         link_margin_m: { type: number, minimum: 0, description: "The link margin planned with (m): the scenario's link_margin, or wider when adaptive_margin widened it to the spread of the swarm's reports (swarm_id)." }
         warnings:

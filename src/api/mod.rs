@@ -26,8 +26,8 @@ pub mod prepared;
 pub use memory::{MissingUav, SwarmMemory};
 pub use plan::{
     check_budget, non_finite_error, plan_swarm, plan_swarm_tracked, prepare_inline,
-    prepare_inline_within, safe_to_fly, NoFlyUav, PlanMetrics, PlanRequest, PlanResponse, Planned,
-    RecoveringUav, ScenarioSpec, ServiceEvaluateRequest, MAX_INLINE_WORK,
+    prepare_inline_within, safe_to_fly, NoFlyUav, PlanMetrics, PlanRequest, PlanResponse,
+    PlanTiming, Planned, RecoveringUav, ScenarioSpec, ServiceEvaluateRequest, MAX_INLINE_WORK,
 };
 
 /// Body of `skycover evaluate` and of `POST /v2/evaluate` and `/v1/evaluate` (which add

@@ -171,6 +171,19 @@ pub struct PlanMetrics {
     pub coverage: CoverageMetrics,
 }
 
+/// Where a plan request's time went in the service, so a client can tell waiting from working
+/// (the rest of what it measures is the network and reading the body).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PlanTiming {
+    /// From the request's handler starting (its body read) to its job starting: reading the
+    /// swarm's memory from the store, waiting for a thread of its lane and the hop to it (ms).
+    pub queued_ms: f64,
+    /// Validating and preparing an inline scenario seen for the first time (0 otherwise) (ms).
+    pub prepare_ms: f64,
+    /// Validation of the reports, planning and scoring: `elapsed_ms` (ms).
+    pub plan_ms: f64,
+}
+
 /// Response of `POST /v1/plan`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PlanResponse {
@@ -187,8 +200,12 @@ pub struct PlanResponse {
     pub fallback: Option<String>,
     /// How the predicted positions score.
     pub metrics: PlanMetrics,
-    /// Wall time of validation, planning and scoring (ms).
+    /// Wall time of validation, planning and scoring (ms); the same as `timing.plan_ms`.
     pub elapsed_ms: f64,
+    /// Where the service spent the request's time (the service fills it in; absent from
+    /// answers computed elsewhere, such as `skycover plan`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub timing: Option<PlanTiming>,
     /// How long the commands are valid (s): one control period, tau. A UAV whose command is
     /// older should hold position (as PX4's offboard mode does when setpoints stop).
     #[serde(default)]
@@ -308,6 +325,9 @@ impl PlanResponse {
             .all(|c| c.speed.is_finite() && c.heading.is_finite())
             && self.metrics.is_finite()
             && self.elapsed_ms.is_finite()
+            && self.timing.is_none_or(|t| {
+                t.queued_ms.is_finite() && t.prepare_ms.is_finite() && t.plan_ms.is_finite()
+            })
             && self.valid_for_s.is_finite()
             && self.link_margin_m.is_finite()
             && self.recovering.iter().all(|r| r.distance_m.is_finite())
@@ -826,6 +846,7 @@ pub fn plan_swarm_tracked(
         fallback,
         metrics: out.metrics,
         elapsed_ms: 0.0,
+        timing: None,
         valid_for_s: world.scenario.tau,
         link_margin_m: world.scenario.link_margin,
         warnings: validated.warnings,

@@ -8,8 +8,9 @@ use super::swarms::{SwarmRecord, SwarmView, TrackView, MAX_LINKS, MAX_ZONES};
 use super::telemetry::{self, RequestFacts};
 use crate::api::{
     check_budget, cost, evaluation, non_finite_error, plan_swarm_tracked, prepare_inline_within,
-    prepared::content_key, EvaluateResponse, Evaluation, PlanRequest, PlanResponse, RequestError,
-    ScenarioSpec, ServiceEvaluateRequest, SwarmState, UavCommand, UavState, MAX_ID_LEN,
+    prepared::content_key, EvaluateResponse, Evaluation, PlanRequest, PlanResponse, PlanTiming,
+    RequestError, ScenarioSpec, ServiceEvaluateRequest, SwarmState, UavCommand, UavState,
+    MAX_ID_LEN,
 };
 use crate::model::connectivity;
 use crate::model::scenario::NoFlyZone;
@@ -193,6 +194,7 @@ const NO_MEMORY_NOTE: &str = "no swarm_id: nothing is remembered between calls, 
 /// The body of `POST /v1/plan` (also what `serve --demo` calls each period): validate, plan on
 /// a blocking thread, record the call under its `swarm_id`.
 pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanResponse, ApiError> {
+    let arrived = std::time::Instant::now();
     let cat = catalog(st)?;
     if let Some(id) = &req.swarm_id {
         check_swarm_id(id)?;
@@ -272,12 +274,16 @@ pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanRe
         Some(id) => st.swarms.memory(id).await.ok().flatten(),
         None => None,
     };
-    let (planned, uavs, view, world) = run_job(st, lane, move || {
+    let (planned, uavs, view, world, queued, prepared) = run_job(st, lane, move || {
+        let queued = arrived.elapsed();
+        let mut prepared = std::time::Duration::ZERO;
         let world = match (named, scenario) {
             (Some(w), _) => w,
             (None, ScenarioSpec::Inline(v)) => {
                 let n = uavs.len();
-                Arc::new(prepare_inline_within(v, n, budget, |s| planner.work(s, n))?)
+                let w = Arc::new(prepare_inline_within(v, n, budget, |s| planner.work(s, n))?);
+                prepared = arrived.elapsed() - queued;
+                w
             }
             (None, ScenarioSpec::Name(_)) => unreachable!("named scenarios are looked up first"),
         };
@@ -289,7 +295,7 @@ pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanRe
             memory.as_ref(),
         )?;
         let view = record_view.then(|| swarm_view(&world, &p.state, &p.memory));
-        Ok::<_, RequestError>((p, uavs, view, world))
+        Ok::<_, RequestError>((p, uavs, view, world, queued, prepared))
     })
     .await?
     .map_err(ApiError::from)?;
@@ -297,6 +303,11 @@ pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanRe
         st.prepared.insert(key, world);
     }
     let mut resp = planned.response;
+    resp.timing = Some(PlanTiming {
+        queued_ms: queued.as_secs_f64() * 1e3,
+        prepare_ms: prepared.as_secs_f64() * 1e3,
+        plan_ms: resp.elapsed_ms,
+    });
     if !record_view {
         resp.memory_note = Some(NO_MEMORY_NOTE.to_string());
         // A track of one report says nothing.

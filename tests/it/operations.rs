@@ -537,7 +537,12 @@ async fn plan_subcommand_answers_what_the_service_answers() {
     let mut cli: Value = serde_json::from_slice(&out.stdout).unwrap();
     let mut served = post(&bundled_app(), "/v1/plan", &body).await.json();
     for v in [&mut cli, &mut served] {
-        v.as_object_mut().unwrap().remove("elapsed_ms");
+        let o = v.as_object_mut().unwrap();
+        o.remove("elapsed_ms");
+        assert!(
+            o.remove("timing").is_some(),
+            "both say where their time went"
+        );
     }
     assert_eq!(cli, served);
 

@@ -573,19 +573,34 @@ async fn an_inline_scenario_posted_again_is_prepared_once() {
         r#"{"name": "tiny", "uav_count": 2, "area": {"width": 200.0, "height": 100.0},
             "field": [{"x": 50.0, "y": 50.0, "sigma": 30.0, "beta": 2.0}]}"#,
     );
-    let answer = |r: Resp| -> Value {
+    // The answer without its timings, and the time spent preparing the scenario.
+    let answer = |r: Resp| -> (Value, f64) {
         assert_eq!(r.status, StatusCode::OK, "{}", r.text);
         let mut v = r.json();
-        v.as_object_mut().unwrap().remove("elapsed_ms");
-        v
+        let o = v.as_object_mut().unwrap();
+        let elapsed = o.remove("elapsed_ms").unwrap();
+        let timing = o.remove("timing").unwrap();
+        assert_eq!(timing["plan_ms"], elapsed);
+        assert!(timing["queued_ms"].as_f64().unwrap() >= 0.0, "{timing}");
+        (v, timing["prepare_ms"].as_f64().unwrap())
     };
     for (call, b) in [&first, &reordered, &reordered, &changed]
         .into_iter()
         .enumerate()
     {
-        let a = answer(post(&cached, "/v1/plan", b).await);
-        let fresh = answer(post(&uncached, "/v1/plan", b).await);
+        let (a, prepare_ms) = answer(post(&cached, "/v1/plan", b).await);
+        let (fresh, fresh_prepare_ms) = answer(post(&uncached, "/v1/plan", b).await);
         assert_eq!(a, fresh, "call {call}");
+        assert!(
+            fresh_prepare_ms > 0.0,
+            "call {call}: a new scenario is prepared"
+        );
+        let new = call == 0 || call == 3;
+        assert_eq!(
+            prepare_ms > 0.0,
+            new,
+            "call {call}: {prepare_ms} ms preparing"
+        );
     }
     let s = st.prepared.stats();
     assert_eq!((s.entries, s.hits, s.misses), (2, 2, 2));
