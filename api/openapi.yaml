@@ -137,7 +137,15 @@ paths:
                       "timing": { "queued_ms": 0.021, "prepare_ms": 0.0, "plan_ms": 0.501668 },
                       "valid_for_s": 1.0,
                       "link_margin_m": 10.0,
-                      "warnings": [],
+                      "warnings": [
+                        {
+                          "id": "",
+                          "field": "uavs",
+                          "reported": 3.0,
+                          "used": 3.0,
+                          "message": "scenario \"paper-n20\" is made for 20 UAVs (its uav_count); this swarm has 3: planned for the 3 as they are"
+                        }
+                      ],
                       "recovering": [],
                       "missing": [],
                       "no_fly": [],
@@ -175,11 +183,12 @@ paths:
         required: true
         content:
           application/json:
-            schema: { $ref: '#/components/schemas/EvaluateRequest' }
+            schema: { $ref: '#/components/schemas/EvaluateRequestV2' }
             examples:
               one_period:
-                summary: "api/examples/evaluate.json: three UAVs, two of them moving"
+                summary: "api/examples/evaluate.json (a swarm of paper-n20 cut to three UAVs, two of them moving), the scenario named"
                 value: {
+                    "scenario": "paper-n20",
                     "uavs": [
                       {
                         "id": "u0",
@@ -1071,6 +1080,122 @@ paths:
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
         '500': { $ref: '#/components/responses/Internal' }
         '503': { $ref: '#/components/responses/Unavailable' }
+  /v1/scenarios/{name}/start:
+    get:
+      operationId: scenarioStart
+      security:
+        - bearer: [read]
+      summary: The scenario's start as the `uavs` of a first plan call.
+      description: |
+        One report per UAV at the scenario's start position, ids `u0`, `u1`, ... in the
+        scenario's order, and the sink's id: post them as `uavs` to `POST /v1/plan` to fly the
+        scenario from its start.
+      parameters:
+        - { name: name, in: path, required: true, schema: { type: string }, examples: { paper_n15: { value: "paper-n15" } } }
+      responses:
+        '401': { $ref: '#/components/responses/Unauthorized' }
+        '403': { $ref: '#/components/responses/Forbidden' }
+        '429': { $ref: '#/components/responses/TooManyRequests' }
+        '200':
+          description: The start.
+          content:
+            application/json:
+              schema:
+                type: object
+                additionalProperties: false
+                required: [scenario, uavs, sink]
+                properties:
+                  scenario: { type: string }
+                  uavs:
+                    type: array
+                    items: { $ref: '#/components/schemas/UavState' }
+                  sink: { type: string, description: "The id of the sink UAV." }
+              examples:
+                paper_n15:
+                  summary: "paper-n15's ring start"
+                  value: {
+                        "scenario": "paper-n15",
+                        "uavs": [
+                          {
+                            "id": "u0",
+                            "x": 500.0,
+                            "y": 500.0
+                          },
+                          {
+                            "id": "u1",
+                            "x": 510.0,
+                            "y": 500.0
+                          },
+                          {
+                            "id": "u2",
+                            "x": 509.0096886790242,
+                            "y": 504.33883739117556
+                          },
+                          {
+                            "id": "u3",
+                            "x": 506.23489801858733,
+                            "y": 507.8183148246803
+                          },
+                          {
+                            "id": "u4",
+                            "x": 502.22520933956315,
+                            "y": 509.74927912181823
+                          },
+                          {
+                            "id": "u5",
+                            "x": 497.77479066043685,
+                            "y": 509.74927912181823
+                          },
+                          {
+                            "id": "u6",
+                            "x": 493.76510198141267,
+                            "y": 507.8183148246803
+                          },
+                          {
+                            "id": "u7",
+                            "x": 490.9903113209758,
+                            "y": 504.33883739117556
+                          },
+                          {
+                            "id": "u8",
+                            "x": 490.0,
+                            "y": 500.0
+                          },
+                          {
+                            "id": "u9",
+                            "x": 490.9903113209758,
+                            "y": 495.66116260882444
+                          },
+                          {
+                            "id": "u10",
+                            "x": 493.76510198141267,
+                            "y": 492.1816851753197
+                          },
+                          {
+                            "id": "u11",
+                            "x": 497.77479066043685,
+                            "y": 490.25072087818177
+                          },
+                          {
+                            "id": "u12",
+                            "x": 502.22520933956315,
+                            "y": 490.25072087818177
+                          },
+                          {
+                            "id": "u13",
+                            "x": 506.23489801858733,
+                            "y": 492.1816851753197
+                          },
+                          {
+                            "id": "u14",
+                            "x": 509.0096886790242,
+                            "y": 495.66116260882444
+                          }
+                        ],
+                        "sink": "u0"
+                      }
+        '404': { $ref: '#/components/responses/NotFound' }
+        '405': { $ref: '#/components/responses/MethodNotAllowed' }
   /v1/scenarios/{name}/field:
     get:
       operationId: scenarioField
@@ -1887,12 +2012,35 @@ components:
         calls: { type: integer, minimum: 1, description: "Calls in a row without its report." }
         x: { type: number, description: "East (m) it is assumed to hold." }
         y: { type: number, description: "North (m) it is assumed to hold." }
+    EvaluateRequestV2:
+      type: object
+      additionalProperties: false
+      required: [scenario, uavs]
+      properties:
+        scenario:
+          description: A loaded scenario's name (GET /v1/scenarios), or an inline scenario object, as in POST /v1/plan.
+          oneOf:
+            - { type: string }
+            - { $ref: '#/components/schemas/ScenarioFile' }
+        uavs:
+          type: array
+          minItems: 1
+          maxItems: 1000
+          items: { $ref: '#/components/schemas/UavState' }
+        commands:
+          type: array
+          items: { $ref: '#/components/schemas/UavCommand' }
+        sink: { type: string }
     EvaluateRequest:
       type: object
       additionalProperties: false
       required: [uavs]
       properties:
-        scenario: { type: string, description: "A loaded scenario's name; default paper-n20." }
+        scenario:
+          description: A loaded scenario's name, or an inline scenario object; default paper-n20.
+          oneOf:
+            - { type: string }
+            - { $ref: '#/components/schemas/ScenarioFile' }
         uavs:
           type: array
           minItems: 1

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The README's quick start, top to bottom, as a smoke test: `cargo run --release -- serve` (on a
 # free port through PORT, which serve reads), the README's own curl example (read from
-# README.md, so the two cannot drift apart; localhost:8080 rewritten to that port), the API
+# README.md, so the two cannot drift apart; localhost:8080 rewritten to that port), its loop over
+# an inline scenario of one's own (100 periods, prepared once), the API
 # documentation page and its document, the dashboard, `cargo install --path . --locked` (into a
 # temporary root, reusing the release build) and the installed binary answering `plan` and
 # `--help`. The README's second command, `cargo test --release --locked`, is what .ci/run runs
@@ -51,6 +52,22 @@ for c in r["commands"]:
     assert 0 <= c["speed"] <= 20 and 0 <= c["heading"] < 2 * math.pi, c
 PY
 
+# The README's own-field loop, exactly as written but for the port: 100 periods of an inline
+# scenario over HTTP, prepared once.
+python3 - "$PORT" "$WORK" <<'PY' || fail "the README's own-field loop failed"
+import re, sys
+readme = open("README.md").read()
+after = readme.split("## Your own field, over HTTP", 1)[1]
+block = re.search(r"```python\n(.*?)```", after, re.S).group(1)
+open(sys.argv[2] + "/own_field.py", "w").write(block.replace("localhost:8080", f"localhost:{sys.argv[1]}"))
+PY
+python3 "$WORK/own_field.py" >"$WORK/own_field.out" || fail "the README's own-field loop failed"
+grep -q 'coverage of the interest after 100 periods' "$WORK/own_field.out" || fail "the own-field loop printed nothing"
+curl -fsS "http://127.0.0.1:$PORT/metrics" | grep -q 'skycover_inline_scenarios_total{outcome="prepared"} 199' \
+  || fail "the own-field loop's scenario was not prepared once (199 of its 200 calls should find it ready)"
+curl -fsS "http://127.0.0.1:$PORT/v1/swarms/my-field/metrics" | python3 -c 'import json, sys; assert json.load(sys.stdin)["calls"] == 100' \
+  || fail "the dashboard does not show the own-field swarm's 100 calls"
+
 # The pages the README points at.
 page() { curl -fsS "http://127.0.0.1:$PORT$1" -o "$WORK/page" || fail "GET $1"; }
 page /docs && grep -q '/docs/redoc.standalone.js' "$WORK/page" || fail "/docs does not load its script"
@@ -65,4 +82,4 @@ SKY="$WORK/install/bin/skycover"
 mkdir "$WORK/elsewhere"
 (cd "$WORK/elsewhere" && "$SKY" plan --input ../body.json >plan.json) || fail "the installed skycover plan"
 python3 -c 'import json, sys; assert len(json.load(open(sys.argv[1]))["commands"]) == 3' "$WORK/elsewhere/plan.json" || fail "skycover plan's answer"
-echo "quick-start-smoke: ok (serve on port $PORT, the README's curl example, /docs, /openapi.json, /, cargo install, skycover plan)"
+echo "quick-start-smoke: ok (serve on port $PORT, the README's curl example, its own-field loop, /docs, /openapi.json, /, cargo install, skycover plan)"

@@ -113,16 +113,19 @@ class Client:
         uavs: Sequence[Uav],
         commands: Optional[Sequence[Command]] = None,
         *,
-        scenario: Optional[str] = None,
+        scenario: Optional[Union[str, dict[str, Any]]] = None,
         sink: Optional[str] = None,
         api: str = "v1",
     ) -> dict[str, Any]:
         """``POST /{api}/evaluate``: apply one period and score it. ``api="v1"`` (default, the
-        answer scripts already read; that route is deprecated) or ``api="v2"``, whose
-        ``metrics`` is the object ``plan`` answers (``scenario``, ``terms``, ``reward_mode``,
-        ``reward``, ``coverage``)."""
+        answer scripts already read; that route is deprecated, and reads no ``scenario`` as
+        ``paper-n20``) or ``api="v2"``, whose ``metrics`` is the object ``plan`` answers
+        (``scenario``, ``terms``, ``reward_mode``, ``reward``, ``coverage``) and which needs
+        ``scenario``: a loaded name or an inline scenario dict."""
         if api not in ("v1", "v2"):
             raise ValueError(f'api: expected "v1" or "v2", got {api!r}')
+        if api == "v2" and scenario is None:
+            raise ValueError('api="v2" needs scenario=: a loaded scenario\'s name (see scenarios()) or an inline scenario dict')
         body: dict[str, Any] = {"uavs": list(uavs)}
         if commands is not None:
             body["commands"] = list(commands)

@@ -26,7 +26,7 @@ def test_client_talks_to_the_service(service_factory):
     assert r["commands"] == local["commands"]
     e = c.evaluate(UAVS, [{"id": "u1", "speed": 20, "heading": 0}, {"id": "u0", "speed": 0, "heading": 0}, {"id": "u2", "speed": 15, "heading": 2.0944}])
     assert e["reward"] == pytest.approx(6.6105, abs=1e-4)
-    e2 = c.evaluate(UAVS, [{"id": "u1", "speed": 20, "heading": 0}, {"id": "u0", "speed": 0, "heading": 0}, {"id": "u2", "speed": 15, "heading": 2.0944}], api="v2")
+    e2 = c.evaluate(UAVS, [{"id": "u1", "speed": 20, "heading": 0}, {"id": "u0", "speed": 0, "heading": 0}, {"id": "u2", "speed": 15, "heading": 2.0944}], scenario="paper-n20", api="v2")
     assert e2["metrics"]["reward"] == e["reward"] and e2["metrics"]["coverage"] == e["metrics"]
     assert c.swarm_metrics("py")["calls"]
     assert [s["swarm_id"] for s in c.swarms()["swarms"]] == ["py"]

@@ -12,7 +12,7 @@ use crate::model::recovery::{self, RecoveryKind};
 use crate::model::reward::RewardTerms;
 use crate::model::scenario::Scenario;
 use crate::model::shield;
-use crate::model::state::InputWarning;
+use crate::model::state::{swarm_size_warning, InputWarning};
 use crate::model::swarm::Command;
 use crate::model::track::{PositionFilter, TrackUpdate};
 use crate::model::zones;
@@ -389,9 +389,11 @@ pub fn non_finite_error() -> RequestError {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ServiceEvaluateRequest {
-    /// A loaded scenario's name; default: the embedded default (`paper-n20`).
+    /// The scenario: a loaded name, or an inline scenario object, as in `POST /v1/plan`.
+    /// Required by `/v2/evaluate`; the deprecated `/v1/evaluate` still reads its absence as
+    /// the embedded default (`paper-n20`), as it always did.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub scenario: Option<String>,
+    pub scenario: Option<ScenarioSpec>,
     /// The swarm before the period.
     pub uavs: Vec<UavState>,
     /// One command per UAV; absent means every UAV hovers.
@@ -403,8 +405,8 @@ pub struct ServiceEvaluateRequest {
 }
 
 impl ServiceEvaluateRequest {
-    /// Split into the scenario name and the CLI's body.
-    pub fn into_parts(self) -> (Option<String>, EvaluateRequest) {
+    /// Split into the scenario and the CLI's body.
+    pub fn into_parts(self) -> (Option<ScenarioSpec>, EvaluateRequest) {
         (
             self.scenario,
             EvaluateRequest {
@@ -849,7 +851,11 @@ pub fn plan_swarm_tracked(
         timing: None,
         valid_for_s: world.scenario.tau,
         link_margin_m: world.scenario.link_margin,
-        warnings: validated.warnings,
+        warnings: {
+            let mut w = validated.warnings;
+            w.extend(swarm_size_warning(&world.scenario, planning.ids.len()));
+            w
+        },
         recovering,
         missing: ghosts
             .iter()

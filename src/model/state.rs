@@ -135,6 +135,27 @@ pub struct InputWarning {
     pub message: String,
 }
 
+/// The warning for a swarm of `planned` UAVs (reported, plus those missing that are planned
+/// around) in a scenario made for another number: accepted, since any planner but a fixed-N
+/// policy plans for the UAVs it is given, but the scenario's own start, sink index and density
+/// were chosen for its `uav_count`. `id` is empty: the warning is about the whole swarm.
+pub fn swarm_size_warning(
+    scenario: &crate::model::scenario::Scenario,
+    planned: usize,
+) -> Option<InputWarning> {
+    let n = scenario.n();
+    (planned != n).then(|| InputWarning {
+        id: String::new(),
+        field: "uavs".into(),
+        reported: planned as f64,
+        used: planned as f64,
+        message: format!(
+            "scenario {:?} is made for {n} UAVs (its uav_count); this swarm has {planned}: planned for the {planned} as they are",
+            scenario.name
+        ),
+    })
+}
+
 /// A validated swarm and the warnings of the values that were clamped to validate it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Validated {

@@ -85,6 +85,11 @@ pub const ROUTE_ACCESS: &[(&str, &str, Access)] = &[
         "/v1/scenarios/{name}/field",
         Access::Needs(Scope::Read),
     ),
+    (
+        "GET",
+        "/v1/scenarios/{name}/start",
+        Access::Needs(Scope::Read),
+    ),
     ("POST", "/v1/land", Access::Needs(Scope::Plan)),
     ("POST", "/v1/navigate", Access::Needs(Scope::Plan)),
     ("GET", "/", Access::Open),

@@ -8,9 +8,9 @@ use super::swarms::{SwarmRecord, SwarmView, TrackView, MAX_LINKS, MAX_ZONES};
 use super::telemetry::{self, RequestFacts};
 use crate::api::{
     check_budget, cost, evaluation, non_finite_error, plan_swarm_tracked, prepare_inline_within,
-    prepared::content_key, EvaluateResponse, Evaluation, PlanRequest, PlanResponse, PlanTiming,
-    RequestError, ScenarioSpec, ServiceEvaluateRequest, SwarmState, UavCommand, UavState,
-    MAX_ID_LEN,
+    prepared::{content_key, ContentKey},
+    EvaluateResponse, Evaluation, PlanRequest, PlanResponse, PlanTiming, RequestError,
+    ScenarioSpec, ServiceEvaluateRequest, SwarmState, UavCommand, UavState, MAX_ID_LEN,
 };
 use crate::model::connectivity;
 use crate::model::scenario::NoFlyZone;
@@ -51,10 +51,23 @@ pub struct ScenarioSummary {
 /// `GET /v1/scenarios` body.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ScenarioList {
-    /// The scenario used when `POST /v2/evaluate` (or `/v1/evaluate`) names none.
+    /// The scenario the deprecated `POST /v1/evaluate` uses when it names none
+    /// (`/v2/evaluate` requires one).
     pub default: String,
     /// Every loaded scenario, by name.
     pub scenarios: Vec<ScenarioSummary>,
+}
+
+/// `GET /v1/scenarios/{name}/start` body: the scenario's start as the `uavs` of a first
+/// `POST /v1/plan`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ScenarioStart {
+    /// The scenario.
+    pub scenario: String,
+    /// One report per UAV at its start position, ids `u0`, `u1`, ... in the scenario's order.
+    pub uavs: Vec<UavState>,
+    /// The id of the sink UAV (the one at the scenario's sink index).
+    pub sink: String,
 }
 
 /// One entry of `GET /v1/planners`.
@@ -141,11 +154,62 @@ fn unknown_scenario(cat: &Catalog, name: &str, field: Option<&str>) -> ApiError 
     }
 }
 
+/// The loaded scenario a route's path names (404 listing the loaded ones when none).
+fn path_scenario(st: &AppState, name: &str) -> Result<Arc<World>, ApiError> {
+    let cat = catalog(st)?;
+    let w = cat.scenarios.get(name).cloned();
+    w.ok_or_else(|| unknown_scenario(&cat, name, None))
+}
+
 fn named_world(cat: &Catalog, name: &str, field: &str) -> Result<Arc<World>, ApiError> {
     cat.scenarios
         .get(name)
         .cloned()
         .ok_or_else(|| unknown_scenario(cat, name, Some(field)))
+}
+
+/// A request's scenario as the handler finds it.
+enum Resolved {
+    /// A loaded scenario, or an inline one an earlier call prepared.
+    Ready(Arc<World>),
+    /// An inline scenario seen for the first time: validated, estimated and prepared on the
+    /// job's thread, then kept under its content key.
+    New(serde_json::Value, ContentKey),
+}
+
+/// Look a request's scenario up: by name in the catalog, or inline among the prepared ones.
+fn resolve_scenario(
+    st: &AppState,
+    cat: &Catalog,
+    spec: ScenarioSpec,
+) -> Result<Resolved, ApiError> {
+    match spec {
+        ScenarioSpec::Name(name) => named_world(cat, &name, "scenario").map(Resolved::Ready),
+        ScenarioSpec::Inline(v) => {
+            let key = content_key(&v);
+            let cached = st.prepared.get(&key);
+            telemetry::record_inline_scenario(cached.is_some());
+            Ok(match cached {
+                Some(w) => Resolved::Ready(w),
+                None => Resolved::New(v, key),
+            })
+        }
+    }
+}
+
+/// Check a ready scenario's request against the work budget with its preparation counted when
+/// the scenario came inline (as on its first call, so whether a request is accepted never
+/// depends on what the service keeps), and answer the estimate of the work left to do.
+fn budget_ready(
+    w: &World,
+    inline: bool,
+    n: usize,
+    plan_work: Option<f64>,
+    budget: f64,
+) -> Result<cost::WorkEstimate, ApiError> {
+    let s = &w.scenario;
+    check_budget(&cost::estimate(s, n, inline, plan_work), s, n, budget)?;
+    Ok(cost::estimate(s, n, false, plan_work))
 }
 
 /// Run `f` on a blocking thread of the costly lane (see [`super::admission::run_job`]): for
@@ -230,36 +294,6 @@ pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanRe
     // A loaded scenario is estimated here, before queueing, and so is an inline one prepared
     // by an earlier call; a new inline one once it is validated on the costly lane, before its
     // grid is prepared.
-    let (named, lane, inline_key) = match &req.scenario {
-        ScenarioSpec::Name(name) => {
-            let w = named_world(&cat, name, "scenario")?;
-            let est = cost::estimate(&w.scenario, n, false, entry.planner.work(&w.scenario, n));
-            check_budget(&est, &w.scenario, n, budget)?;
-            let lane = Lane::of_plan(entry.planner.as_ref(), &est);
-            (Some(w), lane, None)
-        }
-        ScenarioSpec::Inline(v) => {
-            let key = content_key(v);
-            let cached = st.prepared.get(&key);
-            telemetry::record_inline_scenario(cached.is_some());
-            match cached {
-                Some(w) => {
-                    let s = &w.scenario;
-                    let plan_work = entry.planner.work(s, n);
-                    // Checked with its preparation counted, as on the first call, so whether a
-                    // request is accepted never depends on what the cache holds.
-                    check_budget(&cost::estimate(s, n, true, plan_work), s, n, budget)?;
-                    let lane = Lane::of_plan(
-                        entry.planner.as_ref(),
-                        &cost::estimate(s, n, false, plan_work),
-                    );
-                    (Some(w), lane, None)
-                }
-                None => (None, Lane::Costly, Some(key)),
-            }
-        }
-    };
-    let planner = entry.planner.clone();
     let PlanRequest {
         swarm_id,
         scenario,
@@ -267,6 +301,21 @@ pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanRe
         uavs,
         sink,
     } = req;
+    let inline = matches!(scenario, ScenarioSpec::Inline(_));
+    let (resolved, lane) = match resolve_scenario(st, &cat, scenario)? {
+        Resolved::Ready(w) => {
+            let plan_work = entry.planner.work(&w.scenario, n);
+            let est = budget_ready(&w, inline, n, plan_work, budget)?;
+            let lane = Lane::of_plan(entry.planner.as_ref(), &est);
+            (Resolved::Ready(w), lane)
+        }
+        new @ Resolved::New(..) => (new, Lane::Costly),
+    };
+    let inline_key = match &resolved {
+        Resolved::New(_, key) => Some(*key),
+        Resolved::Ready(_) => None,
+    };
+    let planner = entry.planner.clone();
     let record_view = swarm_id.is_some();
     // A store that cannot answer (within its short timeout) is no reason to refuse the plan:
     // the swarm is planned as a new one.
@@ -277,15 +326,14 @@ pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanRe
     let (planned, uavs, view, world, queued, prepared) = run_job(st, lane, move || {
         let queued = arrived.elapsed();
         let mut prepared = std::time::Duration::ZERO;
-        let world = match (named, scenario) {
-            (Some(w), _) => w,
-            (None, ScenarioSpec::Inline(v)) => {
+        let world = match resolved {
+            Resolved::Ready(w) => w,
+            Resolved::New(v, _) => {
                 let n = uavs.len();
                 let w = Arc::new(prepare_inline_within(v, n, budget, |s| planner.work(s, n))?);
                 prepared = arrived.elapsed() - queued;
                 w
             }
-            (None, ScenarioSpec::Name(_)) => unreachable!("named scenarios are looked up first"),
         };
         let p = plan_swarm_tracked(
             &world,
@@ -367,47 +415,75 @@ fn swarm_view(world: &World, state: &SwarmState, memory: &crate::api::SwarmMemor
 /// `POST /v2/evaluate`: the swarm after one period, scored with the `metrics` object of
 /// `POST /v1/plan`.
 pub async fn evaluate_v2(state: Shared, body: ApiJson<ServiceEvaluateRequest>) -> Response {
-    evaluate_as(state, body, |e| e).await
+    evaluate_as(state, body, false, |e| e).await
 }
 
 /// `POST /v1/evaluate`, deprecated ([`super::deprecation`]): the same evaluation as
 /// `/v2/evaluate`, answered in the v1 shape.
 pub async fn evaluate_v1(state: Shared, body: ApiJson<ServiceEvaluateRequest>) -> Response {
-    evaluate_as(state, body, EvaluateResponse::from).await
+    evaluate_as(state, body, true, EvaluateResponse::from).await
 }
 
 /// One evaluation, answered in the shape `shape` gives it.
 async fn evaluate_as<T: Serialize>(
     State(st): Shared,
     ApiJson(req): ApiJson<ServiceEvaluateRequest>,
+    default_scenario: bool,
     shape: fn(Evaluation) -> T,
 ) -> Response {
     let facts = RequestFacts {
         planner: None,
         n: Some(req.uavs.len()),
     };
-    let answer = evaluate_request(&st, req).await.map(|e| Json(shape(e)));
+    let answer = evaluate_request(&st, req, default_scenario)
+        .await
+        .map(|e| Json(shape(e)));
     facts.attach(answer.into_response())
 }
 
 async fn evaluate_request(
     st: &Arc<AppState>,
     req: ServiceEvaluateRequest,
+    default_scenario: bool,
 ) -> Result<Evaluation, ApiError> {
     let cat = catalog(st)?;
-    let (name, body) = req.into_parts();
-    let world = named_world(
-        &cat,
-        name.as_deref().unwrap_or(&cat.default_scenario),
-        "scenario",
-    )?;
+    let (spec, body) = req.into_parts();
+    let spec = match spec {
+        Some(spec) => spec,
+        None if default_scenario => ScenarioSpec::Name(cat.default_scenario.clone()),
+        None => {
+            return Err(RequestError::at(
+                "invalid_body",
+                "scenario",
+                format!(
+                    "missing field `scenario`: name one of {} (GET /v1/scenarios), or send your own scenario inline as an object",
+                    cat.scenario_names().join(", ")
+                ),
+            )
+            .into())
+        }
+    };
+    let inline = matches!(spec, ScenarioSpec::Inline(_));
     let n = body.uavs.len();
-    let est = cost::estimate(&world.scenario, n, false, Some(0.0));
-    check_budget(&est, &world.scenario, n, st.config.max_request_work)?;
-    let resp = run_job(st, Lane::of(est.is_cheap()), move || {
-        evaluation(&world, &body)
-    })
-    .await??;
+    let budget = st.config.max_request_work;
+    let resp = match resolve_scenario(st, &cat, spec)? {
+        Resolved::Ready(world) => {
+            let est = budget_ready(&world, inline, n, Some(0.0), budget)?;
+            run_job(st, Lane::of(est.is_cheap()), move || {
+                evaluation(&world, &body)
+            })
+            .await??
+        }
+        Resolved::New(v, key) => {
+            let (resp, world) = run_job(st, Lane::Costly, move || {
+                let world = Arc::new(prepare_inline_within(v, n, budget, |_| Some(0.0))?);
+                Ok::<_, RequestError>((evaluation(&world, &body)?, world))
+            })
+            .await??;
+            st.prepared.insert(key, world);
+            resp
+        }
+    };
     if !resp.is_finite() {
         return Err(non_finite_error().into());
     }
@@ -436,12 +512,22 @@ pub async fn scenario(
     State(st): Shared,
     Path(name): Path<String>,
 ) -> Result<Json<ScenarioFile>, ApiError> {
-    let cat = catalog(&st)?;
-    let w = cat
-        .scenarios
-        .get(&name)
-        .ok_or_else(|| unknown_scenario(&cat, &name, None))?;
+    let w = path_scenario(&st, &name)?;
     Ok(Json(w.scenario.to_file()))
+}
+
+/// `GET /v1/scenarios/{name}/start`: the scenario's start as a plan request's `uavs`.
+pub async fn scenario_start(
+    State(st): Shared,
+    Path(name): Path<String>,
+) -> Result<Json<ScenarioStart>, ApiError> {
+    let w = path_scenario(&st, &name)?;
+    let s = &w.scenario;
+    Ok(Json(ScenarioStart {
+        scenario: s.name.clone(),
+        uavs: UavState::numbered(&s.start),
+        sink: format!("u{}", s.sink),
+    }))
 }
 
 /// `GET /v1/planners`.
@@ -663,12 +749,7 @@ pub async fn scenario_field(
             }
         },
     };
-    let cat = catalog(&st)?;
-    let w = cat
-        .scenarios
-        .get(&name)
-        .cloned()
-        .ok_or_else(|| unknown_scenario(&cat, &name, None))?;
+    let w = path_scenario(&st, &name)?;
     let work = cost::field_work(&w.scenario, cells * cells);
     if work > st.config.max_request_work {
         return Err(RequestError::at(

@@ -70,6 +70,7 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("GET", "/v1/swarms/{id}/state"),
     ("GET", "/v1/swarms/{id}/field"),
     ("GET", "/v1/scenarios/{name}/field"),
+    ("GET", "/v1/scenarios/{name}/start"),
     ("POST", "/v1/land"),
     ("POST", "/v1/navigate"),
     ("GET", "/"),
@@ -104,6 +105,7 @@ pub fn app(state: Arc<AppState>) -> Router {
         .route("/v1/swarms/{id}/state", get(handlers::swarm_state))
         .route("/v1/swarms/{id}/field", get(belief::swarm_field))
         .route("/v1/scenarios/{name}/field", get(handlers::scenario_field))
+        .route("/v1/scenarios/{name}/start", get(handlers::scenario_start))
         .route("/v1/land", post(land::land_route))
         .route("/v1/navigate", post(navigate::navigate_route))
         .layer(

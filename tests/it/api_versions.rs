@@ -59,6 +59,16 @@ async fn post_as(app: &Router, uri: &str, token: Option<&str>, body: &Value) -> 
     .await
 }
 
+/// `body` with the scenario named (`paper-n20`) unless it names one: `/v2/evaluate` requires it,
+/// `/v1/evaluate` and the CLI read its absence as `paper-n20`.
+fn named(body: &Value) -> Value {
+    let mut b = body.clone();
+    if b.get("scenario").is_none() {
+        b["scenario"] = json!("paper-n20");
+    }
+    b
+}
+
 /// The sink u0 hovering at the hub (500, 500) and u1 flying 20 m east from (80, 100) to
 /// (100, 100), 565.7 m from the sink: far beyond r_c = 160 m, and their sensing discs
 /// (r_s = 80 m) apart and inside the 1000 m x 1000 m area.
@@ -113,7 +123,7 @@ async fn v2_metrics_are_the_plan_metrics_with_the_v1_numbers() {
     let app = router();
     let body = two_uavs(true);
     let v1 = post(&app, "/v1/evaluate", &body).await;
-    let v2 = post(&app, "/v2/evaluate", &body).await;
+    let v2 = post(&app, "/v2/evaluate", &named(&body)).await;
     assert_eq!(v1.status, StatusCode::OK, "{}", v1.text);
     assert_eq!(v2.status, StatusCode::OK, "{}", v2.text);
     conforms("POST", "/v1/evaluate", &v1);
@@ -197,7 +207,9 @@ async fn v2_metrics_have_exactly_the_keys_and_values_of_the_plan_metrics() {
         assert_eq!(v2, plan, "{scenario}");
     }
     // And the hand count of the two hovering UAVs: 2 discs of 208 cells.
-    let v2 = post(&app, "/v2/evaluate", &two_uavs(false)).await.json();
+    let v2 = post(&app, "/v2/evaluate", &named(&two_uavs(false)))
+        .await
+        .json();
     assert!(close(
         num(&v2["metrics"]["coverage"]["coverage_area"]),
         0.0416,
@@ -217,7 +229,7 @@ async fn v2_refuses_what_v1_refuses_with_the_same_error() {
         json!({"uavs": two_uavs(false)["uavs"], "extra": 1}),
     ] {
         let v1 = post(&app, "/v1/evaluate", &body).await;
-        let v2 = post(&app, "/v2/evaluate", &body).await;
+        let v2 = post(&app, "/v2/evaluate", &named(&body)).await;
         assert_eq!(v1.status, StatusCode::UNPROCESSABLE_ENTITY, "{}", v1.text);
         assert_eq!(v2.status, v1.status);
         assert_eq!(v2.json(), v1.json());
@@ -280,7 +292,7 @@ async fn v1_evaluate_answers_as_before_with_the_deprecation_headers() {
 
     // No other route says it is deprecated.
     for r in [
-        post(&app, "/v2/evaluate", &two_uavs(true)).await,
+        post(&app, "/v2/evaluate", &named(&two_uavs(true))).await,
         post(
             &app,
             "/v1/plan",
@@ -334,22 +346,22 @@ fn the_document_marks_deprecated_exactly_the_deprecated_routes() {
 async fn v2_needs_the_plan_scope_and_counts_against_the_token_rate() {
     let app = router_with_tokens(ServerConfig::default());
     let body = two_uavs(true);
-    let none = post_as(&app, "/v2/evaluate", None, &body).await;
+    let none = post_as(&app, "/v2/evaluate", None, &named(&body)).await;
     assert_eq!(none.status, StatusCode::UNAUTHORIZED);
     assert_eq!(none.json()["error"]["code"], "unauthorized");
-    let read = post_as(&app, "/v2/evaluate", Some(READ_TOKEN), &body).await;
+    let read = post_as(&app, "/v2/evaluate", Some(READ_TOKEN), &named(&body)).await;
     assert_eq!(read.status, StatusCode::FORBIDDEN);
     assert!(read.json()["error"]["message"]
         .as_str()
         .unwrap()
         .contains("`plan`"));
-    let plan = post_as(&app, "/v2/evaluate", Some(PLAN_TOKEN), &body).await;
+    let plan = post_as(&app, "/v2/evaluate", Some(PLAN_TOKEN), &named(&body)).await;
     assert_eq!(plan.status, StatusCode::OK, "{}", plan.text);
 
     // rate=0.5: a bucket of one request; the second at once is refused.
-    let first = post_as(&app, "/v2/evaluate", Some(LIMITED_TOKEN), &body).await;
+    let first = post_as(&app, "/v2/evaluate", Some(LIMITED_TOKEN), &named(&body)).await;
     assert_eq!(first.status, StatusCode::OK);
-    let second = post_as(&app, "/v2/evaluate", Some(LIMITED_TOKEN), &body).await;
+    let second = post_as(&app, "/v2/evaluate", Some(LIMITED_TOKEN), &named(&body)).await;
     assert_eq!(second.status, StatusCode::TOO_MANY_REQUESTS);
     assert_eq!(second.json()["error"]["code"], "rate_limited");
     assert!(second.headers.contains_key(header::RETRY_AFTER));
@@ -368,7 +380,7 @@ async fn v2_is_shed_past_the_in_flight_limit_and_refused_past_the_work_budget() 
         tokio::spawn(async move { post(&app, "/v1/plan", &body).await })
     };
     tokio::time::sleep(Duration::from_millis(200)).await;
-    let shed = post(&app, "/v2/evaluate", &two_uavs(true)).await;
+    let shed = post(&app, "/v2/evaluate", &named(&two_uavs(true))).await;
     assert_eq!(
         shed.status,
         StatusCode::SERVICE_UNAVAILABLE,
@@ -380,13 +392,15 @@ async fn v2_is_shed_past_the_in_flight_limit_and_refused_past_the_work_budget() 
     conforms("POST", "/v2/evaluate", &shed);
     assert_eq!(slow.await.unwrap().status, StatusCode::OK);
     assert_eq!(
-        post(&app, "/v2/evaluate", &two_uavs(true)).await.status,
+        post(&app, "/v2/evaluate", &named(&two_uavs(true)))
+            .await
+            .status,
         StatusCode::OK
     );
 
     // A budget below what scoring one period of paper-n20 costs.
     let tight = app_with_budget(1.0);
-    let r = post(&tight, "/v2/evaluate", &two_uavs(true)).await;
+    let r = post(&tight, "/v2/evaluate", &named(&two_uavs(true))).await;
     assert_eq!(r.status, StatusCode::UNPROCESSABLE_ENTITY, "{}", r.text);
     assert_eq!(r.json()["error"]["code"], "scenario_too_large");
 }
@@ -402,7 +416,9 @@ fn app_with_budget(work: f64) -> Router {
 async fn v2_calls_are_counted_under_their_own_route() {
     let app = router();
     assert_eq!(
-        post(&app, "/v2/evaluate", &two_uavs(true)).await.status,
+        post(&app, "/v2/evaluate", &named(&two_uavs(true)))
+            .await
+            .status,
         StatusCode::OK
     );
     let text = get(&app, "/metrics").await.text;
@@ -435,7 +451,7 @@ async fn the_cli_prints_v1_by_default_and_v2_when_asked() {
     let app = router();
     let body = two_uavs(true);
     let v1 = post(&app, "/v1/evaluate", &body).await.json();
-    let v2 = post(&app, "/v2/evaluate", &body).await.json();
+    let v2 = post(&app, "/v2/evaluate", &named(&body)).await.json();
     assert_eq!(cli_evaluate(&[], &body), v1);
     assert_eq!(cli_evaluate(&["--api", "v1"], &body), v1);
     assert_eq!(cli_evaluate(&["--api", "v2"], &body), v2);
@@ -447,4 +463,49 @@ async fn the_cli_prints_v1_by_default_and_v2_when_asked() {
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("v3") && err.contains("v2"), "{err}");
+}
+
+/// `/v2/evaluate` takes the scenario by name or inline, as `/v1/plan` does (the same scenario
+/// inline scores exactly as by name), and refuses a body that names none, saying what it
+/// accepts; the deprecated `/v1/evaluate` still reads no scenario as `paper-n20`.
+#[tokio::test]
+async fn v2_takes_the_scenario_by_name_or_inline_and_requires_it() {
+    let app = router();
+    let inline = serde_json::to_value(
+        skycover::model::scenario::Scenario::bundled("paper-n15")
+            .unwrap()
+            .to_file(),
+    )
+    .unwrap();
+    let uavs = json!(start_uavs("paper-n15"));
+    let by_name = post(
+        &app,
+        "/v2/evaluate",
+        &json!({"scenario": "paper-n15", "uavs": uavs}),
+    )
+    .await;
+    assert_eq!(by_name.status, StatusCode::OK, "{}", by_name.text);
+    for _ in 0..2 {
+        let r = post(
+            &app,
+            "/v2/evaluate",
+            &json!({"scenario": inline, "uavs": uavs}),
+        )
+        .await;
+        assert_eq!(r.status, StatusCode::OK, "{}", r.text);
+        conforms("POST", "/v2/evaluate", &r);
+        assert_eq!(r.json(), by_name.json());
+    }
+
+    let missing = post(&app, "/v2/evaluate", &two_uavs(false)).await;
+    assert_eq!(missing.status, StatusCode::UNPROCESSABLE_ENTITY);
+    conforms("POST", "/v2/evaluate", &missing);
+    let e = &missing.json()["error"];
+    assert_eq!(e["field"], "scenario");
+    let msg = e["message"].as_str().unwrap();
+    assert!(msg.contains("paper-n20") && msg.contains("inline"), "{msg}");
+
+    let v1 = post(&app, "/v1/evaluate", &two_uavs(false)).await;
+    assert_eq!(v1.status, StatusCode::OK, "{}", v1.text);
+    assert_eq!(v1.json()["scenario"], "paper-n20");
 }

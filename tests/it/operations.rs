@@ -247,8 +247,8 @@ async fn every_example_in_the_document_is_what_the_service_answers() {
     }
     // POST: 2 plan, 2 evaluate v2, 1 evaluate v1, 2 land, 1 navigate. GET: 2 scenario (one a
     // 404), scenarios, planners, swarms, a swarm's metrics and state, a field, a swarm's field
-    // (a 404: the example's swarm knows its field), healthz, readyz.
-    assert_eq!(checked, 19, "examples checked against the service");
+    // (a 404: the example's swarm knows its field), a scenario's start, healthz, readyz.
+    assert_eq!(checked, 20, "examples checked against the service");
 }
 
 #[test]

@@ -279,6 +279,79 @@ async fn scenarios_are_listed_and_resolved() {
     );
 }
 
+/// `GET /v1/scenarios/{name}/start` answers the `uavs` of a first plan call: docs/model.md's
+/// ring (the sink u0 at the hub (500, 500), UAV j at 10 m and angle 2 pi (j - 1) / (N - 1)),
+/// which `POST /v1/plan` takes as it is, without a size warning.
+#[tokio::test]
+async fn a_scenarios_start_is_served_as_the_uavs_of_a_plan() {
+    let app = router();
+    let r = get(&app, "/v1/scenarios/paper-n15/start").await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text);
+    conforms("GET", "/v1/scenarios/{name}/start", &r);
+    let v = r.json();
+    assert_eq!(
+        (v["scenario"].as_str(), v["sink"].as_str()),
+        (Some("paper-n15"), Some("u0"))
+    );
+    let uavs = v["uavs"].as_array().unwrap();
+    assert_eq!(uavs.len(), 15);
+    for (j, u) in uavs.iter().enumerate() {
+        assert_eq!(u["id"], format!("u{j}"));
+        let (x, y) = (u["x"].as_f64().unwrap(), u["y"].as_f64().unwrap());
+        let want = if j == 0 {
+            (500.0, 500.0)
+        } else {
+            let t = 2.0 * std::f64::consts::PI * (j - 1) as f64 / 14.0;
+            (500.0 + 10.0 * t.cos(), 500.0 + 10.0 * t.sin())
+        };
+        assert!(
+            (x - want.0).abs() < 1e-9 && (y - want.1).abs() < 1e-9,
+            "u{j}: ({x}, {y})"
+        );
+    }
+    let plan = post(
+        &app,
+        "/v1/plan",
+        &json!({"scenario": "paper-n15", "planner": "hover", "uavs": v["uavs"]}),
+    )
+    .await;
+    assert_eq!(plan.status, StatusCode::OK, "{}", plan.text);
+    assert_eq!(plan.json()["warnings"], json!([]));
+    assert_error(
+        &get(&app, "/v1/scenarios/nope/start").await,
+        StatusCode::NOT_FOUND,
+        "unknown_scenario",
+        "\"nope\"",
+    );
+}
+
+/// A plan for a swarm of another size than the scenario's `uav_count` is planned for the UAVs
+/// listed, with a warning that says both numbers.
+#[tokio::test]
+async fn a_swarm_of_another_size_than_the_scenarios_is_planned_with_a_warning() {
+    let app = router();
+    let inline = json!({"name": "three", "uav_count": 3, "area": {"width": 200.0, "height": 100.0},
+        "field": [{"x": 50.0, "y": 50.0, "sigma": 30.0, "beta": 1.0}]});
+    let body = json!({"scenario": inline, "planner": "hover",
+        "uavs": [{"id": "a", "x": 50.0, "y": 50.0}, {"id": "b", "x": 150.0, "y": 50.0}]});
+    let r = post(&app, "/v1/plan", &body).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text);
+    conforms("POST", "/v1/plan", &r);
+    let w = &r.json()["warnings"];
+    assert_eq!(w.as_array().unwrap().len(), 1, "{w}");
+    assert_eq!(
+        (w[0]["field"].as_str(), w[0]["id"].as_str()),
+        (Some("uavs"), Some(""))
+    );
+    assert_eq!(w[0]["reported"], 2.0);
+    let msg = w[0]["message"].as_str().unwrap();
+    assert!(
+        msg.contains("made for 3 UAVs") && msg.contains("has 2"),
+        "{msg}"
+    );
+    assert_eq!(r.json()["commands"].as_array().unwrap().len(), 2);
+}
+
 #[tokio::test]
 async fn scenario_directory_is_loaded_and_errors_name_file_and_field() {
     let dir = tempfile::tempdir().unwrap();
