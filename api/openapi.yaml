@@ -20,9 +20,25 @@ security:
   - bearer: []
 servers:
   - url: http://127.0.0.1:8080
+tags:
+  - name: Planning
+    description: Commands for a swarm each control period, and the score of a period.
+  - name: Swarms
+    description: What the service remembers of each swarm_id, for dashboards.
+  - name: Scenarios
+    description: The loaded scenarios, their fields and their starts.
+  - name: Navigation
+    description: Transit through a city to a station.
+  - name: Landing
+    description: Landing on a moving ground vehicle.
+  - name: Operations
+    description: Probes, metrics, the dashboard and this documentation.
+  - name: Deprecated
+    description: Routes kept for old clients, each with its successor.
 paths:
   /v1/plan:
     post:
+      tags: [Planning]
       operationId: plan
       security:
         - bearer: [plan]
@@ -168,6 +184,7 @@ paths:
         '503': { $ref: '#/components/responses/Unavailable' }
   /v2/evaluate:
     post:
+      tags: [Planning]
       operationId: evaluate_v2
       security:
         - bearer: [plan]
@@ -375,6 +392,7 @@ paths:
         '503': { $ref: '#/components/responses/Unavailable' }
   /v1/evaluate:
     post:
+      tags: [Deprecated]
       operationId: evaluate
       deprecated: true
       security:
@@ -512,6 +530,7 @@ paths:
         '503': { $ref: '#/components/responses/Unavailable' }
   /v1/scenarios:
     get:
+      tags: [Scenarios]
       operationId: listScenarios
       security:
         - bearer: [read]
@@ -558,6 +577,7 @@ paths:
         '503': { $ref: '#/components/responses/Unavailable' }
   /v1/scenarios/{name}:
     get:
+      tags: [Scenarios]
       operationId: getScenario
       security:
         - bearer: [read]
@@ -746,6 +766,7 @@ paths:
         '503': { $ref: '#/components/responses/Unavailable' }
   /v1/planners:
     get:
+      tags: [Planning]
       operationId: listPlanners
       security:
         - bearer: [read]
@@ -809,6 +830,7 @@ paths:
         '503': { $ref: '#/components/responses/Unavailable' }
   /v1/swarms:
     get:
+      tags: [Swarms]
       operationId: listSwarms
       security:
         - bearer: [read]
@@ -850,6 +872,7 @@ paths:
         '503': { $ref: '#/components/responses/Unavailable' }
   /v1/swarms/{id}/metrics:
     get:
+      tags: [Swarms]
       operationId: swarmMetrics
       security:
         - bearer: [read]
@@ -923,6 +946,7 @@ paths:
         '503': { $ref: '#/components/responses/Unavailable' }
   /v1/swarms/{id}/state:
     get:
+      tags: [Swarms]
       operationId: swarmState
       security:
         - bearer: [read]
@@ -1033,6 +1057,7 @@ paths:
         '503': { $ref: '#/components/responses/Unavailable' }
   /v1/swarms/{id}/field:
     get:
+      tags: [Swarms]
       operationId: swarmField
       security:
         - bearer: [read]
@@ -1082,6 +1107,7 @@ paths:
         '503': { $ref: '#/components/responses/Unavailable' }
   /v1/scenarios/{name}/start:
     get:
+      tags: [Scenarios]
       operationId: scenarioStart
       security:
         - bearer: [read]
@@ -1198,6 +1224,7 @@ paths:
         '405': { $ref: '#/components/responses/MethodNotAllowed' }
   /v1/scenarios/{name}/field:
     get:
+      tags: [Scenarios]
       operationId: scenarioField
       security:
         - bearer: [read]
@@ -1268,6 +1295,7 @@ paths:
         '503': { $ref: '#/components/responses/Unavailable' }
   /v1/land:
     post:
+      tags: [Landing]
       operationId: land
       security:
         - bearer: [plan]
@@ -1370,6 +1398,7 @@ paths:
         '503': { $ref: '#/components/responses/Unavailable' }
   /:
     get:
+      tags: [Operations]
       operationId: dashboard
       security: []
       summary: The live dashboard (HTML; its script and style are inlined, no external requests).
@@ -1388,6 +1417,7 @@ paths:
         '503': { $ref: '#/components/responses/Unavailable' }
   /metrics:
     get:
+      tags: [Operations]
       operationId: metrics
       security:
         - bearer: [read]
@@ -1412,6 +1442,7 @@ paths:
         '503': { $ref: '#/components/responses/Unavailable' }
   /healthz:
     get:
+      tags: [Operations]
       operationId: healthz
       security: []
       summary: The process is alive.
@@ -1432,6 +1463,7 @@ paths:
         '503': { $ref: '#/components/responses/Unavailable' }
   /readyz:
     get:
+      tags: [Operations]
       operationId: readyz
       security: []
       summary: Scenarios and policies are loaded (503 `not_ready` until then); the body reports the swarm store's state.
@@ -1453,6 +1485,7 @@ paths:
         '503': { $ref: '#/components/responses/Unavailable' }
   /openapi.yaml:
     get:
+      tags: [Operations]
       operationId: openapi
       security: []
       summary: This document.
@@ -1467,6 +1500,7 @@ paths:
         '503': { $ref: '#/components/responses/Unavailable' }
   /openapi.json:
     get:
+      tags: [Operations]
       operationId: openapiJson
       security: []
       summary: This document, as JSON (the same document as /openapi.yaml).
@@ -1481,6 +1515,7 @@ paths:
         '503': { $ref: '#/components/responses/Unavailable' }
   /docs:
     get:
+      tags: [Operations]
       operationId: docs
       security: []
       summary: This document as a browsable page (Redoc, served by the service itself; works offline).
@@ -1495,6 +1530,7 @@ paths:
         '503': { $ref: '#/components/responses/Unavailable' }
   /docs/redoc.standalone.js:
     get:
+      tags: [Operations]
       operationId: docsScript
       security: []
       summary: Redoc 2.5.4's standalone bundle (MIT), the script of /docs.
@@ -1509,6 +1545,7 @@ paths:
         '503': { $ref: '#/components/responses/Unavailable' }
   /v1/navigate:
     post:
+      tags: [Navigation]
       operationId: navigate
       security:
         - bearer: [plan]

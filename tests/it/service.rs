@@ -1498,6 +1498,35 @@ async fn openapi_documents_exactly_the_routes() {
         .collect();
     assert_eq!(documented, served);
 
+    // Every operation sits under one of the document's tags, and the first tag a reader meets
+    // in /docs is planning, with POST /v1/plan in it (the plumbing comes last).
+    let tags: Vec<&str> = doc["tags"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["name"].as_str().unwrap())
+        .collect();
+    for (p, ops) in doc["paths"].as_object().unwrap() {
+        for (m, op) in ops.as_object().unwrap() {
+            let t = op["tags"]
+                .as_array()
+                .unwrap_or_else(|| panic!("{m} {p}: no tags"));
+            assert!(
+                t.iter().all(|t| tags.contains(&t.as_str().unwrap())),
+                "{m} {p}: {t:?} not among {tags:?}"
+            );
+        }
+    }
+    assert_eq!(tags.first(), Some(&"Planning"));
+    assert_eq!(
+        doc["paths"]["/v1/plan"]["post"]["tags"],
+        json!(["Planning"])
+    );
+    assert_eq!(
+        doc["paths"]["/healthz"]["get"]["tags"],
+        json!(["Operations"])
+    );
+
     // The router serves exactly ROUTES: each route answers its method (not the 404 fallback),
     // and every other method on its path gets 405.
     let app = router();
