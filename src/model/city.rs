@@ -213,6 +213,24 @@ impl City {
         }
     }
 
+    /// Distance from `p` to the nearest obstacle, walls left out (infinite when there is none;
+    /// negative inside one).
+    pub fn obstacle_clearance(&self, p: Vec2) -> f64 {
+        self.obstacles
+            .iter()
+            .map(|o| o.signed_distance(p))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The least [`City::obstacle_clearance`] along the segment from `a` to `b`, sampled at
+    /// points at most `spacing` apart (at least 0.01 m).
+    pub fn obstacle_clearance_along(&self, a: Vec2, b: Vec2, spacing: f64) -> f64 {
+        let n = ((b - a).norm() / spacing.max(0.01)).ceil().max(1.0) as usize;
+        (0..=n)
+            .map(|k| self.obstacle_clearance(a + (b - a) * (k as f64 / n as f64)))
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// Distance from `p` to the nearest obstacle or wall (negative inside an obstacle or
     /// outside the area).
     pub fn clearance(&self, p: Vec2) -> f64 {
@@ -269,8 +287,15 @@ pub struct CityConfig {
     pub width: f64,
     /// North-south extent (m). Default 200.
     pub height: f64,
-    /// Buildings drawn (before those lower than the flight level are dropped). Default 36.
+    /// Buildings drawn (before those lower than the flight level are dropped). Default 36
+    /// (about 22 obstacles at the default heights and flight level). Unused when
+    /// [`CityConfig::obstacles`] is set.
     pub buildings: usize,
+    /// Obstacles at the flight level, drawn uniformly in `[lo, hi]` for every city: buildings
+    /// are drawn until that many are taller than the flight level. Default none
+    /// ([`CityConfig::buildings`] are drawn and the lower ones dropped).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub obstacles: Option<[usize; 2]>,
     /// Share of round buildings, the rest rectangular. Default 0.5.
     pub circle_fraction: f64,
     /// Radius of a round building (m), uniform in this range. Default [4, 12].
@@ -293,6 +318,7 @@ impl Default for CityConfig {
             width: 200.0,
             height: 200.0,
             buildings: 36,
+            obstacles: None,
             circle_fraction: 0.5,
             radius: [4.0, 12.0],
             half_side: [4.0, 12.0],
@@ -328,6 +354,14 @@ impl CityConfig {
         if self.buildings > MAX_OBSTACLES {
             return Err(format!("buildings: at most {MAX_OBSTACLES}"));
         }
+        if let Some([lo, hi]) = self.obstacles {
+            if lo > hi || hi > MAX_OBSTACLES {
+                return Err(format!("obstacles: need lo <= hi <= {MAX_OBSTACLES}"));
+            }
+            if hi > 0 && self.building_height[1] <= self.flight_altitude {
+                return Err("obstacles: no building can be taller than the flight level".into());
+            }
+        }
         if !(0.0..=1.0).contains(&self.circle_fraction) {
             return Err("circle_fraction must be in [0, 1]".into());
         }
@@ -347,6 +381,29 @@ impl CityConfig {
         Ok(())
     }
 
+    /// One building: `Some` when it is taller than the flight level (an obstacle).
+    fn draw_building<R: Rng + ?Sized>(&self, rng: &mut R) -> Option<Obstacle> {
+        let x = rng.random_range(0.0..self.width);
+        let y = rng.random_range(0.0..self.height);
+        let round = rng.random::<f64>() < self.circle_fraction;
+        let o = if round {
+            Obstacle::Circle {
+                x,
+                y,
+                radius: rng.random_range(self.radius[0]..=self.radius[1]),
+            }
+        } else {
+            Obstacle::Rect {
+                x,
+                y,
+                half_width: rng.random_range(self.half_side[0]..=self.half_side[1]),
+                half_height: rng.random_range(self.half_side[0]..=self.half_side[1]),
+            }
+        };
+        let h = rng.random_range(self.building_height[0]..=self.building_height[1]);
+        (h > self.flight_altitude).then_some(o)
+    }
+
     /// Draw a city and a start/goal pair from `rng`, adding the `fixed` obstacles (a scenario's
     /// no-fly zones) to the drawn buildings. Start and goal keep
     /// [`CityConfig::endpoint_clearance`] from every obstacle and wall; the goal is at least
@@ -355,27 +412,30 @@ impl CityConfig {
     pub fn generate<R: Rng + ?Sized>(&self, fixed: &[Obstacle], rng: &mut R) -> Option<Transit> {
         for _ in 0..50 {
             let mut obstacles = fixed.to_vec();
-            for _ in 0..self.buildings {
-                let x = rng.random_range(0.0..self.width);
-                let y = rng.random_range(0.0..self.height);
-                let round = rng.random::<f64>() < self.circle_fraction;
-                let o = if round {
-                    Obstacle::Circle {
-                        x,
-                        y,
-                        radius: rng.random_range(self.radius[0]..=self.radius[1]),
+            match self.obstacles {
+                None => {
+                    for _ in 0..self.buildings {
+                        if let Some(o) = self.draw_building(rng) {
+                            obstacles.push(o);
+                        }
                     }
-                } else {
-                    Obstacle::Rect {
-                        x,
-                        y,
-                        half_width: rng.random_range(self.half_side[0]..=self.half_side[1]),
-                        half_height: rng.random_range(self.half_side[0]..=self.half_side[1]),
+                }
+                Some([lo, hi]) => {
+                    let want = obstacles.len() + rng.random_range(lo..=hi);
+                    // Draws are capped (heights barely above the flight level): a round
+                    // that falls short is drawn anew like a crowded one.
+                    let mut draws = 0;
+                    while obstacles.len() < want && draws < 1000 * (hi + 1) {
+                        draws += 1;
+                        if let Some(o) = self.draw_building(rng) {
+                            obstacles.push(o);
+                        }
                     }
-                };
-                let h = rng.random_range(self.building_height[0]..=self.building_height[1]);
-                if h > self.flight_altitude {
-                    obstacles.push(o);
+                }
+            }
+            if let Some([lo, _]) = self.obstacles {
+                if obstacles.len() < fixed.len() + lo {
+                    continue;
                 }
             }
             let city = City {
@@ -481,6 +541,17 @@ mod tests {
             }],
         )
         .unwrap();
+        // Walls left out: 1 m from the west wall, 6 m from the circle's edge.
+        let p = Vec2::new(1.0, 10.0);
+        assert!((city.clearance(p) - 1.0).abs() < 1e-12);
+        assert!((city.obstacle_clearance(p) - 6.0).abs() < 1e-12);
+        // Along y = 14 from x = 2 to 18 the closest point is (10, 14): 4 - 3 = 1 m.
+        let c = city.obstacle_clearance_along(Vec2::new(2.0, 14.0), Vec2::new(18.0, 14.0), 0.1);
+        assert!((c - 1.0).abs() < 1e-9, "{c}");
+        assert!(City::new(5.0, 5.0, vec![])
+            .unwrap()
+            .obstacle_clearance(p)
+            .is_infinite());
         assert!(city.collides(Vec2::new(10.0, 13.5), 1.0));
         assert!(!city.collides(Vec2::new(10.0, 14.5), 1.0));
         assert!(city.collides(Vec2::new(0.5, 5.0), 1.0));
@@ -520,5 +591,64 @@ mod tests {
             // Roughly 60% of buildings are taller than 30 m with heights uniform in [10, 60].
             assert!(t.city.obstacles.len() <= cfg.buildings);
         }
+    }
+
+    #[test]
+    fn a_density_range_sets_the_obstacle_count_of_every_city() {
+        use rand::SeedableRng;
+        let exact = CityConfig {
+            obstacles: Some([40, 40]),
+            ..CityConfig::default()
+        };
+        exact.validate().unwrap();
+        for seed in 0..10 {
+            let t = exact
+                .generate(&[], &mut rand_chacha::ChaCha8Rng::seed_from_u64(seed))
+                .unwrap();
+            assert_eq!(t.city.obstacles.len(), 40);
+            assert!(t.city.clearance(t.start) >= exact.endpoint_clearance);
+            assert!(t.city.clearance(t.goal) >= exact.endpoint_clearance);
+        }
+        // A fixed obstacle comes on top of the drawn ones.
+        let zone = Obstacle::Circle {
+            x: 5.0,
+            y: 5.0,
+            radius: 2.0,
+        };
+        let t = exact
+            .generate(&[zone], &mut rand_chacha::ChaCha8Rng::seed_from_u64(1))
+            .unwrap();
+        assert_eq!(t.city.obstacles.len(), 41);
+        assert_eq!(t.city.obstacles[0], zone);
+        let mixed = CityConfig {
+            obstacles: Some([10, 60]),
+            ..CityConfig::default()
+        };
+        let counts: Vec<usize> = (0..60)
+            .map(|seed| {
+                mixed
+                    .generate(&[], &mut rand_chacha::ChaCha8Rng::seed_from_u64(seed))
+                    .unwrap()
+                    .city
+                    .obstacles
+                    .len()
+            })
+            .collect();
+        assert!(counts.iter().all(|&n| (10..=60).contains(&n)));
+        // Uniform over 51 counts: 60 cities all in [10, 30) or all in [40, 60] would be a
+        // broken draw (each has chance below 1e-10).
+        assert!(counts.iter().any(|&n| n < 30) && counts.iter().any(|&n| n >= 40));
+        // Ranges are checked.
+        let bad = CityConfig {
+            obstacles: Some([5, 3]),
+            ..CityConfig::default()
+        };
+        assert!(bad.validate().is_err());
+        let low = CityConfig {
+            obstacles: Some([1, 3]),
+            building_height: [10.0, 20.0],
+            ..CityConfig::default()
+        };
+        assert!(low.validate().is_err());
     }
 }
