@@ -1453,6 +1453,7 @@ paths:
                       "heading": 0.799864,
                       "yaw": 0.499864,
                       "yaw_command": 0.954669,
+                      "shielded": false,
                       "goal_distance": 200.0,
                       "goal_bearing": 0.343501,
                       "reached": false,
@@ -2201,17 +2202,20 @@ components:
         obstacles: { type: array, items: { $ref: '#/components/schemas/Obstacle' }, maxItems: 2000 }
         area: { $ref: '#/components/schemas/Area' }
         scenario: { type: string }
+        turn_rate: { type: number, exclusiveMinimum: 0, maximum: 100, description: 'The airframe''s turn rate (radians/s) when it flies arcs: the shield checks the arc. Default: the navigator''s settings.' }
+        shield: { type: boolean, default: true, description: 'Pass the command through the ray shield (never a step into a ray shorter than the step plus the UAV radius plus 0.5 m).' }
     NavigateResponse:
       type: object
       additionalProperties: false
-      required: [navigator, speed, heading, yaw, yaw_command, goal_distance, goal_bearing, reached, rays, steps]
+      required: [navigator, speed, heading, yaw, yaw_command, shielded, goal_distance, goal_bearing, reached, rays, steps]
       properties:
         navigator: { type: string }
         uav_id: { type: string }
-        speed: { type: number, minimum: 0, description: 'm/s; 0 once at the goal.' }
+        speed: { type: number, minimum: 0, description: 'm/s; less when the ray shield slows the UAV down, 0 once at the goal.' }
         heading: { type: number, minimum: 0, exclusiveMaximum: 6.283185307179587 }
         yaw: { type: number, description: 'Heading change (radians, left positive).' }
         yaw_command: { type: number, minimum: -1, maximum: 1 }
+        shielded: { type: boolean, description: 'Whether the ray shield changed the navigator''s command.' }
         goal_distance: { type: number, minimum: 0 }
         goal_bearing: { type: number, minimum: -3.1415926535897936, maximum: 3.1415926535897936 }
         reached: { type: boolean }

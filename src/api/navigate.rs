@@ -3,11 +3,11 @@
 //! is the speed and heading to fly for the next step.
 
 use crate::model::city::{City, Obstacle, MAX_OBSTACLES};
-use crate::model::navigation::relative_bearing;
+use crate::model::navigation::{relative_bearing, step_motion, ShieldConfig};
 use crate::model::scenario::{Area, Point, Scenario};
 use crate::model::state::{RequestError, MAX_ID_LEN};
 use crate::model::swarm::normalize_heading;
-use crate::planner::navigate::{NavInput, NavMemory, Navigator};
+use crate::planner::navigate::{command, NavInput, NavMemory, Navigator};
 use serde::{Deserialize, Serialize};
 
 /// The navigator used when a request names none.
@@ -47,6 +47,18 @@ pub struct NavigateRequest {
     /// A loaded scenario whose area and no-fly zones are the map (added to `obstacles`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub scenario: Option<String>,
+    /// Pass the navigator's command through the ray shield (default true): never a step into
+    /// a ray shorter than the step plus the UAV's radius plus 0.5 m.
+    #[serde(default = "shield_on", skip_serializing_if = "Clone::clone")]
+    pub shield: bool,
+    /// The airframe's turn rate (radians/s) when it flies arcs rather than turn-then-fly: the
+    /// shield checks the arc it will fly. Default: the navigator's own settings.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub turn_rate: Option<f64>,
+}
+
+fn shield_on() -> bool {
+    true
 }
 
 /// Response of `POST /v1/navigate`.
@@ -57,14 +69,18 @@ pub struct NavigateResponse {
     /// The UAV's id, when sent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub uav_id: Option<String>,
-    /// Speed to fly (m/s): the navigator's constant speed, 0 once at the goal.
+    /// Speed to fly (m/s): the navigator's constant speed, less when the ray shield slows the
+    /// UAV down, 0 once at the goal.
     pub speed: f64,
     /// Heading to fly (radians, counter-clockwise from east, in [0, 2 pi)).
     pub heading: f64,
     /// Heading change from the reported heading (radians, left positive).
     pub yaw: f64,
-    /// The yaw command in [-1, 1] (a fraction of the navigator's largest turn per step).
+    /// The yaw command in [-1, 1] (a fraction of the navigator's largest turn per step), as
+    /// the ray shield lets it fly.
     pub yaw_command: f64,
+    /// Whether the ray shield changed the navigator's own command (heading or speed).
+    pub shielded: bool,
     /// Goal distance (m).
     pub goal_distance: f64,
     /// Goal bearing relative to the reported heading (radians, left positive).
@@ -252,8 +268,23 @@ pub fn navigate(
     let distance = (goal - pos).norm();
     let bearing = relative_bearing(pos, heading, goal);
     let reached = distance <= cfg.goal_radius;
-    let command = if reached {
-        0.0
+    let sh = ShieldConfig {
+        enabled: req.shield,
+        ..ShieldConfig::default()
+    };
+    let mut flown_cfg = cfg.clone();
+    if let Some(w) = req.turn_rate {
+        if !(w.is_finite() && w > 0.0 && w <= 100.0) {
+            return Err(RequestError::at(
+                "invalid_value",
+                "turn_rate",
+                "turn_rate must be a finite number of radians/s in (0, 100]",
+            ));
+        }
+        flown_cfg.turn_rate = Some(w);
+    }
+    let (flown, fraction, shielded) = if reached {
+        (0.0, 0.0, false)
     } else {
         let input = NavInput {
             pos,
@@ -262,21 +293,23 @@ pub fn navigate(
             rays: &rays,
             city: map,
         };
-        nav.yaw(&input, memory).map_err(|e| RequestError {
+        let (_, k) = command(nav, &flown_cfg, &sh, &input, memory).map_err(|e| RequestError {
             code: e.code,
             field: None,
             message: e.message,
-        })?
+        })?;
+        (k.yaw_command, k.speed_fraction, k.changed)
     };
-    let yaw = command * cfg.max_yaw_step;
+    let yaw = step_motion(&flown_cfg, pos, heading, flown, fraction).yaw;
     memory.steps += 1;
     Ok(NavigateResponse {
         navigator: nav.name().to_string(),
         uav_id: req.uav_id.clone(),
-        speed: if reached { 0.0 } else { cfg.speed },
+        speed: cfg.speed * fraction,
         heading: normalize_heading(heading + yaw),
         yaw,
-        yaw_command: command,
+        yaw_command: flown,
+        shielded,
         goal_distance: distance,
         goal_bearing: bearing,
         reached,

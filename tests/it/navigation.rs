@@ -24,7 +24,7 @@ use skycover::model::navigation::{NavConfig, NavReward, Outcome};
 use skycover::planner::navigate::astar::{plan_flight, plan_is_flyable, Astar, AstarConfig};
 use skycover::planner::navigate::learned::Learned;
 use skycover::planner::navigate::potential::Potential;
-use skycover::planner::navigate::{fly, Navigator};
+use skycover::planner::navigate::{fly, FlyOptions, Navigator};
 use skycover::server::{app, load_catalog, AppState, ServerConfig};
 use std::collections::BTreeMap;
 
@@ -96,7 +96,7 @@ fn astar_plans_are_flyable_and_go_around_a_wall() {
     // And on random cities, every plan found flies clear.
     for k in 0..5 {
         let t = held_out(&CityConfig::default(), &[], 77, k);
-        let f = fly(&Astar::new(nav.clone()), &t);
+        let f = fly(&Astar::new(nav.clone()), &t, &FlyOptions::default());
         assert_eq!(f.outcome, Outcome::Reached, "city {k}");
     }
 }
@@ -105,7 +105,15 @@ fn astar_plans_are_flyable_and_go_around_a_wall() {
 fn success(nav: &dyn Navigator, n: u64) -> f64 {
     let city = CityConfig::default();
     (0..n)
-        .filter(|&k| fly(nav, &held_out(&city, &[], 2_000_000, k)).outcome == Outcome::Reached)
+        .filter(|&k| {
+            fly(
+                nav,
+                &held_out(&city, &[], 2_000_000, k),
+                &FlyOptions::default(),
+            )
+            .outcome
+                == Outcome::Reached
+        })
         .count() as f64
         / n as f64
 }
@@ -122,6 +130,33 @@ fn bundled_navigators_reach_most_held_out_goals() {
     // The reactive baseline flies too (its rate is lower: it has no memory).
     let s = success(&Potential::new(NavConfig::default()), 40);
     assert!(s > 0.5, "potential: {s}");
+}
+
+#[test]
+fn bundled_navigators_hold_in_dense_cities() {
+    // 40 obstacles, flown as arcs at 30 degrees/s through the shield: only a guard against a
+    // broken file or shield (the evaluation script measures 500 cities per density).
+    let city = CityConfig {
+        obstacles: Some([40, 40]),
+        ..CityConfig::default()
+    };
+    let opts = FlyOptions {
+        turn_rate: Some(Some(std::f64::consts::PI / 6.0)),
+        ..FlyOptions::default()
+    };
+    for n in &Learned::bundled() {
+        let flights: Vec<_> = (0..30)
+            .map(|k| fly(n, &held_out(&city, &[], 3_000_000, k), &opts))
+            .collect();
+        let ok = flights
+            .iter()
+            .filter(|f| f.outcome == Outcome::Reached)
+            .count();
+        assert!(ok >= 20, "{}: {ok} of 30", n.name);
+        // The shield keeps every flight off the buildings' 1 m band but for rays' blind spots.
+        let near = flights.iter().filter(|f| f.closest_approach < 1.0).count();
+        assert!(near <= 3, "{}: {near} of 30 within 1 m", n.name);
+    }
 }
 
 fn tiny_env(seed_rays: usize) -> NavEnv {
@@ -295,7 +330,7 @@ fn train_nav_checkpoints_resume_and_refuses_to_overwrite() {
         // The navigator file loads as a navigator and flies.
         let n = Learned::from_bytes("t", &read(&split)).unwrap();
         let t = held_out(&CityConfig::default(), &[], 5, 0);
-        assert!(fly(&n, &t).steps > 0);
+        assert!(fly(&n, &t, &FlyOptions::default()).steps > 0);
     }
 }
 
@@ -377,6 +412,55 @@ async fn navigate_answers_from_rays_from_obstacles_and_from_a_scenario() {
     assert_eq!(
         (v["reached"].clone(), v["speed"].clone()),
         (json!(true), json!(0.0))
+    );
+}
+
+#[tokio::test]
+async fn navigate_shields_a_step_into_short_rays() {
+    let app = router();
+    // Ringed by obstacles 2 m away: a step of 4 m (or even a quarter of it, 1 m) needs
+    // 1 + 1 + 0.5 = 2.5 m of ray at least. The shield holds the UAV (speed 0); unshielded the
+    // navigator's own step is flown at full speed.
+    let body = json!({"navigator": "ddpg", "position": {"x": 10.0, "y": 10.0}, "heading": 0.0,
+                      "goal": {"x": 100.0, "y": 10.0}, "rays": vec![2.0; 13]});
+    let r = post(&app, "/v1/navigate", &body).await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text);
+    conforms("POST", "/v1/navigate", &r);
+    let v = r.json();
+    assert_eq!(
+        (v["speed"].clone(), v["shielded"].clone()),
+        (json!(0.0), json!(true))
+    );
+    let mut b = body.clone();
+    b["shield"] = json!(false);
+    let r = post(&app, "/v1/navigate", &b).await;
+    conforms("POST", "/v1/navigate", &r);
+    let v = r.json();
+    assert_eq!(
+        (v["speed"].clone(), v["shielded"].clone()),
+        (json!(4.0), json!(false))
+    );
+    // Open rays: nothing to change.
+    b["rays"] = json!(vec![40.0; 13]);
+    b["shield"] = json!(true);
+    let v = post(&app, "/v1/navigate", &b).await.json();
+    assert_eq!(
+        (v["speed"].clone(), v["shielded"].clone()),
+        (json!(4.0), json!(false))
+    );
+    // An airframe that turns at 0.2 rad/s: the potential field, goal due left, asks for the
+    // full 30 degrees; the step turns 0.2 rad.
+    let arc = json!({"navigator": "potential", "position": {"x": 10.0, "y": 10.0}, "heading": 0.0,
+                     "goal": {"x": 10.0, "y": 150.0}, "rays": vec![40.0; 13], "turn_rate": 0.2});
+    let r = post(&app, "/v1/navigate", &arc).await;
+    conforms("POST", "/v1/navigate", &r);
+    assert!((r.json()["yaw"].as_f64().unwrap() - 0.2).abs() < 1e-12, "{}", r.text);
+    let mut bad = arc.clone();
+    bad["turn_rate"] = json!(-1.0);
+    assert_error(
+        &post(&app, "/v1/navigate", &bad).await,
+        "invalid_value",
+        "turn_rate",
     );
 }
 

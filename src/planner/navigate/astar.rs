@@ -17,7 +17,7 @@
 use super::{NavError, NavInput, NavMemory, Navigator, PlannedFlight};
 use crate::model::city::City;
 use crate::model::field::Vec2;
-use crate::model::navigation::{NavConfig, NavState, Outcome};
+use crate::model::navigation::{step_motion, NavConfig, NavState, Outcome};
 use std::cmp::Ordering;
 use std::collections::{BinaryHeap, HashMap};
 
@@ -165,7 +165,9 @@ pub fn plan_flight(
         command: f64,
     }
     let key = |p: Vec2, k: i64| -> (i64, i64, i64) { (p.x.floor() as i64, p.y.floor() as i64, k) };
-    let turns = (std::f64::consts::TAU / nav.max_yaw_step).round() as i64;
+    // The heading change of a full command (the turn rate may cap it below max_yaw_step).
+    let unit = step_motion(nav, start, heading, 1.0, 1.0).yaw;
+    let turns = (std::f64::consts::TAU / unit).round() as i64;
     let mut nodes = vec![Node {
         pos: start,
         heading,
@@ -194,10 +196,11 @@ pub fn plan_flight(
             }
             continue;
         }
-        let k0 = ((n.heading - heading) / nav.max_yaw_step).round() as i64;
+        let k0 = ((n.heading - heading) / unit).round() as i64;
         for a in [-1.0, 0.0, 1.0] {
-            let hd = n.heading + a * nav.max_yaw_step;
-            let pos = n.pos + Vec2::new(hd.cos(), hd.sin()) * step_len;
+            let m = step_motion(nav, n.pos, n.heading, a, 1.0);
+            let hd = n.heading + m.yaw;
+            let pos = m.end();
             let k = (k0 + a as i64).rem_euclid(turns.max(1));
             let kk = key(pos, k);
             if let Some(&j) = best.get(&kk) {
@@ -205,7 +208,11 @@ pub fn plan_flight(
                     continue;
                 }
             }
-            if !city.segment_clear(n.pos, pos, clearance) {
+            if !m
+                .points
+                .windows(2)
+                .all(|w| city.segment_clear(w[0], w[1], clearance))
+            {
                 continue;
             }
             let hv = h(pos);

@@ -7,7 +7,9 @@
 //!   binary.
 //!
 //! [`fly`] runs one transit with any navigator; the service (`POST /v1/navigate`) and the
-//! held-out evaluation (`skycover nav-eval`) both call [`Navigator::yaw`].
+//! held-out evaluation (`skycover nav-eval`) both ask for a step through [`command`]: the
+//! navigator's [`Navigator::yaw`] passed through the ray shield
+//! ([`crate::model::navigation::shield`]).
 
 pub mod astar;
 pub mod learned;
@@ -15,7 +17,9 @@ pub mod potential;
 
 use crate::model::city::{City, Transit};
 use crate::model::field::Vec2;
-use crate::model::navigation::{observation, NavConfig, NavState, Outcome};
+use crate::model::navigation::{
+    observation, shield, NavConfig, NavState, Outcome, ShieldConfig, Shielded,
+};
 use std::collections::VecDeque;
 
 /// What a navigator sees at one step.
@@ -92,6 +96,37 @@ pub fn observe(cfg: &NavConfig, input: &NavInput) -> Vec<f32> {
     observation(cfg, input.rays, input.pos, input.heading, input.goal)
 }
 
+/// One step's command, the navigator's own passed through the ray shield for the dynamics
+/// `flown` (the navigator's settings, or the airframe's turn rate when it flies arcs): the
+/// navigator's yaw command and what the shield lets the UAV fly. A recurrent navigator's memory
+/// keeps its own command, as in training.
+pub fn command(
+    nav: &dyn Navigator,
+    flown: &NavConfig,
+    sh: &ShieldConfig,
+    input: &NavInput,
+    memory: &mut NavMemory,
+) -> Result<(f64, Shielded), NavError> {
+    let raw = nav.yaw(input, memory)?;
+    let k = shield(flown, sh, input.rays, raw).map_err(|m| NavError {
+        code: "invalid_value",
+        message: m,
+    })?;
+    Ok((raw, k))
+}
+
+/// How [`fly`] flies: the shield, and the flight dynamics when they differ from the
+/// navigator's own.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FlyOptions {
+    /// The ray shield (on by default).
+    pub shield: ShieldConfig,
+    /// The dynamics whatever the navigator's settings say: `Some(Some(w))` arcs at turn rate
+    /// `w` (radians/s), `Some(None)` turn-then-fly; `None` keeps the navigator's
+    /// [`NavConfig::turn_rate`].
+    pub turn_rate: Option<Option<f64>>,
+}
+
 /// One flown transit.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Flight {
@@ -103,17 +138,32 @@ pub struct Flight {
     pub path_length: f64,
     /// Positions, start first.
     pub trajectory: Vec<Vec2>,
+    /// The least distance from the flown path to an obstacle (m; walls left out).
+    pub closest_approach: f64,
+    /// Steps the shield changed the navigator's command.
+    pub shielded_steps: usize,
 }
 
-/// Fly `nav` through `t` with its own flight and sensor settings ([`Navigator::config`]) until
-/// the goal, a collision or the step limit. A navigator error ends the flight as a time-out.
-pub fn fly(nav: &dyn Navigator, t: &Transit) -> Flight {
-    let cfg = nav.config();
+/// Fly `nav` through `t` with its own sensor settings ([`Navigator::config`]), the dynamics
+/// and shield of `opts`, until the goal, a collision or the step limit. A navigator error ends
+/// the flight as a time-out.
+pub fn fly(nav: &dyn Navigator, t: &Transit, opts: &FlyOptions) -> Flight {
+    let mut cfg = nav.config().clone();
+    if let Some(w) = opts.turn_rate {
+        cfg.turn_rate = w;
+    }
     let mut s = NavState::new(t.start, t.heading, t.goal);
     let mut memory = NavMemory::default();
-    let mut trajectory = vec![s.pos];
+    let mut flight = Flight {
+        outcome: Outcome::Flying,
+        steps: 0,
+        path_length: 0.0,
+        trajectory: vec![s.pos],
+        closest_approach: t.city.obstacle_clearance(s.pos),
+        shielded_steps: 0,
+    };
     let mut rays = cfg.cast_rays(&t.city, s.pos, s.heading);
-    loop {
+    while flight.outcome == Outcome::Flying {
         let input = NavInput {
             pos: s.pos,
             heading: s.heading,
@@ -121,26 +171,24 @@ pub fn fly(nav: &dyn Navigator, t: &Transit) -> Flight {
             rays: &rays,
             city: Some(&t.city),
         };
-        let Ok(a) = nav.yaw(&input, &mut memory) else {
-            return Flight {
-                outcome: Outcome::TimedOut,
-                steps: s.steps,
-                path_length: s.path_length,
-                trajectory,
-            };
+        let r = match command(nav, &cfg, &opts.shield, &input, &mut memory) {
+            Ok((_, k)) => {
+                flight.shielded_steps += k.changed as usize;
+                s.step_at(&cfg, &t.city, k.yaw_command, k.speed_fraction)
+            }
+            Err(_) => {
+                flight.outcome = Outcome::TimedOut;
+                break;
+            }
         };
-        let r = s.step(cfg, &t.city, a);
-        trajectory.push(s.pos);
+        flight.trajectory.push(s.pos);
+        flight.closest_approach = flight.closest_approach.min(r.clearance);
+        flight.outcome = r.outcome;
         rays = r.rays;
-        if r.outcome != Outcome::Flying {
-            return Flight {
-                outcome: r.outcome,
-                steps: s.steps,
-                path_length: s.path_length,
-                trajectory,
-            };
-        }
     }
+    flight.steps = s.steps;
+    flight.path_length = s.path_length;
+    flight
 }
 
 /// The yaw command that turns from `heading` towards the absolute direction `want` as far as one
@@ -149,4 +197,74 @@ pub fn yaw_towards(cfg: &NavConfig, heading: f64, want: f64) -> f64 {
     let d = (want - heading + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
         - std::f64::consts::PI;
     (d / cfg.max_yaw_step).clamp(-1.0, 1.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::city::Obstacle;
+
+    /// Always straight on.
+    struct Straight(NavConfig);
+
+    impl Navigator for Straight {
+        fn name(&self) -> &str {
+            "straight"
+        }
+        fn description(&self) -> String {
+            "straight on".into()
+        }
+        fn config(&self) -> &NavConfig {
+            &self.0
+        }
+        fn yaw(&self, _: &NavInput, _: &mut NavMemory) -> Result<f64, NavError> {
+            Ok(0.0)
+        }
+    }
+
+    #[test]
+    fn the_shield_keeps_a_straight_flyer_off_a_wall() {
+        // A wall across the whole area, its face at x = 60; the UAV starts at (50, 50) heading
+        // east at 4 m per step: x = 54, 58, then 62 is through it (1 m radius).
+        let wall = Obstacle::Rect {
+            x: 61.0,
+            y: 50.0,
+            half_width: 1.0,
+            half_height: 50.0,
+        };
+        let t = Transit {
+            city: City::new(100.0, 100.0, vec![wall]).unwrap(),
+            start: Vec2::new(50.0, 50.0),
+            heading: 0.0,
+            goal: Vec2::new(90.0, 50.0),
+        };
+        let nav = Straight(NavConfig {
+            max_steps: 60,
+            ..NavConfig::default()
+        });
+        let off = FlyOptions {
+            shield: ShieldConfig {
+                enabled: false,
+                ..ShieldConfig::default()
+            },
+            ..FlyOptions::default()
+        };
+        let f = fly(&nav, &t, &off);
+        assert_eq!(
+            (f.outcome, f.steps, f.shielded_steps),
+            (Outcome::Collided, 3, 0)
+        );
+        // Shielded it never touches the wall (it cannot pass it either): a time-out, never
+        // nearer than the UAV's radius to any building.
+        for turn_rate in [None, Some(std::f64::consts::PI / 6.0)] {
+            let opts = FlyOptions {
+                turn_rate: Some(turn_rate),
+                ..FlyOptions::default()
+            };
+            let f = fly(&nav, &t, &opts);
+            assert_eq!(f.outcome, Outcome::TimedOut, "{turn_rate:?}");
+            assert!(f.closest_approach >= 1.0, "{}", f.closest_approach);
+            assert!(f.shielded_steps > 0);
+        }
+    }
 }
