@@ -125,7 +125,8 @@ pub fn grid_distances(city: &City, goal: Vec2, cell: f64, clearance: f64) -> (us
 }
 
 /// A* over the flight's motion primitives from `(start, heading)` to within the goal radius,
-/// never closer than `nav.uav_radius + cfg.margin` to an obstacle or wall, in at most
+/// never closer than `nav.uav_radius + cfg.margin` to an obstacle or wall (or, from a state
+/// already closer, than that state is, and never closer than `nav.uav_radius`), in at most
 /// `nav.max_steps` steps. `None` when no such flight was found within `cfg.max_expansions`.
 pub fn plan_flight(
     city: &City,
@@ -140,13 +141,25 @@ pub fn plan_flight(
     if (city.width / cfg.cell).ceil() * (city.height / cfg.cell).ceil() > 4.0e6 {
         return None; // too large a map to grid
     }
+    // A UAV that starts closer than the clearance to an obstacle or wall (a client may be
+    // anywhere) can still leave: a step from a state nearer than the clearance has to keep only
+    // what that state has (and at least the UAV's radius), so the flight never gets closer
+    // than where it started.
+    let need = |p: Vec2| {
+        let c = city.clearance(p);
+        if c < clearance {
+            c.max(nav.uav_radius)
+        } else {
+            clearance
+        }
+    };
     // A cell centre lies within half a cell diagonal of any point of its cell: with the
     // clearance shrunk by that much, every cell a flight passes is free (a lower bound).
     let (nx, grid) = grid_distances(
         city,
         goal,
         cfg.cell,
-        (clearance - cfg.cell * std::f64::consts::FRAC_1_SQRT_2).max(0.0),
+        (need(start) - cfg.cell * std::f64::consts::FRAC_1_SQRT_2).max(0.0),
     );
     let ny = grid.len() / nx;
     let h = |p: Vec2| -> f64 {
@@ -197,6 +210,7 @@ pub fn plan_flight(
             continue;
         }
         let k0 = ((n.heading - heading) / unit).round() as i64;
+        let keep = need(n.pos);
         for a in [-1.0, 0.0, 1.0] {
             let m = step_motion(nav, n.pos, n.heading, a, 1.0);
             let hd = n.heading + m.yaw;
@@ -211,7 +225,7 @@ pub fn plan_flight(
             if !m
                 .points
                 .windows(2)
-                .all(|w| city.segment_clear(w[0], w[1], clearance))
+                .all(|w| city.segment_clear(w[0], w[1], keep))
             {
                 continue;
             }
@@ -395,5 +409,39 @@ mod tests {
         .unwrap();
         let (nx, d) = grid_distances(&closed, g, 2.0, 3.0);
         assert!(at(nx, &d, s).is_infinite());
+    }
+
+    #[test]
+    fn a_start_inside_the_clearance_band_still_gets_a_plan() {
+        // 1.2 m from the area's west wall, inside A*'s 1.5 m band but clear of the 1 m radius:
+        // flying east (or north, along the wall) is plainly possible.
+        let city = City::new(200.0, 200.0, vec![]).unwrap();
+        let nav = NavConfig::default();
+        let cfg = AstarConfig::default();
+        for (start, heading, goal) in [
+            (Vec2::new(1.2, 100.0), 0.0, Vec2::new(120.0, 100.0)),
+            (
+                Vec2::new(1.2, 20.0),
+                std::f64::consts::FRAC_PI_2,
+                Vec2::new(10.0, 180.0),
+            ),
+        ] {
+            let p = plan_flight(&city, &nav, &cfg, start, heading, goal)
+                .unwrap_or_else(|| panic!("no plan from {start:?} heading {heading}"));
+            assert!(plan_is_flyable(&city, &nav, &p));
+            // It never gets closer to the wall than it started.
+            assert!(p.states.iter().all(|(q, _)| q.x >= 1.2 - 1e-9));
+        }
+        // Straight east, 118.8 m to the goal's 6 m radius: ceil(112.8 / 4) = 29 steps at least.
+        let p = plan_flight(
+            &city,
+            &nav,
+            &cfg,
+            Vec2::new(1.2, 100.0),
+            0.0,
+            Vec2::new(120.0, 100.0),
+        )
+        .unwrap();
+        assert_eq!(p.commands.len(), 29);
     }
 }
