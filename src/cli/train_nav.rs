@@ -20,7 +20,7 @@ use crate::learn::dqn::{Dqn, DqnConfig};
 use crate::learn::env::nav::NavEnv;
 use crate::learn::rdpg::{Rdpg, RdpgConfig};
 use crate::model::city::{CityConfig, Obstacle};
-use crate::model::navigation::{NavConfig, NavReward, Outcome};
+use crate::model::navigation::{NavConfig, NavReward, Outcome, ShieldConfig};
 use crate::planner::navigate::learned::{NAV_ALGO_KEY, NAV_CONFIG_KEY};
 use anyhow::{bail, Context, Result};
 use std::collections::BTreeMap;
@@ -89,6 +89,8 @@ pub struct TrainNavOptions {
     pub batch_size: usize,
     /// History length of RDPG (steps).
     pub window: usize,
+    /// Fly the learner's commands through the ray shield, as they are served.
+    pub shield: bool,
 }
 
 /// One of the three agents.
@@ -268,6 +270,9 @@ pub fn train_nav(o: &TrainNavOptions) -> Result<TrainNavReport> {
         o.fixed.clone(),
     );
     env.reward_scale = o.reward_scale;
+    if o.shield {
+        env.shield = Some(ShieldConfig::default());
+    }
     // A city config that leaves no room for a start and a goal fails here, not mid-run.
     if o.city
         .generate(
@@ -283,7 +288,7 @@ pub fn train_nav(o: &TrainNavOptions) -> Result<TrainNavReport> {
     let ckpt = o.run_dir.join("checkpoint.safetensors");
     let csv_path = o.run_dir.join("episodes.csv");
     let plot_path = o.run_dir.join("reward.svg");
-    let expected: Vec<(&str, String)> = vec![
+    let mut expected: Vec<(&str, String)> = vec![
         ("train.algo", o.algo.name().to_string()),
         ("train.seed", o.seed.to_string()),
         ("train.reward_scale", o.reward_scale.to_string()),
@@ -296,6 +301,9 @@ pub fn train_nav(o: &TrainNavOptions) -> Result<TrainNavReport> {
         ("train.batch_size", o.batch_size.to_string()),
         ("train.window", o.window.to_string()),
     ];
+    if o.shield {
+        expected.push(("train.shield", json(&ShieldConfig::default())));
+    }
     let (mut agent, mut rows) = if o.resume && ckpt.exists() {
         let bytes = read_regular(&ckpt, MAX_CHECKPOINT_BYTES, "checkpoint")?;
         let (agent, meta) = Agent::decode_state(o.algo, &bytes).with_context(|| {
@@ -504,16 +512,70 @@ pub struct TrainNavArgs {
     /// History length of rdpg (steps).
     #[arg(long, default_value_t = 8)]
     pub window: usize,
+    /// Obstacles at the flight level of every training city, `N` or `LO-HI` (drawn uniformly
+    /// per episode). Default: the default cities (36 buildings drawn, about 22 obstacles).
+    #[arg(long, value_parser = parse_count_range)]
+    pub obstacles: Option<[usize; 2]>,
+    /// Fly the learner's commands through the ray shield, as `POST /v1/navigate` and
+    /// `nav-eval` serve them.
+    #[arg(long)]
+    pub shield: bool,
+    /// Fly arcs at this turn rate (degrees/s) instead of turn-then-fly; the navigator's
+    /// settings record it.
+    #[arg(long)]
+    pub turn_rate_deg: Option<f64>,
+    /// Weight of the clearance penalty of the fast_rdpg reward (0: off).
+    #[arg(long, default_value_t = 0.0)]
+    pub clearance_penalty: f64,
+    /// Distance to a building (m) below which the clearance penalty starts.
+    #[arg(long, default_value_t = 4.0)]
+    pub clearance_distance: f64,
+}
+
+/// `N` or `LO-HI` as an inclusive range.
+fn parse_count_range(s: &str) -> Result<[usize; 2], String> {
+    let num = |t: &str| {
+        t.trim()
+            .parse::<usize>()
+            .map_err(|_| format!("{s:?}: expected N or LO-HI (whole numbers)"))
+    };
+    let r = match s.split_once('-') {
+        Some((lo, hi)) => [num(lo)?, num(hi)?],
+        None => [num(s)?; 2],
+    };
+    if r[0] > r[1] {
+        return Err(format!("{s:?}: LO must not exceed HI"));
+    }
+    Ok(r)
 }
 
 /// Run `skycover train-nav` from its command line.
 pub fn run(a: TrainNavArgs, progress: bool) -> Result<TrainNavReport> {
-    let reward = NavReward::by_name(&a.reward).ok_or_else(|| {
+    let mut reward = NavReward::by_name(&a.reward).ok_or_else(|| {
         anyhow::anyhow!(
             "unknown reward {:?}: expected fast_rdpg or airsim",
             a.reward
         )
     })?;
+    if !(a.clearance_penalty.is_finite() && a.clearance_penalty >= 0.0) {
+        bail!("--clearance-penalty must be a finite number >= 0");
+    }
+    if !(a.clearance_distance.is_finite() && a.clearance_distance > 0.0) {
+        bail!("--clearance-distance must be a finite number > 0");
+    }
+    match &mut reward {
+        NavReward::FastRdpg(w) => {
+            w.clearance = a.clearance_penalty;
+            w.clearance_distance = a.clearance_distance;
+        }
+        NavReward::Airsim(_) if a.clearance_penalty > 0.0 => {
+            bail!("--clearance-penalty goes with --reward fast_rdpg")
+        }
+        NavReward::Airsim(_) => {}
+    }
+    if a.turn_rate_deg.is_some_and(|d| !(d.is_finite() && d > 0.0)) {
+        bail!("--turn-rate-deg must be a number > 0");
+    }
     if !(a.ray_fan_deg.is_finite() && a.ray_fan_deg >= 0.0 && a.ray_fan_deg <= 360.0) {
         bail!("--ray-fan-deg must be in [0, 360]");
     }
@@ -521,14 +583,20 @@ pub fn run(a: TrainNavArgs, progress: bool) -> Result<TrainNavReport> {
         rays: a.rays,
         ray_range: a.ray_range,
         ray_fan: a.ray_fan_deg.to_radians(),
+        turn_rate: a.turn_rate_deg.map(f64::to_radians),
         ..NavConfig::default()
     };
-    let mut city = CityConfig::default();
+    let mut city = CityConfig {
+        obstacles: a.obstacles,
+        ..CityConfig::default()
+    };
     let mut fixed = vec![];
     if let Some(spec) = &a.scenario {
         let s = crate::io::files::load_scenario(Some(spec))?;
         let scale = (s.area.width * s.area.height) / (city.width * city.height);
-        city.buildings = ((city.buildings as f64) * scale).round() as usize;
+        let scaled = |n: usize| ((n as f64) * scale).round() as usize;
+        city.buildings = scaled(city.buildings);
+        city.obstacles = city.obstacles.map(|[lo, hi]| [scaled(lo), scaled(hi)]);
         city.width = s.area.width;
         city.height = s.area.height;
         fixed = crate::model::city::City::from_scenario(&s).obstacles;
@@ -562,5 +630,6 @@ pub fn run(a: TrainNavArgs, progress: bool) -> Result<TrainNavReport> {
         warmup_steps: a.warmup_steps,
         batch_size: a.batch_size,
         window: a.window,
+        shield: a.shield,
     })
 }

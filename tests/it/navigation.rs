@@ -285,18 +285,29 @@ fn options(dir: &std::path::Path, algo: Algo, episodes: u64) -> TrainNavOptions 
         reward_scale: 0.1,
         resume: false,
         progress: false,
-        city: CityConfig::default(),
+        // Mixed densities, arcs, the shield in the loop and the clearance term: resumed
+        // bit for bit like the rest.
+        city: CityConfig {
+            obstacles: Some([10, 60]),
+            ..CityConfig::default()
+        },
         nav: NavConfig {
             max_steps: 25,
+            turn_rate: Some(std::f64::consts::PI / 6.0),
             ..NavConfig::default()
         },
-        reward: NavReward::by_name("fast_rdpg").unwrap(),
+        reward: NavReward::FastRdpg(skycover::model::navigation::FastRdpgReward {
+            clearance: 1.0,
+            clearance_distance: 3.0,
+            ..Default::default()
+        }),
         fixed: vec![],
         hidden: vec![8, 8],
         lr: 1e-3,
         warmup_steps: 20,
         batch_size: 4,
         window: 3,
+        shield: true,
     }
 }
 

@@ -12,7 +12,9 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::learn::ddpg::{Env, Step};
 use crate::model::city::{City, CityConfig, Obstacle, Transit};
-use crate::model::navigation::{observation, NavConfig, NavReward, NavState, Outcome};
+use crate::model::navigation::{
+    observation, shield, NavConfig, NavReward, NavState, Outcome, ShieldConfig,
+};
 
 /// What a finished (or running) episode did.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -42,6 +44,10 @@ pub struct NavEnv {
     pub fixed: Vec<Obstacle>,
     /// Multiplier of the reward the learner sees (the episode log stays unscaled).
     pub reward_scale: f64,
+    /// The ray shield between the learner's command and the flight (none by default): trained
+    /// with it, a navigator learns the flight it will be served.
+    pub shield: Option<ShieldConfig>,
+    rays: Vec<f64>,
     city: City,
     state: NavState,
     episode: NavEpisode,
@@ -70,6 +76,8 @@ impl NavEnv {
             reward,
             fixed,
             reward_scale: 1.0,
+            shield: None,
+            rays: vec![],
             city,
             state,
             episode: NavEpisode {
@@ -94,14 +102,15 @@ impl NavEnv {
             straight_distance: (t.goal - t.start).norm(),
             reward: 0.0,
         };
+        let s = &self.state;
+        self.rays = self.nav_cfg.cast_rays(&self.city, s.pos, s.heading);
         self.observe()
     }
 
     /// The current observation.
     pub fn observe(&self) -> Vec<f32> {
         let s = &self.state;
-        let rays = self.nav_cfg.cast_rays(&self.city, s.pos, s.heading);
-        observation(&self.nav_cfg, &rays, s.pos, s.heading, s.goal)
+        observation(&self.nav_cfg, &self.rays, s.pos, s.heading, s.goal)
     }
 
     /// The city of the current episode.
@@ -138,7 +147,15 @@ impl Env for NavEnv {
     }
 
     fn step(&mut self, action: &[f32]) -> Step {
-        let r = self.state.step(&self.nav_cfg, &self.city, action[0] as f64);
+        let (yaw, speed) = match &self.shield {
+            Some(sh) => {
+                let k = shield(&self.nav_cfg, sh, &self.rays, action[0] as f64)
+                    .expect("the environment casts as many rays as its settings say");
+                (k.yaw_command, k.speed_fraction)
+            }
+            None => (action[0] as f64, 1.0),
+        };
+        let r = self.state.step_at(&self.nav_cfg, &self.city, yaw, speed);
         let reward = self.reward.reward(&self.nav_cfg, &r);
         let s = &self.state;
         self.episode.outcome = r.outcome;
@@ -146,6 +163,7 @@ impl Env for NavEnv {
         self.episode.path_length = s.path_length;
         self.episode.reward += reward;
         let obs = observation(&self.nav_cfg, &r.rays, s.pos, s.heading, s.goal);
+        self.rays = r.rays;
         Step {
             obs,
             reward: (reward * self.reward_scale) as f32,
