@@ -465,7 +465,11 @@ async fn navigate_shields_a_step_into_short_rays() {
                      "goal": {"x": 10.0, "y": 150.0}, "rays": vec![40.0; 13], "turn_rate": 0.2});
     let r = post(&app, "/v1/navigate", &arc).await;
     conforms("POST", "/v1/navigate", &r);
-    assert!((r.json()["yaw"].as_f64().unwrap() - 0.2).abs() < 1e-12, "{}", r.text);
+    assert!(
+        (r.json()["yaw"].as_f64().unwrap() - 0.2).abs() < 1e-12,
+        "{}",
+        r.text
+    );
     let mut bad = arc.clone();
     bad["turn_rate"] = json!(-1.0);
     assert_error(
