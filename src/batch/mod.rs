@@ -137,6 +137,9 @@ pub struct BatchOptions {
     /// What the planners are told of the field ([`FieldKnowledge`]): every scenario is run in
     /// each mode listed, as `<name>-<mode>` when there are several. Empty: each scenario's own.
     pub field_knowledge: Vec<FieldKnowledge>,
+    /// Largest offset (m) of a jittered start ([`jittered_start_within`]); 0 starts every
+    /// episode on the scenario's own start. Default [`JITTER_M`].
+    pub jitter_m: f64,
 }
 
 /// Options of the geodetic exports ([`geo`]).
@@ -371,6 +374,12 @@ pub fn run_label(planner: &str, noise: &NoiseLevel, noisy_batch: bool) -> String
 /// The start positions of episode seed `seed` (see the module docs): the scenario's start, every
 /// UAV but the sink moved by up to [`JITTER_M`], inside the area and outside every no-fly zone.
 pub fn jittered_start(s: &Scenario, seed: u64) -> Vec<Vec2> {
+    jittered_start_within(s, seed, JITTER_M)
+}
+
+/// [`jittered_start`] with offsets of up to `radius` m (0: the scenario's start, the sink at the
+/// hub).
+pub fn jittered_start_within(s: &Scenario, seed: u64, radius: f64) -> Vec<Vec2> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut out = s.start.clone();
     for (i, p) in out.iter_mut().enumerate() {
@@ -379,7 +388,7 @@ pub fn jittered_start(s: &Scenario, seed: u64) -> Vec<Vec2> {
             continue;
         }
         for _ in 0..64 {
-            let r = JITTER_M * rng.random::<f64>().sqrt();
+            let r = radius * rng.random::<f64>().sqrt();
             let a = std::f64::consts::TAU * rng.random::<f64>();
             let q = *p + Vec2::new(r * a.cos(), r * a.sin());
             if s.area.contains(q) && !s.no_fly_zones.iter().any(|z| z.contains(q)) {
@@ -402,8 +411,19 @@ pub fn run_episode(
     seed: u64,
     keep_trajectory: bool,
 ) -> Result<(Vec<StepRecord>, Option<Trajectory>), PlanError> {
+    let start = jittered_start(&world.scenario, seed);
+    run_episode_from(world, planner, start, keep_trajectory)
+}
+
+/// [`run_episode`] from the positions `start`.
+pub fn run_episode_from(
+    world: &World,
+    planner: &dyn Planner,
+    start: Vec<Vec2>,
+    keep_trajectory: bool,
+) -> Result<(Vec<StepRecord>, Option<Trajectory>), PlanError> {
     let s = &world.scenario;
-    let mut state = SwarmState::at_start(world, jittered_start(s, seed));
+    let mut state = SwarmState::at_start(world, start);
     let snap = |ps: &[Vec2]| ps.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>();
     let mut trajectory = keep_trajectory.then(|| vec![snap(&state.positions)]);
     let mut steps = Vec::with_capacity(s.episode_length as usize);
@@ -516,6 +536,18 @@ pub fn run_noisy(
     keep_trajectory: bool,
 ) -> Result<(Vec<StepRecord>, Option<Trajectory>), PlanError> {
     let start = jittered_start(&world.scenario, seed);
+    run_noisy_from(world, planner, start, seed, level, keep_trajectory)
+}
+
+/// [`run_noisy`] from the positions `start` (`seed` draws the noise).
+pub fn run_noisy_from(
+    world: &World,
+    planner: &dyn Planner,
+    start: Vec<Vec2>,
+    seed: u64,
+    level: NoiseLevel,
+    keep_trajectory: bool,
+) -> Result<(Vec<StepRecord>, Option<Trajectory>), PlanError> {
     let snap = |ps: &[Vec2]| ps.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>();
     let mut trajectory = keep_trajectory.then(|| vec![snap(&start)]);
     let steps = noise::run_noisy_episode(world, planner, start, seed, level, |ps| {
@@ -1211,7 +1243,7 @@ pub fn run(opts: &BatchOptions) -> Result<BatchOutcome> {
             planners: requested,
             episodes: opts.episodes,
             seed: opts.seed,
-            jitter_m: JITTER_M,
+            jitter_m: opts.jitter_m,
             noise: if opts.noise.is_empty() {
                 plain_levels()
             } else {
@@ -1262,10 +1294,11 @@ pub fn run(opts: &BatchOptions) -> Result<BatchOutcome> {
         let seed = opts.seed.wrapping_add(k as u64);
         bar.set_message(format!("{} / {name} / episode {k}", world.scenario.name));
         let keep = k == 0 || opts.export_geo.is_some();
+        let start = jittered_start_within(&world.scenario, seed, opts.jitter_m);
         let ran = if manifest.noisy() {
-            run_noisy(world, planner.as_ref(), seed, level, keep)
+            run_noisy_from(world, planner.as_ref(), start, seed, level, keep)
         } else {
-            run_episode(world, planner.as_ref(), seed, keep)
+            run_episode_from(world, planner.as_ref(), start, keep)
         };
         let (steps, mut trajectory) = ran
             .map_err(|e| anyhow::anyhow!("{} / {name} / episode {k}: {e}", world.scenario.name))?;

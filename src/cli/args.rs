@@ -439,6 +439,10 @@ pub struct RunArgs {
     /// (every run is scored on the true field). Default: each scenario's own.
     #[arg(long, value_delimiter = ',', value_parser = crate::cli::commands::parse_field_knowledge)]
     pub field_knowledge: Vec<crate::model::belief::FieldKnowledge>,
+    /// Largest offset (m) of each UAV's start from the scenario's start (every UAV but the
+    /// sink, drawn from episode k's seed); 0 starts every episode on the scenario's own start.
+    #[arg(long, default_value_t = crate::batch::JITTER_M)]
+    pub start_jitter: f64,
 }
 
 /// The arguments of `skycover merge`.

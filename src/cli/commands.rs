@@ -424,7 +424,11 @@ fn run_batch(args: RunArgs) -> Result<()> {
         sensed_noise,
         telemetry_loss,
         field_knowledge,
+        start_jitter,
     } = args;
+    if !(start_jitter.is_finite() && (0.0..=1000.0).contains(&start_jitter)) {
+        anyhow::bail!("--start-jitter must be a distance in [0, 1000] m, got {start_jitter}");
+    }
     let noise = batch::NoiseLevel::grid(&position_noise, &sensed_noise, &telemetry_loss)
         .map_err(anyhow::Error::msg)?;
     let shard = match shard {
@@ -455,6 +459,7 @@ fn run_batch(args: RunArgs) -> Result<()> {
         }),
         noise,
         field_knowledge,
+        jitter_m: start_jitter,
     };
     let done = batch::run(&opts)?;
     if done.reports {

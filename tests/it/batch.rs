@@ -292,6 +292,43 @@ fn jitter_stays_within_5_m_inside_the_area_and_keeps_the_sink_at_the_hub() {
 }
 
 #[test]
+fn a_start_jitter_of_0_flies_the_scenario_s_own_start_and_20_m_stays_within_20_m() {
+    use skycover::batch::jittered_start_within;
+    let s = Scenario::from_json(NEAR, "near.json").unwrap();
+    let mut own = s.start.clone();
+    own[s.sink] = s.hub;
+    let mut farthest = 0.0f64;
+    for seed in 0..50 {
+        assert_eq!(jittered_start_within(&s, seed, 0.0), own, "seed {seed}");
+        for (q, q0) in jittered_start_within(&s, seed, 20.0).iter().zip(&s.start) {
+            farthest = farthest.max((q - q0).norm());
+        }
+    }
+    assert!(
+        farthest <= 20.0 + 1e-12 && farthest > JITTER_M,
+        "{farthest}"
+    );
+    // The command line refuses a negative jitter by name.
+    let dir = std::env::temp_dir().join(format!("skycover-jitter-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = crate::common::cli(
+        &dir,
+        &[
+            "run",
+            "paper-n20",
+            "--planners",
+            "hover",
+            "--start-jitter=-1",
+        ],
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("--start-jitter"),
+        "{err}"
+    );
+}
+
+#[test]
 fn two_and_three_shards_merge_into_the_unsharded_reports_byte_for_byte() {
     let d = tmp("shards");
     let whole = d.join("whole");
