@@ -7,7 +7,7 @@
 use super::convex::link_bounds;
 use super::{sanitize, Plan, PlanError, Planner};
 use crate::learn::checkpoint::decode_policy;
-use crate::learn::env::general::{decode, encode, FEATURES, OUTPUTS};
+use crate::learn::env::general::{decode_with_deadband, encode, FEATURES, FEATURES_V1, OUTPUTS};
 use crate::learn::nn::{Mlp, Workspace};
 use crate::model::belief::FieldKnowledge;
 use crate::model::connectivity::{spanning_tree, TreeKind};
@@ -22,7 +22,13 @@ use std::collections::BTreeMap;
 /// Policy-file metadata key of the per-UAV encoding, and its value for this version.
 pub const ENCODING_KEY: &str = "encoding";
 /// See [`ENCODING_KEY`].
-pub const ENCODING: &str = "general-v1: per UAV 25 local scale-free features (learn::env::general), one network shared by every UAV; action per UAV velocity / v_max";
+pub const ENCODING: &str = "general-v2: per UAV 28 local scale-free features (learn::env::general, with the nearest no-fly zone), one network shared by every UAV; action per UAV velocity / v_max";
+/// The encoding of policies trained before the zone features: they read the first
+/// [`FEATURES_V1`] features and are still loaded.
+pub const ENCODING_V1: &str = "general-v1: per UAV 25 local scale-free features (learn::env::general), one network shared by every UAV; action per UAV velocity / v_max";
+/// Policy-file metadata key of the deadband (units of v_max): an output shorter than it hovers
+/// ([`decode_with_deadband`]). Absent: none.
+pub const DEADBAND_KEY: &str = "serve.deadband";
 
 /// The bundled general policy (file stem, safetensors bytes), reproduced by
 /// `scripts/train-general-policy.sh`.
@@ -45,9 +51,37 @@ pub struct GeneralPolicy {
     name: String,
     actor: Mlp,
     metadata: BTreeMap<String, String>,
+    /// Outputs shorter than this hover (units of v_max; [`DEADBAND_KEY`]).
+    deadband: f64,
     /// The actor (and its metadata) that plans on a belief instead, when there is one
     /// ([`GeneralPolicy::with_blind`]).
     blind: Option<(Mlp, BTreeMap<String, String>)>,
+}
+
+/// The features a network of `in_dim` inputs reads: all of `x` (`[n, FEATURES]`), or for a
+/// `general-v1` network the first [`FEATURES_V1`] columns of each row.
+fn columns_for(x: &[f32], n: usize, in_dim: usize) -> std::borrow::Cow<'_, [f32]> {
+    if in_dim == FEATURES {
+        return std::borrow::Cow::Borrowed(x);
+    }
+    let mut out = Vec::with_capacity(n * in_dim);
+    for row in x.chunks_exact(FEATURES) {
+        out.extend_from_slice(&row[..in_dim]);
+    }
+    std::borrow::Cow::Owned(out)
+}
+
+/// The deadband a policy's metadata asks for (0 when absent).
+fn deadband_of(metadata: &BTreeMap<String, String>) -> Result<f64, String> {
+    match metadata.get(DEADBAND_KEY) {
+        None => Ok(0.0),
+        Some(v) => match v.parse::<f64>() {
+            Ok(d) if d.is_finite() && (0.0..1.0).contains(&d) => Ok(d),
+            _ => Err(format!(
+                "policy metadata {DEADBAND_KEY} is {v:?}: expected a number in [0, 1)"
+            )),
+        },
+    }
 }
 
 impl GeneralPolicy {
@@ -64,26 +98,29 @@ impl GeneralPolicy {
         actor: Mlp,
         metadata: BTreeMap<String, String>,
     ) -> Result<Self, String> {
-        match metadata.get(ENCODING_KEY) {
-            Some(e) if e == ENCODING => {}
+        let features = match metadata.get(ENCODING_KEY) {
+            Some(e) if e == ENCODING => FEATURES,
+            Some(e) if e == ENCODING_V1 => FEATURES_V1,
             Some(e) => {
                 return Err(format!(
-                    "policy uses encoding {e:?}; the general policy reads {ENCODING:?}"
+                    "policy uses encoding {e:?}; the general policy reads {ENCODING:?} (or the older {ENCODING_V1:?})"
                 ))
             }
             None => return Err(format!("policy metadata lacks {ENCODING_KEY}")),
-        }
-        if actor.in_dim() != FEATURES || actor.out_dim() != OUTPUTS {
+        };
+        if actor.in_dim() != features || actor.out_dim() != OUTPUTS {
             return Err(format!(
-                "general policy has an actor of {} inputs and {} outputs (expected {FEATURES} and {OUTPUTS})",
+                "general policy has an actor of {} inputs and {} outputs (its encoding expects {features} and {OUTPUTS})",
                 actor.in_dim(),
                 actor.out_dim()
             ));
         }
+        let deadband = deadband_of(&metadata)?;
         Ok(GeneralPolicy {
             name: name.to_string(),
             actor,
             metadata,
+            deadband,
             blind: None,
         })
     }
@@ -110,17 +147,32 @@ impl GeneralPolicy {
         self.blind.as_ref().map(|(_, m)| m)
     }
 
-    /// The network that plans in `world`.
-    fn actor_for(&self, world: &World) -> &Mlp {
+    /// The network that plans in `world`, and its deadband.
+    fn actor_for(&self, world: &World) -> (&Mlp, f64) {
         match &self.blind {
-            Some((actor, _)) if world.scenario.field_knowledge != FieldKnowledge::Known => actor,
-            _ => &self.actor,
+            Some((actor, meta)) if world.scenario.field_knowledge != FieldKnowledge::Known => {
+                (actor, deadband_of(meta).unwrap_or(0.0))
+            }
+            _ => (&self.actor, self.deadband),
         }
+    }
+
+    /// The network's outputs (`[N, OUTPUTS]`) in `world` at `state`, and the deadband to decode
+    /// them with.
+    fn outputs(&self, world: &World, state: &SwarmState) -> (Vec<f32>, f64) {
+        let n = state.positions.len();
+        let x = encode(world, state);
+        let (actor, deadband) = self.actor_for(world);
+        let mut ws = Workspace::new();
+        let y = actor
+            .forward(&columns_for(&x, n, actor.in_dim()), n, &mut ws)
+            .to_vec();
+        (y, deadband)
     }
 
     /// Whether a policy file holds a general policy (rather than a fixed-N one).
     pub fn is_general(metadata: &BTreeMap<String, String>) -> bool {
-        metadata.get(ENCODING_KEY).map(String::as_str) == Some(ENCODING)
+        matches!(metadata.get(ENCODING_KEY).map(String::as_str), Some(e) if e == ENCODING || e == ENCODING_V1)
     }
 
     /// The policy file's metadata (how it was trained).
@@ -135,18 +187,26 @@ impl GeneralPolicy {
         if n == 0 {
             return Vec::new();
         }
-        let x = encode(world, state);
-        let mut ws = Workspace::new();
-        let y = self.actor_for(world).forward(&x, n, &mut ws);
-        raw_commands_of(world, state, y)
+        let (y, deadband) = self.outputs(world, state);
+        raw_commands_with(world, state, &y, deadband)
     }
 }
 
 /// The commands of the network's outputs `y` (`[N, OUTPUTS]`): decoded, sanitised, the sink
 /// hovering unless it may move.
 pub fn raw_commands_of(world: &World, state: &SwarmState, y: &[f32]) -> Vec<Command> {
+    raw_commands_with(world, state, y, 0.0)
+}
+
+/// [`raw_commands_of`] with a deadband ([`decode_with_deadband`]).
+pub fn raw_commands_with(
+    world: &World,
+    state: &SwarmState,
+    y: &[f32],
+    deadband: f64,
+) -> Vec<Command> {
     let v_max = world.scenario.v_max;
-    let mut commands: Vec<Command> = decode(y, v_max)
+    let mut commands: Vec<Command> = decode_with_deadband(y, v_max, deadband)
         .into_iter()
         .map(|c| sanitize(c, v_max))
         .collect();
@@ -160,7 +220,17 @@ pub fn raw_commands_of(world: &World, state: &SwarmState, y: &[f32]) -> Vec<Comm
 /// onto the link bounds ([`project_onto_tree`]), then through the shield. Training flies the
 /// same (with exploration noise on `y`).
 pub fn flown_commands(world: &World, state: &SwarmState, y: &[f32]) -> Vec<Command> {
-    let commands = raw_commands_of(world, state, y);
+    flown_commands_with(world, state, y, 0.0)
+}
+
+/// [`flown_commands`] with a deadband ([`decode_with_deadband`]).
+pub fn flown_commands_with(
+    world: &World,
+    state: &SwarmState,
+    y: &[f32],
+    deadband: f64,
+) -> Vec<Command> {
+    let commands = raw_commands_with(world, state, y, deadband);
     let commands = project_onto_tree(world, &state.positions, &commands, state.sink);
     crate::model::shield::shield(world, &state.positions, &commands, state.sink).0
 }
@@ -172,7 +242,11 @@ impl Planner for GeneralPolicy {
 
     fn description(&self) -> String {
         format!(
-            "general swarm policy: one network shared by every UAV, any N and any area, trained by imitation of convex on random fields (N {}), its moves projected onto convex's link bounds, then the connectivity shield",
+            "general swarm policy: one network shared by every UAV, any N and any area, trained by imitation of {} on random fields (N {}), its moves projected onto convex's link bounds, then the connectivity shield",
+            self.metadata
+                .get("train.expert")
+                .map(String::as_str)
+                .unwrap_or("convex"),
             self.metadata
                 .get("train.n_range")
                 .map(String::as_str)
@@ -215,9 +289,8 @@ impl Planner for GeneralPolicy {
         let commands = if n == 0 {
             Vec::new()
         } else {
-            let x = encode(world, state);
-            let mut ws = Workspace::new();
-            flown_commands(world, state, self.actor_for(world).forward(&x, n, &mut ws))
+            let (y, deadband) = self.outputs(world, state);
+            flown_commands_with(world, state, &y, deadband)
         };
         Ok(Plan {
             commands,
@@ -377,6 +450,65 @@ mod tests {
             let r = reach(&state.positions, s.r_c, s.sink);
             assert!(r.iter().all(|r| r.connected), "N = {n}: the swarm broke");
         }
+    }
+
+    #[test]
+    fn a_v1_policy_reads_the_first_25_features_and_a_mismatched_file_is_refused() {
+        use crate::learn::checkpoint::decode_policy;
+        use crate::learn::env::general::decode;
+        use crate::learn::nn::OutputActivation;
+        use crate::model::scenario::NoFlyZone;
+        use rand::SeedableRng;
+        // The bundled network for beliefs predates the zone features.
+        let (stem, bytes) = BUNDLED_GENERAL_BLIND;
+        let (actor, meta) = decode_policy(bytes).unwrap();
+        assert_eq!(meta[ENCODING_KEY], ENCODING_V1);
+        assert_eq!(actor.in_dim(), FEATURES_V1);
+        let p = GeneralPolicy::from_bytes(stem, bytes).expect("a v1 file loads");
+        let mut w = random_world(12, 9_700_001, 5);
+        let h = w.scenario.hub;
+        w.scenario.no_fly_zones = vec![NoFlyZone {
+            x: h.x + 60.0,
+            y: h.y,
+            radius: 30.0,
+        }];
+        let st = SwarmState::at_start(&w, w.scenario.start.clone());
+        // By hand: each row's first 25 features through the actor, decoded.
+        let x = encode(&w, &st);
+        let rows: Vec<f32> = x
+            .chunks_exact(FEATURES)
+            .flat_map(|r| r[..FEATURES_V1].to_vec())
+            .collect();
+        let mut ws = Workspace::new();
+        let y = actor.forward(&rows, 12, &mut ws).to_vec();
+        let mut want: Vec<Command> = decode(&y, w.scenario.v_max)
+            .into_iter()
+            .map(|c| sanitize(c, w.scenario.v_max))
+            .collect();
+        want[st.sink] = Command::HOVER;
+        assert_eq!(p.raw_commands(&w, &st), want);
+        // A v2 file must have 28 inputs; a v1 file 25.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let net = Mlp::new(
+            &[FEATURES_V1, 8, OUTPUTS],
+            OutputActivation::Tanh,
+            1.0,
+            &mut rng,
+        );
+        let v2 = BTreeMap::from([(ENCODING_KEY.to_string(), ENCODING.to_string())]);
+        let e = GeneralPolicy::from_actor("x", net, v2.clone()).unwrap_err();
+        assert!(e.contains("25 inputs") && e.contains("expects 28"), "{e}");
+        // A deadband out of range is refused by name.
+        let net = Mlp::new(
+            &[FEATURES, 8, OUTPUTS],
+            OutputActivation::Tanh,
+            1.0,
+            &mut rng,
+        );
+        let mut bad = v2;
+        bad.insert(DEADBAND_KEY.into(), "1.5".into());
+        let e = GeneralPolicy::from_actor("x", net, bad).unwrap_err();
+        assert!(e.contains(DEADBAND_KEY), "{e}");
     }
 
     #[test]

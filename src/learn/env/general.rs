@@ -27,6 +27,11 @@
 //! | 18 | children in the tree / 4, clipped to 3 |
 //! | 19-20 | offset to the nearest other UAV / r_s, length clipped to 3 |
 //! | 21-24 | message passing, one round: the mean over radio neighbours of their features 0-1 and 9-10 |
+//! | 25 | nearness of the nearest no-fly zone: `clamp(1 - gap / (4 step), 0, 1)`, gap the distance from the UAV to the zone's edge (1 on or inside it, 0 four periods' flight away or with no zones) |
+//! | 26-27 | unit vector toward that zone's centre, times feature 25 |
+//!
+//! Policies of encoding `general-v1` read features 0-24 only ([`FEATURES_V1`]); the zone
+//! features were added after them, so a v1 network is given the first 25 columns.
 //!
 //! On a belief (a world whose scenario does not know its field, [`crate::model::belief`]), a UAV
 //! whose cell holds less than [`IDLE_MASS_ON_BELIEF`] of the average is idle, and features 0-2
@@ -47,7 +52,11 @@ use crate::model::SwarmState;
 use crate::model::World;
 
 /// Inputs per UAV.
-pub const FEATURES: usize = 25;
+pub const FEATURES: usize = 28;
+/// Inputs per UAV of a `general-v1` policy (no zone features): the first columns of [`encode`].
+pub const FEATURES_V1: usize = 25;
+/// How far a no-fly zone is felt (feature 25), in periods' flight from its edge.
+pub const ZONE_RANGE_STEPS: f64 = 4.0;
 /// Outputs per UAV: the velocity (x, y) / v_max.
 pub const OUTPUTS: usize = 2;
 
@@ -160,6 +169,11 @@ pub fn encode(world: &World, state: &SwarmState) -> Vec<f32> {
             row[19] = o.x as f32;
             row[20] = o.y as f32;
         }
+        if let Some((near, dir)) = zone_nearness(s, p[i], step) {
+            row[25] = near as f32;
+            row[26] = (dir.x * near) as f32;
+            row[27] = (dir.y * near) as f32;
+        }
     }
     // One round of message passing: the neighbours' centroid offsets and link stress.
     for i in 0..n {
@@ -181,6 +195,24 @@ pub fn encode(world: &World, state: &SwarmState) -> Vec<f32> {
     out
 }
 
+/// Features 25-27 of a UAV at `p`: the nearness of the no-fly zone whose edge is closest and the
+/// unit vector toward its centre; `None` when no zone is within [`ZONE_RANGE_STEPS`] periods.
+fn zone_nearness(s: &crate::model::scenario::Scenario, p: Vec2, step: f64) -> Option<(f64, Vec2)> {
+    let range = ZONE_RANGE_STEPS * step;
+    let (gap, z) = s
+        .no_fly_zones
+        .iter()
+        .map(|z| ((p - Vec2::new(z.x, z.y)).norm() - z.radius, z))
+        .min_by(|a, b| a.0.total_cmp(&b.0))?;
+    let near = (1.0 - gap / range).clamp(0.0, 1.0);
+    if near <= 0.0 {
+        return None;
+    }
+    let d = Vec2::new(z.x, z.y) - p;
+    let len = d.norm();
+    Some((near, if len > 1e-9 { d / len } else { Vec2::zeros() }))
+}
+
 fn clip_len(v: Vec2, max: f64) -> Vec2 {
     let len = v.norm();
     if len > max {
@@ -193,11 +225,19 @@ fn clip_len(v: Vec2, max: f64) -> Vec2 {
 /// The commands of the network's outputs (`[N, OUTPUTS]`): a velocity in units of v_max, its
 /// length clipped to 1. Non-finite outputs hover.
 pub fn decode(out: &[f32], v_max: f64) -> Vec<Command> {
+    decode_with_deadband(out, v_max, 0.0)
+}
+
+/// [`decode`], and an output shorter than `deadband` (units of v_max) hovers: where the expert
+/// has converged it commands nothing, and a network's small residual answer there costs energy
+/// without moving the swarm anywhere in particular.
+pub fn decode_with_deadband(out: &[f32], v_max: f64, deadband: f64) -> Vec<Command> {
+    let floor = deadband.max(1e-6);
     out.chunks_exact(OUTPUTS)
         .map(|a| {
             let v = Vec2::new(a[0] as f64, a[1] as f64);
             let len = v.norm();
-            if !len.is_finite() || len < 1e-6 {
+            if !len.is_finite() || len < floor {
                 return Command::HOVER;
             }
             Command::toward(v * v_max, 1.0, v_max)
@@ -415,6 +455,62 @@ mod tests {
         assert_eq!(&g[FEATURES..2 * FEATURES], row(2));
         assert_eq!(&g[2 * FEATURES..], row(1));
         assert_eq!(&g[..FEATURES], row(0));
+    }
+
+    #[test]
+    fn the_nearest_zone_is_felt_by_hand_values_and_none_is_zero() {
+        use crate::model::scenario::NoFlyZone;
+        let mut world = World::new(Scenario::embedded_default());
+        let h = world.scenario.hub;
+        let step = world.scenario.tau * world.scenario.v_max;
+        assert_eq!(step, 20.0, "the hand values assume a 20 m step");
+        // UAV 0 at the hub, 60 m from the edge of a zone of radius 40 centred 100 m east:
+        // nearness 1 - 60 / 80 = 0.25, toward +x. UAV 1 inside the zone: 1, toward its centre
+        // (10 m north of it: -y). UAV 2 500 m west: beyond four periods of every zone.
+        let positions = vec![h, h + Vec2::new(100.0, 10.0), h + Vec2::new(-500.0, 0.0)];
+        let state = |world: &World| SwarmState {
+            ids: (0..3).map(|i| format!("u{i}")).collect(),
+            sensed: positions.iter().map(|p| world.sensed_at(*p)).collect(),
+            positions: positions.clone(),
+            sink: 0,
+        };
+        let without = encode(&world, &state(&world));
+        world.scenario.no_fly_zones = vec![
+            NoFlyZone {
+                x: h.x + 100.0,
+                y: h.y,
+                radius: 40.0,
+            },
+            NoFlyZone {
+                x: h.x + 300.0,
+                y: h.y,
+                radius: 10.0,
+            },
+        ];
+        let with = encode(&world, &state(&world));
+        let z = |f: &[f32], i: usize| f[i * FEATURES + 25..(i + 1) * FEATURES].to_vec();
+        for i in 0..3 {
+            assert_eq!(z(&without, i), [0.0, 0.0, 0.0], "no zones: UAV {i}");
+        }
+        let close = |a: Vec<f32>, b: [f32; 3]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-6);
+        assert!(close(z(&with, 0), [0.25, 0.25, 0.0]), "{:?}", z(&with, 0));
+        assert!(close(z(&with, 1), [1.0, 0.0, -1.0]), "{:?}", z(&with, 1));
+        assert_eq!(z(&with, 2), [0.0, 0.0, 0.0]);
+        // The first 25 features (what a v1 policy reads) do not see zones.
+        for i in 0..3 {
+            assert_eq!(
+                &with[i * FEATURES..i * FEATURES + FEATURES_V1],
+                &without[i * FEATURES..i * FEATURES + FEATURES_V1]
+            );
+        }
+    }
+
+    #[test]
+    fn a_deadband_hovers_short_outputs_only() {
+        let c = decode_with_deadband(&[0.03, 0.04, 0.3, 0.4], 20.0, 0.1);
+        assert_eq!(c[0], Command::HOVER);
+        assert!((c[1].speed - 10.0).abs() < 1e-9);
+        assert!((decode(&[0.03, 0.04], 20.0)[0].speed - 1.0).abs() < 1e-6);
     }
 
     #[test]
