@@ -28,18 +28,20 @@ use crate::learn::checkpoint::{
 };
 use crate::learn::ddpg::standard_normal;
 use crate::learn::env::general::{
-    demonstrate, fly_transitions, Demonstrations, RewardWeights, FEATURES, OUTPUTS,
+    demonstrate, fly_transitions, Demonstrations, RewardWeights, FEATURES, FEATURES_V1, OUTPUTS,
 };
 use crate::learn::finetune::{FineTuner, FinetuneConfig, SwarmReplay, SwarmTransition};
-use crate::learn::imitation::{fit_epoch, mse};
+use crate::learn::imitation::{fit_epoch_weighted, mse};
 use crate::learn::nn::{Adam, Mlp, OutputActivation, Workspace};
 use crate::model::belief::{EpisodeBelief, FieldKnowledge};
 use crate::model::field::Vec2;
+use crate::model::generate::{generate, GenerateOptions};
+use crate::model::scenario::{Scenario, StartFile};
 use crate::model::swarm::Command;
 use crate::model::SwarmState;
 use crate::model::World;
 use crate::planner::general::{
-    flown_commands, random_world, GeneralPolicy, ENCODING, ENCODING_KEY,
+    flown_commands, random_world, GeneralPolicy, DEADBAND_KEY, ENCODING, ENCODING_KEY, ENCODING_V1,
 };
 use crate::planner::{Convex, Planner};
 use anyhow::{bail, Context, Result};
@@ -86,6 +88,37 @@ pub struct TrainGeneralArgs {
     /// Largest swarm of the random scenarios.
     #[arg(long, default_value_t = 200)]
     pub n_max: usize,
+    /// The expert the policy imitates: `convex` (the default planner) or `convex-disc` (convex
+    /// led by the smoothed disc-coverage term, docs/planners.md).
+    #[arg(long, value_enum, default_value_t = Expert::Convex)]
+    pub expert: Expert,
+    /// Share of the random scenarios with 1 to 8 no-fly zones.
+    #[arg(long, default_value_t = 0.0)]
+    pub zone_share: f64,
+    /// Share of the random scenarios on the fixed 1 km square (the rest at the paper's density,
+    /// side 1000 sqrt(N / 20) m).
+    #[arg(long, default_value_t = 0.0)]
+    pub km_share: f64,
+    /// Share of the episodes started on the scenario's own ring at the hub (the rest with every
+    /// UAV but the sink moved by up to 20 m).
+    #[arg(long, default_value_t = 0.0)]
+    pub ring_share: f64,
+    /// Weight in the imitation loss of a demonstration whose expert command is shorter than
+    /// --small-target (1: plain mean squared error), so the policy learns to stop where the
+    /// expert has converged.
+    #[arg(long, default_value_t = 1.0)]
+    pub small_weight: f32,
+    /// What counts as a small expert command for --small-weight (units of v_max).
+    #[arg(long, default_value_t = 0.05)]
+    pub small_target: f32,
+    /// Outputs shorter than this hover when the policy flies (units of v_max; written into the
+    /// policy file, so serving applies it too; 0: none).
+    #[arg(long, default_value_t = 0.0)]
+    pub deadband: f64,
+    /// The features the network reads: `v2` (with the nearest no-fly zone) or `v1` (the 25
+    /// features of the policies trained before zone features, to reproduce them).
+    #[arg(long, value_enum, default_value_t = EncodingVersion::V2)]
+    pub encoding: EncodingVersion,
     /// Passes over all demonstrations after each round.
     #[arg(long, default_value_t = 6)]
     pub epochs: u32,
@@ -168,6 +201,60 @@ pub struct TrainGeneralArgs {
     /// Whole-swarm transitions per minibatch.
     #[arg(long, default_value_t = 8)]
     pub finetune_batch: usize,
+}
+
+/// The per-UAV encoding a run trains ([`crate::learn::env::general`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum EncodingVersion {
+    /// The 25 features of `general-v1` (no zone features).
+    V1,
+    /// The 28 features of `general-v2`.
+    V2,
+}
+
+impl EncodingVersion {
+    /// Inputs of the network.
+    pub fn features(self) -> usize {
+        match self {
+            EncodingVersion::V1 => FEATURES_V1,
+            EncodingVersion::V2 => FEATURES,
+        }
+    }
+
+    /// The policy file's encoding metadata.
+    pub fn name(self) -> &'static str {
+        match self {
+            EncodingVersion::V1 => ENCODING_V1,
+            EncodingVersion::V2 => ENCODING,
+        }
+    }
+}
+
+/// The planner a run imitates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Expert {
+    /// The default convex planner.
+    Convex,
+    /// `convex-disc`: convex led by the disc-coverage term.
+    ConvexDisc,
+}
+
+impl Expert {
+    /// The planner.
+    pub fn planner(self) -> Convex {
+        match self {
+            Expert::Convex => Convex::default(),
+            Expert::ConvexDisc => Convex::disc_led(),
+        }
+    }
+
+    /// Its planner name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Expert::Convex => "convex",
+            Expert::ConvexDisc => "convex-disc",
+        }
+    }
 }
 
 /// What the expert of a blind training run plans on.
@@ -285,13 +372,13 @@ fn gather(a: &TrainGeneralArgs, round: u32, learner: Option<&GeneralPolicy>) -> 
             .chunks(per_thread)
             .map(|chunk| {
                 scope.spawn(move || {
-                    let expert = Convex::default();
+                    let expert = a.expert.planner();
                     chunk
                         .iter()
                         .map(|&e| {
                             let n = draw_n(a.seed, round, e, a.n_min, a.n_max);
                             let seed = TRAIN_SEEDS + 1000 * round as u64 + e as u64;
-                            let world = training_world(a, n, seed);
+                            let (world, ring) = training_world(a, n, seed);
                             let mut d = Demonstrations::default();
                             let label = |seen: &World, st: &SwarmState| {
                                 let on = match a.expert_sees {
@@ -303,7 +390,11 @@ fn gather(a: &TrainGeneralArgs, round: u32, learner: Option<&GeneralPolicy>) -> 
                                     Err(_) => vec![Command::HOVER; st.positions.len()],
                                 }
                             };
-                            let start = jittered(&world, seed);
+                            let start = if ring {
+                                world.scenario.start.clone()
+                            } else {
+                                jittered(&world, seed)
+                            };
                             // Round 0 flies the expert's own commands; later rounds the policy's,
                             // through its projection and the shield.
                             let fly = |seen: &World, st: &SwarmState, expert_says: &[Command]| {
@@ -327,21 +418,78 @@ fn gather(a: &TrainGeneralArgs, round: u32, learner: Option<&GeneralPolicy>) -> 
             .collect()
     });
     let mut all = Demonstrations::default();
+    let fx = a.encoding.features();
     for d in parts.into_iter().flatten() {
-        all.features.extend(d.features);
+        if fx == FEATURES {
+            all.features.extend(d.features);
+        } else {
+            for row in d.features.chunks_exact(FEATURES) {
+                all.features.extend_from_slice(&row[..fx]);
+            }
+        }
         all.targets.extend(d.targets);
     }
     all
 }
 
-/// A random scenario of the training range ([`random_world`]) with the run's field knowledge.
-fn training_world(a: &TrainGeneralArgs, n: usize, seed: u64) -> World {
-    let mut world = random_world(n, seed, a.periods);
-    world.scenario.field_knowledge = a.field_knowledge;
-    world
+/// What kind of random scenario an episode flies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ScenarioKind {
+    /// On the fixed 1 km square (else at the paper's density).
+    pub km: bool,
+    /// No-fly zones (0 for none).
+    pub zones: usize,
 }
 
-/// The validation scenarios: N spread evenly over the training range.
+/// A random scenario for `n` UAVs of `kind`, generator seed `seed`, `periods` long, starting on
+/// the 10 m ring at the hub: [`random_world`] when it is at the paper's density without zones.
+pub fn random_world_of(n: usize, seed: u64, periods: u32, kind: ScenarioKind) -> World {
+    let base = if kind.km {
+        GenerateOptions {
+            uavs: n,
+            seed,
+            ..GenerateOptions::default()
+        }
+    } else {
+        GenerateOptions::at_paper_density(n, seed)
+    };
+    let opts = GenerateOptions {
+        name: format!("random-n{n}-s{seed}"),
+        no_fly_zones: kind.zones,
+        ..base
+    };
+    let mut file = generate(&opts);
+    file.episode_length = Some(periods.max(1));
+    file.start = Some(StartFile::Ring { radius: 10.0 });
+    World::new(Scenario::resolve(file, "random").expect("generated scenarios are valid"))
+}
+
+/// The kind of scenario and start of the episode of generator seed `seed`: drawn with the
+/// run's shares of the 1 km square, of zones (then 1 to 8) and of ring starts.
+fn draw_kind(a: &TrainGeneralArgs, seed: u64) -> (ScenarioKind, bool) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x6b69_6e64);
+    let km = rng.random::<f64>() < a.km_share;
+    let zones = if rng.random::<f64>() < a.zone_share {
+        rng.random_range(1..=8)
+    } else {
+        0
+    };
+    let ring = rng.random::<f64>() < a.ring_share;
+    (ScenarioKind { km, zones }, ring)
+}
+
+/// A random scenario of the training range with the run's field knowledge, and whether the
+/// episode starts on its ring (else jittered).
+fn training_world(a: &TrainGeneralArgs, n: usize, seed: u64) -> (World, bool) {
+    let (kind, ring) = draw_kind(a, seed);
+    let mut world = random_world_of(n, seed, a.periods, kind);
+    world.scenario.field_knowledge = a.field_knowledge;
+    (world, ring)
+}
+
+/// The validation scenarios: N spread evenly over the training range; when the run trains on
+/// them, every other one on the 1 km square and every third with 4 zones (validation flies
+/// the ring start, as the expert's own figures are).
 fn validation_worlds(a: &TrainGeneralArgs) -> Vec<World> {
     (0..a.validation)
         .map(|k| {
@@ -350,7 +498,17 @@ fn validation_worlds(a: &TrainGeneralArgs) -> Vec<World> {
             } else {
                 (a.n_min + a.n_max) / 2
             };
-            training_world(a, n, VALIDATION_SEEDS + k as u64)
+            let kind = ScenarioKind {
+                km: a.km_share > 0.0 && k % 2 == 1,
+                zones: if a.zone_share > 0.0 && k % 3 == 2 {
+                    4
+                } else {
+                    0
+                },
+            };
+            let mut world = random_world_of(n, VALIDATION_SEEDS + k as u64, a.periods, kind);
+            world.scenario.field_knowledge = a.field_knowledge;
+            world
         })
         .collect()
 }
@@ -379,6 +537,39 @@ fn identity(a: &TrainGeneralArgs) -> BTreeMap<String, String> {
         ("train.validation", a.validation.to_string()),
         ("train.seed", a.seed.to_string()),
     ] {
+        m.insert(k.to_string(), v);
+    }
+    // The later options say so only when set (a run without them has the identity it had).
+    let set = [
+        (
+            a.expert != Expert::Convex,
+            "train.expert",
+            a.expert.name().to_string(),
+        ),
+        (
+            a.zone_share > 0.0,
+            "train.zone_share",
+            a.zone_share.to_string(),
+        ),
+        (a.km_share > 0.0, "train.km_share", a.km_share.to_string()),
+        (
+            a.ring_share > 0.0,
+            "train.ring_share",
+            a.ring_share.to_string(),
+        ),
+        (
+            a.small_weight != 1.0,
+            "train.small_weight",
+            a.small_weight.to_string(),
+        ),
+        (
+            a.small_weight != 1.0,
+            "train.small_target",
+            a.small_target.to_string(),
+        ),
+        (a.deadband > 0.0, DEADBAND_KEY, a.deadband.to_string()),
+    ];
+    for (_, k, v) in set.into_iter().filter(|s| s.0) {
         m.insert(k.to_string(), v);
     }
     // Only a blind run says so (a known-field run's identity is what it always was).
@@ -431,6 +622,9 @@ fn check_finetune_options(a: &TrainGeneralArgs) -> Result<()> {
     if a.field_knowledge == FieldKnowledge::Prior {
         bail!("--field-knowledge must be known or sensed (a random scenario has no prior to give)");
     }
+    if a.finetune_episodes > 0 && a.encoding != EncodingVersion::V2 {
+        bail!("--finetune-episodes needs --encoding v2");
+    }
     if a.finetune_episodes > 0 && a.field_knowledge != FieldKnowledge::Known {
         bail!("--finetune-episodes needs --field-knowledge known: fine-tuning does not fly a belief yet");
     }
@@ -471,7 +665,7 @@ fn expert_transitions(a: &TrainGeneralArgs, weights: &RewardWeights) -> Vec<Swar
             .chunks(per_thread)
             .map(|chunk| {
                 scope.spawn(move || {
-                    let expert = Convex::default();
+                    let expert = a.expert.planner();
                     let mut out = Vec::new();
                     for &k in chunk {
                         let n = draw_n(a.seed, 0x4000_0000 | k, 0, a.n_min, a.n_max);
@@ -524,7 +718,7 @@ fn field(row: &str, k: usize) -> Option<&str> {
     row.split(',').nth(k)
 }
 
-fn learning_svg(rows: &[String]) -> String {
+fn learning_svg(rows: &[String], expert: &str) -> String {
     let col = |k: usize| -> Vec<(f64, f64)> {
         rows.iter()
             .filter_map(|r| Some((field(r, 0)?.parse().ok()?, field(r, k)?.parse().ok()?)))
@@ -536,7 +730,7 @@ fn learning_svg(rows: &[String]) -> String {
         "coverage_interest",
         &[
             ("policy".to_string(), col(3)),
-            ("expert (convex)".to_string(), col(4)),
+            (format!("expert ({expert})"), col(4)),
         ],
     )
 }
@@ -563,6 +757,33 @@ pub fn run(a: TrainGeneralArgs, progress: bool) -> Result<TrainGeneralReport> {
     }
     if a.hidden.contains(&0) || !(a.lr.is_finite() && a.lr > 0.0) || a.batch_size == 0 {
         bail!("--hidden widths, --lr and --batch-size must be positive");
+    }
+    for (name, v) in [
+        ("--zone-share", a.zone_share),
+        ("--km-share", a.km_share),
+        ("--ring-share", a.ring_share),
+    ] {
+        if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+            bail!("{name} must be a share in [0, 1], got {v}");
+        }
+    }
+    if !(a.small_weight.is_finite() && a.small_weight > 0.0) {
+        bail!(
+            "--small-weight must be a finite number > 0, got {}",
+            a.small_weight
+        );
+    }
+    if !(a.small_target.is_finite() && (0.0..=1.0).contains(&a.small_target)) {
+        bail!(
+            "--small-target must be in [0, 1] (units of v_max), got {}",
+            a.small_target
+        );
+    }
+    if !(a.deadband.is_finite() && (0.0..1.0).contains(&a.deadband)) {
+        bail!(
+            "--deadband must be in [0, 1) (units of v_max), got {}",
+            a.deadband
+        );
     }
     check_finetune_options(&a)?;
     let out = a
@@ -607,6 +828,15 @@ pub fn run(a: TrainGeneralArgs, progress: bool) -> Result<TrainGeneralReport> {
             let (st, meta) = decode_imitation_state(&bytes).with_context(not_ours)?;
             (st, meta, None)
         };
+        if st.net.in_dim() != a.encoding.features() {
+            bail!(
+                "{} holds a network of {} inputs; --encoding {:?} trains {} (train into a new --run-dir, or give the run's own --encoding)",
+                ckpt.display(),
+                st.net.in_dim(),
+                a.encoding,
+                a.encoding.features()
+            );
+        }
         let mut expected: Vec<(&str, String)> =
             id.iter().map(|(k, v)| (k.as_str(), v.clone())).collect();
         if tuning.is_some() {
@@ -623,7 +853,7 @@ pub fn run(a: TrainGeneralArgs, progress: bool) -> Result<TrainGeneralReport> {
             eprintln!("no checkpoint in {}: starting afresh", run_dir.display());
         }
         let mut rng = ChaCha8Rng::seed_from_u64(a.seed);
-        let mut sizes = vec![FEATURES];
+        let mut sizes = vec![a.encoding.features()];
         sizes.extend(&a.hidden);
         sizes.push(OUTPUTS);
         let net = Mlp::new(&sizes, OutputActivation::Tanh, 1.0, &mut rng);
@@ -662,7 +892,7 @@ pub fn run(a: TrainGeneralArgs, progress: bool) -> Result<TrainGeneralReport> {
         &validation
             .iter()
             .map(|w| {
-                let c = Convex::default();
+                let c = a.expert.planner();
                 fly(w, |seen, st| c.plan(seen, st).map(|p| p.commands).unwrap())
             })
             .collect::<Vec<_>>(),
@@ -691,7 +921,7 @@ pub fn run(a: TrainGeneralArgs, progress: bool) -> Result<TrainGeneralReport> {
                      finetuned: Option<u32>|
      -> Result<(GeneralPolicy, BTreeMap<String, String>)> {
         let mut meta = id.clone();
-        meta.insert(ENCODING_KEY.into(), ENCODING.into());
+        meta.insert(ENCODING_KEY.into(), a.encoding.name().into());
         meta.insert("train.rounds".into(), (round + 1).to_string());
         let mut stages = format!("behaviour cloning + {round} DAgger rounds");
         if let Some(e) = finetuned {
@@ -719,12 +949,21 @@ pub fn run(a: TrainGeneralArgs, progress: bool) -> Result<TrainGeneralReport> {
         state.inputs.extend(d.features);
         state.targets.extend(d.targets);
         let mut rng = ChaCha8Rng::seed_from_u64(a.seed.wrapping_add(round as u64 * 7919));
+        let (small2, small_w) = (a.small_target * a.small_target, a.small_weight);
+        let weight = |t: &[f32]| {
+            if t[0] * t[0] + t[1] * t[1] < small2 {
+                small_w
+            } else {
+                1.0
+            }
+        };
         for _ in 0..a.epochs {
-            fit_epoch(
+            fit_epoch_weighted(
                 &mut state.net,
                 &mut state.adam,
                 &state.inputs,
                 &state.targets,
+                weight,
                 a.batch_size,
                 &mut rng,
             );
@@ -927,7 +1166,13 @@ fn write_round(
         csv.push('\n');
     }
     write_atomic(&run_dir.join("rounds.csv"), csv.as_bytes())?;
-    write_atomic(&run_dir.join("learning.svg"), learning_svg(rows).as_bytes())?;
+    let expert = policy_meta
+        .get("train.expert")
+        .map_or("convex", String::as_str);
+    write_atomic(
+        &run_dir.join("learning.svg"),
+        learning_svg(rows, expert).as_bytes(),
+    )?;
     write_atomic(out, &encode_actor(policy, policy_meta)?)?;
     Ok(())
 }

@@ -382,19 +382,16 @@ fn a_blind_run_trains_on_beliefs_and_says_so_in_the_policy() {
     )
     .unwrap();
     assert!(!meta.contains_key("train.field_knowledge"));
-    for (extra, says) in [
-        (&["--field-knowledge", "prior"][..], "known or sensed"),
-        (
-            &["--field-knowledge", "sensed", "--finetune-episodes", "2"][..],
-            "--finetune-episodes needs",
-        ),
-    ] {
-        let mut args = vec!["--out", "r.safetensors"];
-        args.extend(extra);
-        let bad = run_tiny(&dir, "1", &args);
-        let err = String::from_utf8_lossy(&bad.stderr);
-        assert!(!bad.status.success() && err.contains(says), "{err}");
-    }
+    refused(
+        &dir,
+        &[
+            (&["--field-knowledge", "prior"], "known or sensed"),
+            (
+                &["--field-knowledge", "sensed", "--finetune-episodes", "2"],
+                "--finetune-episodes needs",
+            ),
+        ],
+    );
 }
 
 #[test]
@@ -448,5 +445,51 @@ fn the_bundled_policy_flies_a_field_it_is_not_told_with_its_blind_network() {
             cov > 3.0 * start_cov,
             "N = {n}: coverage {cov} from {start_cov}"
         );
+    }
+}
+
+#[test]
+fn a_run_on_the_stronger_expert_with_zones_says_so_and_its_policy_reads_the_zone_features() {
+    let dir = tmp("expert");
+    let recipe = "--expert convex-disc --zone-share 1 --km-share 1 --ring-share 0.5 --small-weight 3 --deadband 0.1";
+    let mut args = vec!["--out", "z.safetensors"];
+    args.extend(recipe.split(' '));
+    let ok = run_tiny(&dir, "2", &args);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let bytes = std::fs::read(dir.join("z.safetensors")).unwrap();
+    let (actor, meta) = skycover::learn::checkpoint::decode_policy(&bytes).unwrap();
+    assert_eq!(actor.in_dim(), FEATURES);
+    assert_eq!(meta["train.expert"], "convex-disc");
+    assert_eq!(meta["serve.deadband"], "0.1");
+    assert_eq!(meta["encoding"], skycover::planner::general::ENCODING);
+    let p = GeneralPolicy::from_bytes("ddpg:z", &bytes).unwrap();
+    assert!(
+        p.description().contains("imitation of convex-disc"),
+        "{}",
+        p.description()
+    );
+    refused(
+        &dir,
+        &[
+            (&["--zone-share", "1.5"], "--zone-share"),
+            (&["--ring-share=-0.1"], "--ring-share"),
+            (&["--deadband", "1"], "--deadband"),
+            (&["--small-weight", "0"], "--small-weight"),
+        ],
+    );
+}
+
+/// Each one-round run with these extra options fails, saying what its message should.
+fn refused(dir: &Path, cases: &[(&[&str], &str)]) {
+    for (extra, says) in cases {
+        let mut args = vec!["--out", "r.safetensors"];
+        args.extend(*extra);
+        let bad = run_tiny(dir, "1", &args);
+        let err = String::from_utf8_lossy(&bad.stderr);
+        assert!(!bad.status.success() && err.contains(says), "{err}");
     }
 }
