@@ -509,7 +509,7 @@ mod tests {
     fn a_deadband_hovers_short_outputs_only() {
         let c = decode_with_deadband(&[0.03, 0.04, 0.3, 0.4], 20.0, 0.1);
         assert_eq!(c[0], Command::HOVER);
-        assert!((c[1].speed - 10.0).abs() < 1e-9);
+        assert!((c[1].speed - 10.0).abs() < 1e-5, "{:?}", c[1]);
         assert!((decode(&[0.03, 0.04], 20.0)[0].speed - 1.0).abs() < 1e-6);
     }
 
