@@ -1037,17 +1037,30 @@ impl Planner {
     /// like a request (inside the area, finite); `sensed` (N,) defaults to hover values, `sink`
     /// to the scenario's sink index. Returns (commands, fallback reason or None).
     /// A scenario that is not told its field is planned on `belief` ([`Belief`]), which it
-    /// then needs.
+    /// then needs. `scenario` is a Scenario or anything `skycover.load_scenario` reads (a
+    /// bundled name, a path, a dict in the scenario file format).
     #[pyo3(signature = (scenario, positions, sensed = None, sink = None, belief = None))]
     fn plan<'py>(
         &self,
         py: Python<'py>,
-        scenario: &Scenario,
+        scenario: &Bound<'py, PyAny>,
         positions: PyReadonlyArray2<'py, f64>,
         sensed: Option<PyReadonlyArray1<'py, f64>>,
         sink: Option<usize>,
         belief: Option<PyRef<'py, Belief>>,
     ) -> PyResult<(Bound<'py, PyArray2<f64>>, Option<String>)> {
+        let loaded;
+        let scenario: PyRef<'py, Scenario> = match scenario.extract() {
+            Ok(s) => s,
+            Err(_) => {
+                loaded = py
+                    .import("skycover")?
+                    .getattr("load_scenario")?
+                    .call1((scenario,))?;
+                loaded.extract()?
+            }
+        };
+        let scenario: &Scenario = &scenario;
         let believed = match (&belief, scenario.world.scenario.field_knowledge) {
             (Some(b), k) if k != FieldKnowledge::Known => Some(b.inner.planning_world(&scenario.world)),
             (None, k) if k != FieldKnowledge::Known => {

@@ -94,6 +94,20 @@ def test_every_planner_plans_from_python(name):
     assert [c["speed"] for c in r["commands"]] == pytest.approx(commands[:, 0])
 
 
+def test_planner_plan_takes_a_name_a_dict_or_a_path(tmp_path):
+    s = skycover.load_scenario("paper-n20")
+    start = s.start()
+    want, _ = skycover.Planner("lloyd").plan(s, start)
+    as_dict = json.loads(s.to_json())
+    path = tmp_path / "mine.json"
+    path.write_text(json.dumps(as_dict))
+    for spec in ("paper-n20", as_dict, str(path)):
+        got, _ = skycover.Planner("lloyd").plan(spec, start)
+        assert np.array_equal(got, want), spec
+    with pytest.raises(TypeError, match="name, path, dict or Scenario"):
+        skycover.Planner("lloyd").plan(42, start)
+
+
 def test_planner_errors_are_clear():
     with pytest.raises(ValueError, match="unknown planner .*lawnmower"):
         skycover.Planner("astar")

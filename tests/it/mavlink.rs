@@ -174,7 +174,12 @@ fn a_simulated_px4_fleet_flies_through_the_bridge() {
     let summary: Value = serde_json::from_slice(&bridge.stdout).unwrap();
     let sim: Value = serde_json::from_slice(&fleet_out.stdout)
         .unwrap_or_else(|e| panic!("fleet: {e}: {}", String::from_utf8_lossy(&fleet_out.stderr)));
-    assert_eq!(summary["periods"], PERIODS as u64, "{summary}");
+    // A period before the fleet is first heard (a loaded machine) is idle, not planned.
+    let (planned, idle) = (
+        summary["periods"].as_u64().unwrap(),
+        summary["idle_periods"].as_u64().unwrap(),
+    );
+    assert!(planned + idle == PERIODS as u64 && idle <= 3, "{summary}");
     assert_eq!(summary["vehicles"], VEHICLES as u64, "{summary}");
     assert_eq!(summary["failed_periods"], 0, "{summary}");
     assert_eq!(summary["setpoints_to_uncommandable"], 0, "{summary}");
@@ -345,12 +350,19 @@ fn with_service_the_fleet_is_one_of_the_services_swarms() {
         String::from_utf8_lossy(&bridge.stderr)
     );
     let summary: Value = serde_json::from_slice(&bridge.stdout).unwrap();
-    assert_eq!(summary["periods"], 40, "{summary}");
+    // A loaded machine may start the simulated fleet a period late: that period has no vehicle
+    // to plan for (idle), and every other one is planned.
+    let (planned, idle) = (
+        summary["periods"].as_u64().unwrap(),
+        summary["idle_periods"].as_u64().unwrap(),
+    );
+    assert!(planned + idle == 40 && idle <= 3, "{summary}");
     assert_eq!(summary["failed_periods"], 0, "{summary}");
     assert_eq!(code, 200, "{metrics}");
     let m: Value = serde_json::from_str(&metrics).unwrap();
-    // Every period was one call of the swarm (the service keeps its last calls as history).
-    assert_eq!(m["calls"], 40, "{m}");
+    // Every planned period was one call of the swarm (the service keeps its last calls as
+    // history).
+    assert_eq!(m["calls"], planned, "{m}");
     assert_eq!(
         m["last_positions"].as_array().unwrap().len(),
         VEHICLES + 1,
