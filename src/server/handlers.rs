@@ -872,13 +872,15 @@ pub async fn openapi() -> Response {
     ([(header::CONTENT_TYPE, "application/yaml")], OPENAPI_YAML).into_response()
 }
 
-/// The OpenAPI document as JSON, converted once from the YAML (the one source).
+/// The OpenAPI document as JSON, converted once from the YAML (the one source). Through YAML's
+/// own value, which keeps the order of every mapping, so `/docs` lists paths, responses and
+/// properties in the order the YAML gives them (a `serde_json::Value` would sort them).
 pub fn openapi_json_text() -> &'static str {
     static JSON: std::sync::OnceLock<String> = std::sync::OnceLock::new();
     JSON.get_or_init(|| {
-        let doc: serde_json::Value =
+        let doc: serde_norway::Value =
             serde_norway::from_str(OPENAPI_YAML).expect("api/openapi.yaml is valid YAML");
-        serde_json::to_string(&doc).expect("a JSON value serializes")
+        serde_json::to_string(&doc).expect("api/openapi.yaml's keys are strings")
     })
 }
 

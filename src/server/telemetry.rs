@@ -11,7 +11,8 @@
 //! - `planning_duration_seconds{planner}` (histogram): time inside `Planner::plan`.
 //! - `plan_fallbacks_total{planner}`: plans that fell back to a safe command.
 //! - `missing_uavs_total`, `recovering_uavs_total`, `input_warnings_total`: over all plan calls,
-//!   UAVs planned around without a report, UAVs being steered back, and reported values clamped.
+//!   UAVs planned around without a report, UAVs being steered back, and plan warnings (values
+//!   clamped, a swarm of another size than its scenario's).
 //! - `inline_scenarios_total{outcome}`: plan calls with an inline scenario, `new` (prepared
 //!   then) or `prepared` (by an earlier call).
 //! - `swarm_store_up`: whether the swarm store answered the scrape; `swarm_store_degraded`:
@@ -89,7 +90,7 @@ fn describe() {
     );
     metrics::describe_counter!(
         "skycover_input_warnings_total",
-        "Reported values accepted after clamping (plan call warnings)."
+        "Plan call warnings: reported values accepted after clamping, and swarms of another size than their scenario's."
     );
     metrics::describe_counter!(
         "skycover_plan_fallbacks_total",

@@ -316,6 +316,12 @@ async fn docs_page_and_its_script_come_from_the_service() {
     assert_eq!(served.status, StatusCode::OK);
     assert!(served.content_type().starts_with("application/json"));
     assert_eq!(&served.json(), openapi());
+    // In the YAML's order (the page lists what it reads first first): plans, not probes.
+    assert!(
+        served.text.contains(r#""paths":{"/v1/plan":{"post":"#),
+        "{}",
+        &served.text[..200]
+    );
     // The licence travels with the bundle.
     let licence = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
