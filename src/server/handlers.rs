@@ -302,18 +302,14 @@ pub async fn plan_request(st: &Arc<AppState>, req: PlanRequest) -> Result<PlanRe
         sink,
     } = req;
     let inline = matches!(scenario, ScenarioSpec::Inline(_));
-    let (resolved, lane) = match resolve_scenario(st, &cat, scenario)? {
+    let resolved = resolve_scenario(st, &cat, scenario)?;
+    let (lane, inline_key) = match &resolved {
         Resolved::Ready(w) => {
             let plan_work = entry.planner.work(&w.scenario, n);
-            let est = budget_ready(&w, inline, n, plan_work, budget)?;
-            let lane = Lane::of_plan(entry.planner.as_ref(), &est);
-            (Resolved::Ready(w), lane)
+            let est = budget_ready(w, inline, n, plan_work, budget)?;
+            (Lane::of_plan(entry.planner.as_ref(), &est), None)
         }
-        new @ Resolved::New(..) => (new, Lane::Costly),
-    };
-    let inline_key = match &resolved {
-        Resolved::New(_, key) => Some(*key),
-        Resolved::Ready(_) => None,
+        Resolved::New(_, key) => (Lane::Costly, Some(*key)),
     };
     let planner = entry.planner.clone();
     let record_view = swarm_id.is_some();

@@ -666,6 +666,7 @@ impl RedisStore {
             + c.scenario.len()
             + state.len()
             + memory.len()
+            // The hash's five field names and its calls and missing counts.
             + 64;
         let mut invocation = self.write.prepare_invoke();
         invocation
